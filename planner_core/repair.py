@@ -1,0 +1,95 @@
+"""Local search (LS, §4.2): candidate feasibility (17)–(20) and repair (21)–(22).
+
+The paper tests obstacle grid points O against the line through the current position Wp and
+the candidate Wpi: a candidate is infeasible when some O lies in the segment's box with
+|Oy − (a·Ox + b)| ≤ s (17)–(20), which covers both "candidate inside an obstacle" and
+"segment crosses an obstacle". The exact equivalent used here: the candidate is infeasible
+when the segment Wp→Wpi passes within ``s`` of an obstacle. The repair finds Wq, the obstacle
+point of that neighbourhood nearest to Wp (21), and pulls the candidate back along the same
+direction to ``|Wp − Wq| − ds`` from Wp (22).
+
+Separately from LS, :func:`valid_moves` is the hard invariant every emitted move satisfies,
+whichever module proposed it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+
+from planner_core.world import World
+
+
+def valid_moves(world: World, p: np.ndarray, qs: np.ndarray, k: int, margin: float) -> np.ndarray:
+    """Whether each move p→q at iteration k is collision-free with clearance ``margin``.
+
+    The move must end inside the room, its segment must keep ``margin`` from the static
+    obstacles and from the dynamic ones where they are at the end of iteration k, and its end
+    point must keep ``margin`` from the dynamic obstacles one iteration ahead (k + 1): they move
+    before the robot does, so a robot standing where an obstacle is about to arrive would be
+    hit before it could react. The prediction is the obstacle's own linear motion (7)–(8),
+    which a robot observing the obstacle over two iterations can extrapolate.
+    """
+    qs = np.asarray(qs, dtype=float).reshape(-1, 2)
+    p = np.asarray(p, dtype=float)
+    ok = world.room.inside(qs, margin)
+    a = np.broadcast_to(p, qs.shape)
+    ok &= world.segment_clearance(a, qs, k, 2 * margin) >= margin
+    if world.n_dynamic:
+        ok &= world.dynamic_point_clearance(qs, k + 1, 2 * margin) >= margin
+    return ok
+
+
+def feasible(world: World, p: np.ndarray, qs: np.ndarray, k: int, s: float) -> np.ndarray:
+    """(17)–(20): a candidate is feasible when no obstacle point lies within ``s`` of Wp→Wpi."""
+    qs = np.asarray(qs, dtype=float).reshape(-1, 2)
+    a = np.broadcast_to(np.asarray(p, dtype=float), qs.shape)
+    return world.segment_clearance(a, qs, k, 2 * s) > s
+
+
+def neighbourhood_distance(world: World, p: np.ndarray, q: np.ndarray, k: int, s: float) -> float:
+    """(21): |Wp − Wq|, Wq = argmin over obstacle points O in N(Wp, Wpi) of |Wp − O|.
+
+    N(Wp, Wpi) is the band of half-width ``s`` around the segment. Returns ``inf`` when the
+    band holds no obstacle point.
+    """
+    p = np.asarray(p, dtype=float)
+    q = np.asarray(q, dtype=float)
+    best = np.inf
+    seg = shapely.linestrings([p, q])
+    band = shapely.buffer(seg, s)
+    pt = shapely.points(p)
+    if world.tree is not None:
+        idx = world.tree.query(band, predicate="intersects")
+        if idx.size:
+            parts = shapely.intersection(world.static[idx], band)
+            best = min(best, float(np.nanmin(shapely.distance(pt, parts))))
+    if world.n_dynamic:
+        off = world.offset(k)
+        for j in range(world.n_dynamic):
+            # Work in the obstacle's frame: translate the query, not the shape.
+            local = shapely.buffer(shapely.linestrings([p - off[j], q - off[j]]), s)
+            if shapely.intersects(local, world.dynamic[j]):
+                part = shapely.intersection(world.dynamic[j], local)
+                best = min(best, float(shapely.distance(shapely.points(p - off[j]), part)))
+    return best
+
+
+def repair(world: World, p: np.ndarray, q: np.ndarray, k: int, s: float, ds: float) -> np.ndarray | None:
+    """(22): Wpi' = Wp + (Wpi − Wp)·(|Wp − Wq| − ds) / |Wp − Wpi|.
+
+    Returns the repaired candidate, or ``None`` when the obstacle is closer than ``ds`` so no
+    move along this direction is safe.
+    """
+    p = np.asarray(p, dtype=float)
+    q = np.asarray(q, dtype=float)
+    length = float(np.hypot(*(q - p)))
+    if length == 0.0:
+        return None
+    dq = neighbourhood_distance(world, p, q, k, s)
+    if not np.isfinite(dq):
+        return q.copy()
+    scale = (dq - ds) / length
+    if scale <= 0.0:
+        return None
+    return p + (q - p) * min(scale, 1.0)
