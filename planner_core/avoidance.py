@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import shapely
 
 from planner_core.repair import repair, valid_moves
 from planner_core.sensors import bearing, gap_bearings, sense
@@ -46,30 +47,40 @@ class WallFollowing:
 
     side: int  # +1: obstacle kept on the robot's right; −1: on its left
     hit_point: np.ndarray
+    obstacle: int  # id of the obstacle that blocked the way (see World.near_segment)
     memory: list[np.ndarray] = field(default_factory=list)
     steps: int = 0
     flips: int = 0
-    left_hit: bool = False  # has the robot been away from the hit point yet (loop detection)
+    far: bool = False  # has the robot been well away from the hit point yet
+    looped: bool = False  # came back round to the hit point: leave as soon as the way is clear
 
 
-def way_blocked(world: World, p: np.ndarray, goal: np.ndarray, k: int, cfg: OdaConfig) -> bool:
-    """Whether an obstacle is sensed on the way to the goal, within the sensing range.
+def blocking_obstacle(world: World, p: np.ndarray, goal: np.ndarray, k: int, cfg: OdaConfig) -> int | None:
+    """The obstacle sensed on the way to the goal within the sensing range, or ``None``.
 
     The straight segment towards the goal, up to ``min(sr, |goal − p|)``, must keep ``ds`` from
     the obstacles (or the clearance the robot already has, when that is less: a robot close to
-    a wall may still drive along or away from it).
+    a wall may still drive along or away from it). Of the obstacles that fail this, the one
+    nearest the robot blocks.
     """
     d = goal - p
     dist = float(np.hypot(*d))
     if dist < 1e-12:
-        return False
-    length = min(cfg.sensing_range, dist)
-    end = p + d / dist * length
+        return None
+    end = p + d / dist * min(cfg.sensing_range, dist)
     here = float(world.point_clearance(p, k, cfg.ds)[0])
     need = min(cfg.ds, 0.9 * here)
-    return bool(world.segment_clearance(p, end, k, cfg.ds)[0] < need) or not bool(
-        world.room.inside(end, cfg.hard_margin)[0]
-    )
+    ids, dists = world.near_segment(p, end, k, need)
+    hits = ids[dists < need]
+    if hits.size <= 1:
+        return int(hits[0]) if hits.size else None
+    near = [float(shapely.distance(shapely.points(p), world.obstacle(int(i), k))) for i in hits]
+    return int(hits[int(np.argmin(near))])
+
+
+def way_blocked(world: World, p: np.ndarray, goal: np.ndarray, k: int, cfg: OdaConfig) -> bool:
+    """Whether an obstacle is sensed on the way to the goal (see :func:`blocking_obstacle`)."""
+    return blocking_obstacle(world, p, goal, k, cfg) is not None
 
 
 def choose_side(world: World, p: np.ndarray, goal: np.ndarray, k: int, cfg: OdaConfig) -> int:
@@ -100,10 +111,18 @@ def wall_follow(
     world: World, p: np.ndarray, k: int, state: WallFollowing, step: float, cfg: OdaConfig
 ) -> np.ndarray | None:
     """One wall-following move, or ``None`` when there is nothing to follow or no safe move."""
-    near = world.nearest_obstacle_point(p, k, 3.0 * cfg.sensing_range)
+    # Follow the obstacle that blocked the way, unless another one is nearer than the wall
+    # distance: then that one is the wall the robot actually runs along.
+    near = world.nearest_obstacle_point(p, k, cfg.wall_distance)
+    if near is None:
+        near = world.nearest_obstacle_point(p, k, 3.0 * cfg.sensing_range, among={state.obstacle})
     if near is None:
         return None
-    d, c = near
+    d, c, _ = near
+    gone = float(np.hypot(*(p - state.hit_point)))
+    state.far = state.far or gone > 2.0 * cfg.sensing_range
+    if state.far and gone < 2.0 * step + cfg.memory_radius:
+        state.looped = True
     state.memory.append(p.copy())
     state.steps += 1
     q, h0 = _follow_heading(world, p, c, d, k, state.side, step, cfg)
@@ -148,7 +167,7 @@ def leave_ok(world: World, p: np.ndarray, goal: np.ndarray, k: int, state: WallF
     if way_blocked(world, p, goal, k, cfg):
         return False
     dist = float(np.hypot(*(goal - p)))
-    if dist >= float(np.hypot(*(goal - state.hit_point))) - 1e-9:
+    if not state.looped and dist >= float(np.hypot(*(goal - state.hit_point))) - 1e-9:
         return False
     if state.memory:
         mem = np.asarray(state.memory)

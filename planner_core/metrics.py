@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from planner_core.world import World
+from planner_core.world import World, segments
 
 
 def path_length(path: np.ndarray) -> float:
@@ -31,7 +31,7 @@ def collisions(world: World, path: np.ndarray) -> int:
     n = len(path)
     hit = ~world.room.inside(path)
     pts = shapely.points(path)
-    segs = shapely.linestrings(np.stack([path[:-1], path[1:]], axis=1)) if n > 1 else np.zeros(0, dtype=object)
+    segs = segments(path[:-1], path[1:]) if n > 1 else np.zeros(0, dtype=object)
     if world.tree is not None:
         hit[np.unique(world.tree.query(pts, predicate="intersects")[0])] = True
         if n > 1:
@@ -43,7 +43,7 @@ def collisions(world: World, path: np.ndarray) -> int:
             hit |= shapely.intersects(shapely.points(local), world.dynamic[j])
             if n > 1:
                 # The segment of iteration k against the obstacle where it is at the end of k.
-                seg = shapely.linestrings(np.stack([path[:-1] - offs[j, 1:], local[1:]], axis=1))
+                seg = segments(path[:-1] - offs[j, 1:], local[1:])
                 hit[1:] |= shapely.intersects(seg, world.dynamic[j])
     return int(hit.sum())
 

@@ -40,22 +40,43 @@ def valid_moves(world: World, p: np.ndarray, qs: np.ndarray, k: int, margin: flo
     return ok
 
 
+def band_width(world: World, p: np.ndarray, k: int, s: float) -> float:
+    """Half-width of the neighbourhood N(Wp, Wpi): the grid scale ``s``, narrowed to 0.9 of
+    the clearance Wp already has.
+
+    Without the narrowing, a robot that is already within ``s`` of an obstacle (beside a
+    corner, say) would find every move infeasible, and (22) would shrink each one towards
+    zero for ever; with it, only moves that get closer to an obstacle than the robot is now
+    are infeasible.
+    """
+    here = float(world.point_clearance(np.asarray(p, dtype=float), k, s)[0])
+    return min(s, 0.9 * here)
+
+
 def feasible(world: World, p: np.ndarray, qs: np.ndarray, k: int, s: float) -> np.ndarray:
-    """(17)–(20): a candidate is feasible when no obstacle point lies within ``s`` of Wp→Wpi."""
+    """(17)–(20): a candidate is feasible when no obstacle point lies in N(Wp, Wpi).
+
+    N is the band of half-width :func:`band_width` around the segment Wp→Wpi; a candidate
+    inside an obstacle (case 1) or a segment crossing one (case 2) always has one there.
+    """
     qs = np.asarray(qs, dtype=float).reshape(-1, 2)
     a = np.broadcast_to(np.asarray(p, dtype=float), qs.shape)
-    return world.segment_clearance(a, qs, k, 2 * s) > s
+    w = band_width(world, p, k, s)
+    return world.segment_clearance(a, qs, k, 2 * s) >= w
 
 
 def neighbourhood_distance(world: World, p: np.ndarray, q: np.ndarray, k: int, s: float) -> float:
     """(21): |Wp − Wq|, Wq = argmin over obstacle points O in N(Wp, Wpi) of |Wp − O|.
 
-    N(Wp, Wpi) is the band of half-width ``s`` around the segment. Returns ``inf`` when the
-    band holds no obstacle point.
+    N(Wp, Wpi) is the band of half-width :func:`band_width` around the segment. Returns
+    ``inf`` when the band holds no obstacle point.
     """
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
     best = np.inf
+    s = band_width(world, p, k, s)
+    if s <= 0.0:
+        return 0.0
     seg = shapely.linestrings([p, q])
     band = shapely.buffer(seg, s)
     pt = shapely.points(p)

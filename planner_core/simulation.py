@@ -20,12 +20,12 @@ import numpy as np
 from planner_core.avoidance import (
     OdaConfig,
     WallFollowing,
+    blocking_obstacle,
     choose_side,
     comfortable,
     escape,
     leave_ok,
     wall_follow,
-    way_blocked,
 )
 from planner_core.errors import Cancelled
 from planner_core.metrics import robot_metrics
@@ -89,11 +89,19 @@ class RobotPlanner:
         if self.following is not None and leave_ok(world, p, goal, k, self.following, self.oda):
             self.following = None
         if self.following is None:
-            if not way_blocked(world, p, goal, k, self.oda):
+            blocker = blocking_obstacle(world, p, goal, k, self.oda)
+            if blocker is None:
                 q = self._pso_ba_move(world, p, goal, k)
                 if q is not None:
                     return q, PSO_BA
-            self.following = WallFollowing(side=choose_side(world, p, goal, k, self.oda), hit_point=p.copy())
+                # LS could not make the pick safe: follow the nearest obstacle's wall instead.
+                near = world.nearest_obstacle_point(p, k, 3.0 * self.oda.sensing_range)
+                blocker = near[2] if near is not None else None
+            if blocker is not None:
+                side = choose_side(world, p, goal, k, self.oda)
+                self.following = WallFollowing(side=side, hit_point=p.copy(), obstacle=blocker)
+        if self.following is None:
+            return escape(world, p, goal, k, self.step, self.oda), ODA
         q = wall_follow(world, p, k, self.following, self.step, self.oda)
         if q is not None and comfortable(world, q, k, self.oda)[0]:
             return q, ODA

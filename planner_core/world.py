@@ -23,6 +23,18 @@ from shapely import Polygon
 _CHUNK = 256
 
 
+def segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Shapely segments a[i]→b[i]; a zero-length one is a point (GEOS spatial predicates
+    silently miss degenerate two-point lines)."""
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    out = shapely.linestrings(np.stack([a, b], axis=1))
+    same = np.all(a == b, axis=1)
+    if same.any():
+        out[same] = shapely.points(a[same])
+    return out
+
+
 @dataclass(frozen=True)
 class Room:
     xmin: float
@@ -164,7 +176,7 @@ class World:
         if not len(a):
             return out
         if static and self.tree is not None:
-            segs = shapely.linestrings(np.stack([a, b], axis=1))
+            segs = segments(a, b)
             qi, oi = self.tree.query(segs, predicate="dwithin", distance=cap)
             if qi.size:
                 np.minimum.at(out, qi, shapely.distance(segs[qi], self.static[oi]))
@@ -187,7 +199,7 @@ class World:
         qi, oi = np.nonzero(near)
         if not qi.size:
             return
-        segs = shapely.linestrings(np.stack([a[qi] - off[oi], b[qi] - off[oi]], axis=1))
+        segs = segments(a[qi] - off[oi], b[qi] - off[oi])
         np.minimum.at(out, qi, shapely.distance(segs, self.dynamic[oi]))
 
     def point_clearance(self, pts: np.ndarray, k: int | Sequence[int], cap: float) -> np.ndarray:
@@ -203,33 +215,58 @@ class World:
             self._dynamic_clearance(pts, pts, k, cap, out)
         return out
 
-    def nearest_obstacle_point(self, p: np.ndarray, k: int, radius: float) -> tuple[float, np.ndarray] | None:
-        """(23): D = min over obstacle points O of |p − O|, with the nearest O, within ``radius``.
+    def near_segment(self, a: np.ndarray, b: np.ndarray, k: int, cap: float) -> tuple[np.ndarray, np.ndarray]:
+        """Ids and distances of the obstacles within ``cap`` of the segment a→b at iteration k.
 
-        Returns ``None`` when no obstacle (static, or dynamic at iteration k) is that close.
+        An obstacle id is its static index, or ``n_static + j`` for dynamic obstacle j.
         """
-        p = np.asarray(p, dtype=float)
-        pt = shapely.points(p)
-        best: tuple[float, np.ndarray] | None = None
-        cands: list[object] = []
+        a = np.asarray(a, dtype=float)
+        b = np.asarray(b, dtype=float)
+        seg = segments(a, b)[0]
+        ids: list[np.ndarray] = []
+        dists: list[np.ndarray] = []
         if self.tree is not None:
-            idx = self.tree.query(pt, predicate="dwithin", distance=radius)
-            cands.extend(self.static[idx])
+            idx = self.tree.query(seg, predicate="dwithin", distance=cap)
+            ids.append(idx)
+            dists.append(shapely.distance(seg, self.static[idx]))
         if self.n_dynamic:
             off = self.offset(k)
-            d = shapely.distance(shapely.points(p - off), self.dynamic)
-            for j in np.nonzero(d <= radius)[0]:
-                cands.append(shapely.transform(self.dynamic[j], lambda c, o=off[j]: c + o))
-        if not cands:
+            d = shapely.distance(segments(a - off, b - off), self.dynamic)
+            j = np.nonzero(d <= cap)[0]
+            ids.append(len(self.static) + j)
+            dists.append(d[j])
+        if not ids:
+            return np.zeros(0, dtype=int), np.zeros(0)
+        return np.concatenate(ids).astype(int), np.concatenate(dists)
+
+    def obstacle(self, oid: int, k: int) -> object:
+        """Obstacle ``oid`` where it is at iteration k."""
+        n = len(self.static)
+        if oid < n:
+            return self.static[oid]
+        j = oid - n
+        return shapely.transform(self.dynamic[j], lambda c, o=self.offset(k)[j]: c + o)
+
+    def nearest_obstacle_point(
+        self, p: np.ndarray, k: int, radius: float, among: set[int] | None = None
+    ) -> tuple[float, np.ndarray, int] | None:
+        """(23): D = min over obstacle points O of |p − O|, with the nearest O and its obstacle id.
+
+        Only obstacles within ``radius`` count (and, when given, only those ``among`` ids).
+        Returns ``None`` when there is none.
+        """
+        p = np.asarray(p, dtype=float)
+        ids, _ = self.near_segment(p, p, k, radius)
+        if among is not None:
+            ids = np.asarray([i for i in ids if int(i) in among], dtype=int)
+        if not ids.size:
             return None
-        geoms = np.asarray(cands, dtype=object)
+        pt = shapely.points(p)
+        geoms = np.asarray([self.obstacle(int(i), k) for i in ids], dtype=object)
         dists = shapely.distance(pt, geoms)
         j = int(np.argmin(dists))
-        if dists[j] > radius:
-            return None
         line = shapely.shortest_line(pt, geoms[j])
-        best = (float(dists[j]), shapely.get_coordinates(line)[1].copy())
-        return best
+        return float(dists[j]), shapely.get_coordinates(line)[1].copy(), int(ids[j])
 
     def nearby(self, p: np.ndarray, k: int, radius: float) -> list[object]:
         """The obstacles (dynamic ones placed at iteration k) within ``radius`` of p."""

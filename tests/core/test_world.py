@@ -56,7 +56,8 @@ def test_segment_clearance_static_and_dynamic() -> None:
 
 def test_nearest_obstacle_point_is_23() -> None:
     w = World(ROOM, [shapely.box(10, 10, 20, 20)], [])
-    d, o = w.nearest_obstacle_point(np.array([25.0, 15.0]), 0, radius=10.0)
+    d, o, oid = w.nearest_obstacle_point(np.array([25.0, 15.0]), 0, radius=10.0)
+    assert oid == 0
     assert d == pytest.approx(5.0)
     np.testing.assert_allclose(o, [20.0, 15.0])
     assert w.nearest_obstacle_point(np.array([45.0, 15.0]), 0, radius=10.0) is None
