@@ -1,0 +1,187 @@
+"""The ``pathchase`` command line (spec §4).
+
+Commands stay thin: they read input, call the library, and print. ``planner_core`` (numpy,
+shapely, numba) is imported inside the commands that run locally, so that the remote commands
+living here later start fast and work without the numerics installed.
+
+Exit codes: 0 success (captured), 1 the run failed (``timeout`` or ``failed``), 2 bad input or
+usage (one line on stderr naming the field, no traceback), 3 server unreachable (remote commands).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any, NoReturn, Optional
+
+import typer
+
+if TYPE_CHECKING:
+    from planner_core.schema import Result, Scenario
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_UNREACHABLE = 3
+
+app = typer.Typer(
+    name="pathchase",
+    help="Moving-target path planning: the paper's PSO-BA + LS + ODA chase.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _fail(message: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
+    """One line on stderr, then exit: scripts parse it, users read it."""
+    sys.stderr.write(f"error: {' '.join(message.split())}\n")
+    sys.stderr.flush()
+    raise typer.Exit(code)
+
+
+def _read_text(file: str) -> str:
+    if file == "-":
+        try:
+            return sys.stdin.read()
+        except (OSError, UnicodeDecodeError) as exc:
+            _fail(f"-: cannot read stdin: {exc}")
+    try:
+        return Path(file).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        _fail(f"{file}: cannot read: {getattr(exc, 'strerror', None) or exc}")
+
+
+def _load_scenario(file: Optional[str], name: Optional[str], seed: Optional[int]) -> Scenario:
+    from planner_core import scenarios
+    from planner_core.errors import ScenarioError
+    from planner_core.schema import load_document, parse_scenario
+
+    if (file is None) == (name is None):
+        _fail("give either a scenario FILE or --scenario NAME (see `pathchase scenarios`)")
+    try:
+        doc: Any = scenarios.get(name) if name is not None else load_document(_read_text(file or "-"))
+        if seed is not None and isinstance(doc, dict):
+            doc["seed"] = seed  # validated with the rest of the document
+        return parse_scenario(doc)
+    except ScenarioError as exc:
+        _fail(str(exc))
+
+
+def _run_with_progress(scenario: Scenario) -> Result:
+    from planner_core.simulation import run as simulate
+
+    if not sys.stderr.isatty():
+        return simulate(scenario)
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=Console(stderr=True),
+        transient=True,
+    ) as bar:
+        task = bar.add_task(scenario.name, total=scenario.max_iterations)
+
+        def on_progress(p: Any) -> None:
+            bar.update(task, completed=p.iteration, total=p.max_iterations)
+
+        return simulate(scenario, callback=on_progress)
+
+
+def _summary(result: Result) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    colour = {"captured": "green", "timeout": "yellow", "failed": "red"}[result.outcome]
+    head = f"[bold {colour}]{result.outcome}[/] after {result.iterations} iterations"
+    if result.capture_iteration is not None:
+        head += f" (capture at iteration {result.capture_iteration})"
+    console.print(f"{result.scenario.name}: {head} in {result.elapsed_s:.3f} s")
+    table = Table(box=None, pad_edge=False)
+    for col in ("robot", "path length", "smoothness (deg)", "min clearance", "collisions"):
+        table.add_column(col, justify="left" if col == "robot" else "right")
+    for robot in ("chaser", "target"):
+        m = result.metrics[robot]
+        clearance = "-" if m.min_clearance is None else f"{m.min_clearance:.3f}"
+        table.add_row(robot, f"{m.path_length:.2f}", f"{m.smoothness_deg:.1f}", clearance, str(m.collisions))
+    console.print(table)
+    if result.error:
+        console.print(f"[red]reason:[/] {result.error}")
+
+
+@app.command()
+def run(
+    file: Annotated[Optional[str], typer.Argument(metavar="FILE", help="Scenario JSON file ('-' reads stdin).", show_default=False)] = None,
+    scenario: Annotated[Optional[str], typer.Option("--scenario", "-s", help="Run a built-in scenario instead of FILE.")] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="Override the scenario's seed.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the result document on stdout, nothing else.")] = False,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Also write the result document to this file.")] = None,
+) -> None:
+    """Run one scenario here (no server). Exit 0 if captured, 1 on timeout or failure, 2 on bad input."""
+    sc = _load_scenario(file, scenario, seed)
+    if out is not None and not out.parent.is_dir():
+        _fail(f"--out: directory {str(out.parent)!r} does not exist")
+
+    from planner_core.errors import PathchaseError, ScenarioError
+
+    try:
+        result = _run_with_progress(sc)
+    except ScenarioError as exc:
+        _fail(str(exc))
+    except PathchaseError as exc:
+        _fail(f"run failed: {exc}", EXIT_FAILED)
+    except KeyboardInterrupt:
+        _fail("interrupted", 130)
+    except Exception as exc:
+        if os.environ.get("PATHCHASE_DEBUG"):
+            raise
+        _fail(f"internal error: {type(exc).__name__}: {exc} (set PATHCHASE_DEBUG=1 for a traceback)", EXIT_FAILED)
+
+    text = json.dumps(result.model_dump(mode="json"), allow_nan=False)
+    if out is not None:
+        try:
+            out.write_text(text + "\n", encoding="utf-8")
+        except OSError as exc:
+            _fail(f"--out: cannot write {str(out)!r}: {exc.strerror or exc}")
+    if as_json:
+        sys.stdout.write(text + "\n")
+        sys.stdout.flush()
+    else:
+        _summary(result)
+    raise typer.Exit(EXIT_OK if result.outcome == "captured" else EXIT_FAILED)
+
+
+@app.command("scenarios")
+def list_scenarios(
+    show: Annotated[Optional[str], typer.Option("--show", help="Print this scenario's JSON document.")] = None,
+) -> None:
+    """List the built-in scenarios, or print one as JSON (``paper`` is the paper's Figure 15)."""
+    from planner_core import scenarios
+    from planner_core.errors import ScenarioError
+
+    if show is not None:
+        try:
+            doc = scenarios.get(show)
+        except ScenarioError as exc:
+            _fail(str(exc))
+        sys.stdout.write(json.dumps(doc, indent=2) + "\n")
+        return
+    width = max(len(n) for n in scenarios.names())
+    for name in scenarios.names():
+        sys.stdout.write(f"{name:<{width}}  {scenarios.describe(name)}\n")
+
+
+def main() -> None:
+    """Console-script entry point ``pathchase``."""
+    app()
+
+
+if __name__ == "__main__":
+    main()
