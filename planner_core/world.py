@@ -94,7 +94,10 @@ class World:
         static: Sequence[Polygon],
         dynamic: Sequence[Polygon] = (),
         velocities: np.ndarray | None = None,
+        dynamic_bounds: np.ndarray | None = None,
     ) -> None:
+        """``dynamic_bounds`` (n, 4) are the shapes' exact bounds used for reflection (a
+        circle's, not its polygon's); by default the polygons' own."""
         self.room = room
         self.static = np.asarray(list(static), dtype=object)
         self.dynamic = np.asarray(list(dynamic), dtype=object)
@@ -105,6 +108,9 @@ class World:
         self.tree = shapely.STRtree(self.static) if self.static.size else None
         n_dyn = len(self.dynamic)
         self._dyn_bounds = shapely.bounds(self.dynamic).reshape(n_dyn, 4) if n_dyn else np.zeros((0, 4))
+        self._reflect_bounds = (
+            self._dyn_bounds if dynamic_bounds is None else np.asarray(dynamic_bounds, dtype=float).reshape(n_dyn, 4)
+        )
         vel = np.zeros((n_dyn, 2)) if velocities is None else np.asarray(velocities, dtype=float)
         self._vel = vel.reshape(n_dyn, 2)
         self._offsets = np.zeros((n_dyn, 1, 2))
@@ -120,7 +126,8 @@ class World:
         heading = np.radians([float(d.heading_deg) for d in dyn])
         speed = np.array([float(d.speed) for d in dyn])
         vel = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1) if dyn else None
-        return cls(room, static, shapes, vel)
+        bounds = np.asarray([d.shape.bounds() for d in dyn], dtype=float) if dyn else None
+        return cls(room, static, shapes, vel, bounds)
 
     # ------------------------------------------------------------------ dynamic obstacles
     @property
@@ -132,7 +139,7 @@ class World:
         if k < have:
             return
         n_new = max(k + 1 - have, _CHUNK)
-        lo, hi = self._dyn_bounds[:, :2], self._dyn_bounds[:, 2:]
+        lo, hi = self._reflect_bounds[:, :2], self._reflect_bounds[:, 2:]
         cur = self._offsets[:, -1, :]
         out = np.empty((self.n_dynamic, n_new, 2))
         vel = self._vel
