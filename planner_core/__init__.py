@@ -1,0 +1,26 @@
+"""pathchase's numeric core: the paper's PSO–BA + LS + ODA moving-target chase.
+
+    >>> import planner_core
+    >>> result = planner_core.run(planner_core.scenarios.get("paper"))
+    >>> result.outcome
+    'captured'
+
+Pure library: no web, queue or environment access; deterministic for a given seed.
+"""
+
+from planner_core import scenarios
+from planner_core.errors import Cancelled, PathchaseError, ScenarioError
+from planner_core.schema import Result, Scenario, parse_scenario
+from planner_core.simulation import Progress, run
+
+__all__ = [
+    "Cancelled",
+    "PathchaseError",
+    "Progress",
+    "Result",
+    "Scenario",
+    "ScenarioError",
+    "parse_scenario",
+    "run",
+    "scenarios",
+]
