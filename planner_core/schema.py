@@ -347,6 +347,15 @@ class PlannerSettings(_Frozen):
     ba_sigma: _PosSmall = Field(
         0.1, description="sigma of the random walk (14), in units of the robot's step. Ours."
     )
+    step_completion: Annotated[bool, Strict()] = Field(
+        True,
+        description=(
+            "After each BA run, also try its best waypoint stretched to the full step along its own "
+            "heading, kept only if its fitness (6) is not worse. Not in the paper (false gives the "
+            "literal Algorithm 1); ours, because at any practical budget the bats rarely land exactly "
+            "on the step circle (docs/optimiser_budget.md)."
+        ),
+    )
     # LS (17)–(22)
     ds: PositiveLength = Field(0.5, description="ds of (22), LS safety distance kept from an obstacle; >= hard_margin. Ours.")
     ls_scale: PositiveLength = Field(

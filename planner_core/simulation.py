@@ -58,6 +58,7 @@ class RobotPlanner:
         self.step = float(step)
         self.rng = rng
         self.opt: PsoBaConfig = settings.optimiser_config()
+        self.step_completion = bool(settings.step_completion)
         self.oda = OdaConfig(
             n_sensors=int(settings.n_sensors),
             sensing_range=float(settings.sensing_range),
@@ -73,7 +74,7 @@ class RobotPlanner:
 
     def _pso_ba_move(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> np.ndarray | None:
         ref = max(self.st0, float(np.hypot(*(goal - p))) + self.step)
-        q, _ = pso_ba_pick(p, goal, self.step, ref, self.opt, self.rng)
+        q, _ = pso_ba_pick(p, goal, self.step, ref, self.opt, self.rng, step_completion=self.step_completion)
         q = np.asarray(q, dtype=float)
         moving = float(np.hypot(*(q - p))) > 1e-9  # holding still at the goal needs no LS
         if moving and not feasible(world, p, q, k, self.oda.ls_scale)[0]:
