@@ -170,13 +170,15 @@ def test_trap_family_u_around_the_chaser_opening_away_from_the_target():
         assert not poly.convex_hull.buffer(1.0).contains(target)
         # the target is behind the U's bottom: the straight line to it crosses the U
         assert poly.intersects(shapely.LineString([chaser, target]))
-        # the opening points away from the target: the mouth (where the U's pocket meets its
-        # convex hull's boundary) is on the far side of the chaser
+        # the opening points away from the target: the U's axis (from its pocket's centre to its
+        # mouth, where the pocket meets the convex hull's boundary) points away from the target
         hull = poly.convex_hull
         pocket = max(getattr(d := hull.difference(poly), "geoms", [d]), key=lambda g: g.area)
+        assert pocket.covers(chaser), "the chaser is in the U's pocket"
         mouth = pocket.boundary.intersection(hull.boundary.buffer(1e-6)).centroid
-        out = (mouth.x - chaser.x, mouth.y - chaser.y)
-        to_target = (target.x - chaser.x, target.y - chaser.y)
+        centre = pocket.centroid
+        out = (mouth.x - centre.x, mouth.y - centre.y)
+        to_target = (target.x - centre.x, target.y - centre.y)
         cos = (out[0] * to_target[0] + out[1] * to_target[1]) / (math.hypot(*out) * math.hypot(*to_target))
         assert cos < -0.5, f"{doc['name']}: the U opens towards the target (cos {cos:.2f})"
 
