@@ -26,6 +26,8 @@ from planner_core.sensors import bearing, gap_bearings, sense
 from planner_core.world import World
 
 _TURN = np.radians(15.0)  # heading increment when the preferred heading is blocked (Δ/2)
+_LOOP_START = 10  # wall-following points that mark where an episode started
+_ESCAPE_HORIZON = 6  # iterations of dynamic obstacles an escape move looks ahead
 
 
 @dataclass(frozen=True)
@@ -53,10 +55,15 @@ class WallFollowing:
     flips: int = 0
     far: bool = False  # has the robot been well away from the hit point yet
     looped: bool = False  # came back round to the hit point: leave as soon as the way is clear
+    lost: bool = False  # the followed obstacle is out of reach: the episode is over
 
 
 def blocking_obstacle(world: World, p: np.ndarray, goal: np.ndarray, k: int, cfg: OdaConfig) -> int | None:
-    """The obstacle sensed on the way to the goal within the sensing range, or ``None``.
+    """The static obstacle sensed on the way to the goal within the sensing range, or ``None``.
+
+    Only static obstacles start wall following: following the wall of a moving obstacle drags
+    the robot along with it. Moving obstacles are left to LS, the one-step prediction of
+    :func:`~planner_core.repair.valid_moves` and :func:`escape`.
 
     The straight segment towards the goal, up to ``min(sr, |goal − p|)``, must keep ``ds`` from
     the obstacles (or the clearance the robot already has, when that is less: a robot close to
@@ -68,9 +75,10 @@ def blocking_obstacle(world: World, p: np.ndarray, goal: np.ndarray, k: int, cfg
     if dist < 1e-12:
         return None
     end = p + d / dist * min(cfg.sensing_range, dist)
-    here = float(world.point_clearance(p, k, cfg.ds)[0])
+    _, around = world.near_segment(p, p, k, cfg.ds, dynamic=False)
+    here = float(around.min()) if around.size else cfg.ds
     need = min(cfg.ds, 0.9 * here)
-    ids, dists = world.near_segment(p, end, k, need)
+    ids, dists = world.near_segment(p, end, k, need, dynamic=False)
     hits = ids[dists < need]
     if hits.size <= 1:
         return int(hits[0]) if hits.size else None
@@ -113,13 +121,16 @@ def wall_follow(
     """One wall-following move, or ``None`` when there is nothing to follow or no safe move."""
     # Follow the obstacle that blocked the way, unless another one is nearer than the wall
     # distance: then that one is the wall the robot actually runs along.
-    near = world.nearest_obstacle_point(p, k, cfg.wall_distance)
+    near = world.nearest_obstacle_point(p, k, cfg.wall_distance, dynamic=False)
     if near is None:
-        near = world.nearest_obstacle_point(p, k, 3.0 * cfg.sensing_range, among={state.obstacle})
+        near = world.nearest_obstacle_point(p, k, 3.0 * cfg.sensing_range, among={state.obstacle}, dynamic=False)
     if near is None:
+        state.lost = True
         return None
     d, c, _ = near
-    gone = float(np.hypot(*(p - state.hit_point)))
+    # Loop detection: back near where the episode started, after having been well away.
+    start = np.asarray([state.hit_point, *state.memory[:_LOOP_START]])
+    gone = float(np.hypot(*(start - p).T).min())
     state.far = state.far or gone > 2.0 * cfg.sensing_range
     if state.far and gone < 2.0 * step + cfg.memory_radius:
         state.looped = True
@@ -183,8 +194,12 @@ def leave_ok(world: World, p: np.ndarray, goal: np.ndarray, k: int, state: WallF
 
 
 def escape(world: World, p: np.ndarray, goal: np.ndarray, k: int, step: float, cfg: OdaConfig) -> np.ndarray | None:
-    """The safe move (or wait) keeping the most clearance from obstacles, towards the goal.
+    """The safe move (or wait) that keeps the most room from obstacles, towards the goal.
 
+    Candidates are waiting and moves of 1, ½ and ¼ step in 24 directions; only collision-free
+    ones count. Each is scored by its clearance from the dynamic obstacles over the next
+    ``_ESCAPE_HORIZON`` iterations (nearer iterations weigh more: the robot can still move away
+    from later threats), then by its room from static obstacles and walls, then by progress.
     ``None`` only when every move, waiting included, would collide.
     """
     angles = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
@@ -194,13 +209,18 @@ def escape(world: World, p: np.ndarray, goal: np.ndarray, k: int, step: float, c
     if not ok.any():
         return None
     qs = qs[ok]
-    cap = 3.0 * cfg.ds
-    dyn = np.full(len(qs), cap)
-    for kk in (k + 1, k + 2, k + 3):
-        dyn = np.minimum(dyn, world.dynamic_point_clearance(qs, kk, cap))
-    stat = world.point_clearance(qs, k, cap)
+    cap = 3.0 * step + cfg.ds
+    dyn = np.zeros(len(qs))
+    if world.n_dynamic:
+        for i in range(1, _ESCAPE_HORIZON + 1):
+            # A threat i iterations ahead can be dodged by moving (i − 1) more steps.
+            c = world.dynamic_point_clearance(qs, k + i, cap) + (i - 1) * step
+            dyn = c if i == 1 else np.minimum(dyn, c)
+        dyn = np.minimum(dyn, cap) / cap
+    stat = np.minimum(world.point_clearance(qs, k, cap), cap) / cap
+    wall = np.minimum(world.room.wall_distance(qs), cap) / cap
     progress = -np.hypot(*(qs - goal).T) / step
-    score = dyn + 0.5 * stat + 0.1 * progress
+    score = 4.0 * dyn + 1.0 * stat + 0.5 * wall + 0.1 * progress
     return qs[int(np.argmax(score))]
 
 

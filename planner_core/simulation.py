@@ -95,23 +95,20 @@ class RobotPlanner:
                 q = self._pso_ba_move(world, p, goal, k)
                 if q is not None:
                     return q, PSO_BA
-                # LS could not make the pick safe: follow the nearest obstacle's wall instead.
-                near = world.nearest_obstacle_point(p, k, 3.0 * self.oda.sensing_range)
-                blocker = near[2] if near is not None else None
+                # LS could not make the pick safe: follow the nearest static wall if one is
+                # close, else (a moving obstacle is in the way) sidestep it.
+                near = world.nearest_obstacle_point(p, k, self.oda.sensing_range, dynamic=False)
+                blocker = near[2] if near is not None and near[0] < 2.0 * self.oda.wall_distance else None
             if blocker is not None:
                 side = choose_side(world, p, goal, k, self.oda)
                 self.following = WallFollowing(side=side, hit_point=p.copy(), obstacle=blocker)
         if self.following is None:
             return escape(world, p, goal, k, self.step, self.oda), ODA
         q = wall_follow(world, p, k, self.following, self.step, self.oda)
+        if self.following.lost:
+            self.following = None
         if q is not None and comfortable(world, q, k, self.oda)[0]:
             return q, ODA
-        if q is None and world.nearest_obstacle_point(p, k, 3.0 * self.oda.sensing_range) is None:
-            # Nothing left to follow (a dynamic obstacle moved away): back to PSO–BA.
-            self.following = None
-            q = self._pso_ba_move(world, p, goal, k)
-            if q is not None:
-                return q, PSO_BA
         return escape(world, p, goal, k, self.step, self.oda), ODA
 
 

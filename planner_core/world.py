@@ -222,10 +222,13 @@ class World:
             self._dynamic_clearance(pts, pts, k, cap, out)
         return out
 
-    def near_segment(self, a: np.ndarray, b: np.ndarray, k: int, cap: float) -> tuple[np.ndarray, np.ndarray]:
+    def near_segment(
+        self, a: np.ndarray, b: np.ndarray, k: int, cap: float, *, dynamic: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Ids and distances of the obstacles within ``cap`` of the segment a→b at iteration k.
 
-        An obstacle id is its static index, or ``n_static + j`` for dynamic obstacle j.
+        An obstacle id is its static index, or ``n_static + j`` for dynamic obstacle j
+        (left out when ``dynamic`` is false).
         """
         a = np.asarray(a, dtype=float)
         b = np.asarray(b, dtype=float)
@@ -236,7 +239,7 @@ class World:
             idx = self.tree.query(seg, predicate="dwithin", distance=cap)
             ids.append(idx)
             dists.append(shapely.distance(seg, self.static[idx]))
-        if self.n_dynamic:
+        if dynamic and self.n_dynamic:
             off = self.offset(k)
             d = shapely.distance(segments(a - off, b - off), self.dynamic)
             j = np.nonzero(d <= cap)[0]
@@ -255,7 +258,7 @@ class World:
         return shapely.transform(self.dynamic[j], lambda c, o=self.offset(k)[j]: c + o)
 
     def nearest_obstacle_point(
-        self, p: np.ndarray, k: int, radius: float, among: set[int] | None = None
+        self, p: np.ndarray, k: int, radius: float, among: set[int] | None = None, *, dynamic: bool = True
     ) -> tuple[float, np.ndarray, int] | None:
         """(23): D = min over obstacle points O of |p − O|, with the nearest O and its obstacle id.
 
@@ -263,7 +266,7 @@ class World:
         Returns ``None`` when there is none.
         """
         p = np.asarray(p, dtype=float)
-        ids, _ = self.near_segment(p, p, k, radius)
+        ids, _ = self.near_segment(p, p, k, radius, dynamic=dynamic)
         if among is not None:
             ids = np.asarray([i for i in ids if int(i) in among], dtype=int)
         if not ids.size:

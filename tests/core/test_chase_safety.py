@@ -235,20 +235,18 @@ def test_chase_is_captured_and_collision_free(helpers, name, scenario):
     assert_safe(doc)
 
 
-# Cases found by scripts/sweep.py that the planner does not capture yet: (family, seed, index).
-# Non-strict xfail so they show up as XPASS once the planner handles them; drop them then.
-KNOWN_HARD = [
-    ("maze", 4, 34),  # the chaser wall-follows around one free-standing wall forever (ODA loop)
+# Regression cases found by scripts/sweep.py: (family, seed, index). The chaser used to
+# wall-follow around one free-standing maze wall for ever (ODA loop detection now ends it).
+REGRESSIONS = [
+    ("maze", 4, 34),
     ("maze", 7, 55),
     ("maze", 8, 10),
 ]
 
 
-@pytest.mark.xfail(reason="ODA wall following loops around a free-standing wall; reported",
-                   strict=False)
-@pytest.mark.parametrize("family, seed, index", KNOWN_HARD,
-                         ids=[f"{f}-s{s}-{i:04d}" for f, s, i in KNOWN_HARD])
-def test_known_hard_cases(helpers, family, seed, index):
+@pytest.mark.parametrize("family, seed, index", REGRESSIONS,
+                         ids=[f"{f}-s{s}-{i:04d}" for f, s, i in REGRESSIONS])
+def test_regression_cases(helpers, family, seed, index):
     scenario = generate(family, index + 1, seed)[index]
     assert_safe(helpers.run_document(scenario))
 
