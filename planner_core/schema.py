@@ -352,7 +352,7 @@ class PlannerSettings(_Frozen):
         description=(
             "After each BA run, also try its best waypoint stretched to the full step along its own "
             "heading, kept only if its fitness (6) is not worse. Not in the paper (false gives the "
-            "literal Algorithm 1); ours, because at any practical budget the bats rarely land exactly "
+            "literal Algorithm 1). Ours: at any practical budget the bats rarely land exactly "
             "on the step circle (docs/optimiser_budget.md)."
         ),
     )
