@@ -1,10 +1,9 @@
 """The chase loop (spec §1): dynamic obstacles move, then both robots plan and move.
 
-Each robot is driven by a :class:`RobotPlanner`: PSO–BA proposes the next waypoint within the
-robot's step, LS repairs it when infeasible, ODA wall following takes over when an obstacle is
-sensed on the way to the goal, and :func:`~planner_core.avoidance.escape` is the last resort.
-Whatever proposes a move, it is emitted only if :func:`~planner_core.repair.valid_moves` holds,
-so no emitted move collides. The target's goal is its own fixed goal; the chaser's goal is the
+Each robot is driven by the planner its settings name (:mod:`planner_core.planners`; by
+default the paper's PSO–BA + LS + ODA of :mod:`planner_core.method`). Whatever proposes a move,
+it is emitted only if :func:`~planner_core.repair.valid_moves` holds, so no emitted move
+collides. The target's goal is its own fixed goal; the chaser's goal is the
 target's position at the start of the iteration (both robots decide on the same observation).
 """
 
@@ -17,25 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from planner_core.avoidance import (
-    OdaConfig,
-    WallFollowing,
-    blocking_obstacle,
-    choose_side,
-    comfortable,
-    escape,
-    leave_ok,
-    wall_follow,
-)
 from planner_core.errors import Cancelled
 from planner_core.metrics import robot_metrics
-from planner_core.optimiser import PsoBaConfig, pso_ba_pick, warm_up
-from planner_core.repair import feasible, repair, valid_moves
+from planner_core.optimiser import warm_up
+from planner_core.planners import make_planner
 from planner_core.schema import Result, Scenario, parse_scenario
 from planner_core.world import World
-
-PSO_BA = "pso-ba"
-ODA = "oda"
 
 
 @dataclass(frozen=True)
@@ -48,68 +34,6 @@ class Progress:
     chaser: tuple[float, float]
     modes: dict[str, str]
     offsets: list[list[float]]
-
-
-class RobotPlanner:
-    """PSO–BA + LS + ODA for one robot (the paper's method, §4–§5)."""
-
-    def __init__(self, settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
-                 rng: np.random.Generator) -> None:
-        self.step = float(step)
-        self.rng = rng
-        self.opt: PsoBaConfig = settings.optimiser_config()
-        self.step_completion = bool(settings.step_completion)
-        self.oda = OdaConfig(
-            n_sensors=int(settings.n_sensors),
-            sensing_range=float(settings.sensing_range),
-            ds=float(settings.ds),
-            ls_scale=float(settings.ls_scale),
-            wall_distance=float(settings.wall_distance),
-            memory_radius=float(settings.memory_radius),
-            hard_margin=float(settings.hard_margin),
-        )
-        # ST of §2.1.2: the distance from the start to the destination.
-        self.st0 = max(float(np.hypot(*(first_goal - start))), self.step)
-        self.following: WallFollowing | None = None
-
-    def _pso_ba_move(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> np.ndarray | None:
-        ref = max(self.st0, float(np.hypot(*(goal - p))) + self.step)
-        q, _ = pso_ba_pick(p, goal, self.step, ref, self.opt, self.rng, step_completion=self.step_completion)
-        q = np.asarray(q, dtype=float)
-        moving = float(np.hypot(*(q - p))) > 1e-9  # holding still at the goal needs no LS
-        if moving and not feasible(world, p, q, k, self.oda.ls_scale)[0]:
-            q = repair(world, p, q, k, self.oda.ls_scale, self.oda.ds)  # LS (21)–(22)
-            if q is None:
-                return None
-        if valid_moves(world, p, q, k, self.oda.hard_margin)[0] and comfortable(world, q, k, self.oda)[0]:
-            return q
-        return None
-
-    def plan(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
-        """The robot's next position at iteration k (``None``: no collision-free move exists)."""
-        if self.following is not None and leave_ok(world, p, goal, k, self.following, self.oda):
-            self.following = None
-        if self.following is None:
-            blocker = blocking_obstacle(world, p, goal, k, self.oda)
-            if blocker is None:
-                q = self._pso_ba_move(world, p, goal, k)
-                if q is not None:
-                    return q, PSO_BA
-                # LS could not make the pick safe: follow the nearest static wall if one is
-                # close, else (a moving obstacle is in the way) sidestep it.
-                near = world.nearest_obstacle_point(p, k, self.oda.sensing_range, dynamic=False)
-                blocker = near[2] if near is not None and near[0] < 2.0 * self.oda.wall_distance else None
-            if blocker is not None:
-                side = choose_side(world, p, goal, k, self.oda)
-                self.following = WallFollowing(side=side, hit_point=p.copy(), obstacle=blocker)
-        if self.following is None:
-            return escape(world, p, goal, k, self.step, self.oda), ODA
-        q = wall_follow(world, p, k, self.following, self.step, self.oda)
-        if self.following.lost:
-            self.following = None
-        if q is not None and comfortable(world, q, k, self.oda)[0]:
-            return q, ODA
-        return escape(world, p, goal, k, self.step, self.oda), ODA
 
 
 def _rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -138,8 +62,8 @@ def run(
     tp = np.asarray(sc.target.start, dtype=float)
     cp = np.asarray(sc.chaser.start, dtype=float)
     tgoal = np.asarray(sc.target.goal, dtype=float)
-    target = RobotPlanner(sc.target_planner, sc.target.step, tp, tgoal, t_rng)
-    chaser = RobotPlanner(sc.planner, sc.chaser.step, cp, tp, c_rng)
+    target = make_planner(sc.target_planner, sc.target.step, tp, tgoal, t_rng)
+    chaser = make_planner(sc.planner, sc.chaser.step, cp, tp, c_rng)
     t_path, c_path = [tp], [cp]
     t_modes: list[str] = []
     c_modes: list[str] = []

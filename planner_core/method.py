@@ -1,0 +1,115 @@
+"""The paper's method for one robot: PSO–BA + LS + ODA (§4–§5).
+
+PSO–BA proposes the next waypoint within the robot's step, LS repairs it when infeasible, ODA
+wall following takes over when a static obstacle is sensed on the way to the goal, and
+:func:`~planner_core.avoidance.escape` is the last resort. Whatever proposes a move, it is
+emitted only if :func:`~planner_core.repair.valid_moves` holds, so no emitted move collides.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from planner_core.avoidance import (
+    OdaConfig,
+    WallFollowing,
+    blocking_obstacle,
+    choose_side,
+    comfortable,
+    escape,
+    leave_ok,
+    wall_follow,
+)
+from planner_core.optimiser import PsoBaConfig, pso_ba_pick
+from planner_core.repair import feasible, repair, valid_moves
+from planner_core.world import World
+
+PSO_BA = "pso-ba"
+ODA = "oda"
+
+#: A waypoint proposer: (position, goal, step, ref_distance, rng) -> point within the step.
+Proposer = Callable[[np.ndarray, np.ndarray, float, float, np.random.Generator], np.ndarray]
+
+
+def oda_config(settings: Any) -> OdaConfig:
+    """The ODA constants of a ``PlannerSettings``."""
+    return OdaConfig(
+        n_sensors=int(settings.n_sensors),
+        sensing_range=float(settings.sensing_range),
+        ds=float(settings.ds),
+        ls_scale=float(settings.ls_scale),
+        wall_distance=float(settings.wall_distance),
+        memory_radius=float(settings.memory_radius),
+        hard_margin=float(settings.hard_margin),
+    )
+
+
+def pso_ba_proposer(settings: Any) -> Proposer:
+    """Algorithm 1's pick with the settings' optimiser configuration."""
+    config: PsoBaConfig = settings.optimiser_config()
+    completion = bool(settings.step_completion)
+
+    def propose(p: np.ndarray, goal: np.ndarray, step: float, ref: float, rng: np.random.Generator) -> np.ndarray:
+        q, _ = pso_ba_pick(p, goal, step, ref, config, rng, step_completion=completion)
+        return np.asarray(q, dtype=float)
+
+    return propose
+
+
+class RobotPlanner:
+    """Waypoint proposer + LS + ODA for one robot; with PSO–BA it is the paper's method.
+
+    ``mode`` names the moves the proposer makes (``"pso-ba"`` for the paper's method).
+    """
+
+    def __init__(self, settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
+                 rng: np.random.Generator, proposer: Proposer | None = None, mode: str = PSO_BA) -> None:
+        self.step = float(step)
+        self.rng = rng
+        self.propose = proposer if proposer is not None else pso_ba_proposer(settings)
+        self.mode = mode
+        self.oda = oda_config(settings)
+        # ST of §2.1.2: the distance from the start to the destination.
+        self.st0 = max(float(np.hypot(*(first_goal - start))), self.step)
+        self.following: WallFollowing | None = None
+
+    def _pso_ba_move(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> np.ndarray | None:
+        ref = max(self.st0, float(np.hypot(*(goal - p))) + self.step)
+        q = self.propose(p, goal, self.step, ref, self.rng)
+        moving = float(np.hypot(*(q - p))) > 1e-9  # holding still at the goal needs no LS
+        if moving and not feasible(world, p, q, k, self.oda.ls_scale)[0]:
+            q = repair(world, p, q, k, self.oda.ls_scale, self.oda.ds)  # LS (21)–(22)
+            if q is None:
+                return None
+        if valid_moves(world, p, q, k, self.oda.hard_margin)[0] and comfortable(world, q, k, self.oda)[0]:
+            return q
+        return None
+
+    def plan(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
+        """The robot's next position at iteration k (``None``: no collision-free move exists)."""
+        if self.following is not None and leave_ok(world, p, goal, k, self.following, self.oda):
+            self.following = None
+        if self.following is None:
+            blocker = blocking_obstacle(world, p, goal, k, self.oda)
+            if blocker is None:
+                q = self._pso_ba_move(world, p, goal, k)
+                if q is not None:
+                    return q, self.mode
+                # LS could not make the pick safe: follow the nearest static wall if one is
+                # close, else (a moving obstacle is in the way) sidestep it.
+                near = world.nearest_obstacle_point(p, k, self.oda.sensing_range, dynamic=False)
+                blocker = near[2] if near is not None and near[0] < 2.0 * self.oda.wall_distance else None
+            if blocker is not None:
+                side = choose_side(world, p, goal, k, self.oda)
+                self.following = WallFollowing(side=side, hit_point=p.copy(), obstacle=blocker)
+        if self.following is None:
+            return escape(world, p, goal, k, self.step, self.oda), ODA
+        q = wall_follow(world, p, k, self.following, self.step, self.oda)
+        if self.following.lost:
+            self.following = None
+        if q is not None and comfortable(world, q, k, self.oda)[0]:
+            return q, ODA
+        return escape(world, p, goal, k, self.step, self.oda), ODA

@@ -1,0 +1,35 @@
+"""Planners selectable as ``planner.algorithm`` (one registry, one interface).
+
+A planner is built per robot by :func:`make_planner` and answers ``plan(world, p, goal, k) ->
+(next position or None, mode)``. Every planner obeys the same invariant: an emitted move
+satisfies :func:`~planner_core.repair.valid_moves`; ``None`` means no collision-free move
+exists (the run then ends ``failed``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import numpy as np
+
+from planner_core.method import RobotPlanner
+from planner_core.world import World
+
+
+class Planner(Protocol):
+    def plan(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]: ...
+
+
+#: (settings, step, start, first goal, rng) -> Planner
+Factory = Callable[[Any, float, np.ndarray, np.ndarray, np.random.Generator], Planner]
+
+PLANNERS: dict[str, Factory] = {
+    "pso-ba": lambda settings, step, start, goal, rng: RobotPlanner(settings, step, start, goal, rng),
+}
+
+
+def make_planner(settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
+                 rng: np.random.Generator) -> Planner:
+    """The planner named by ``settings.algorithm``, for one robot."""
+    return PLANNERS[settings.algorithm](settings, float(step), start, first_goal, rng)
