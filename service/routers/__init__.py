@@ -1,0 +1,1 @@
+"""One router per resource: jobs, scenarios, health (healthz, readyz, metrics)."""
