@@ -185,3 +185,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+from clients import cli_server  # noqa: E402,F401  (registers serve/worker)
