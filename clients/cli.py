@@ -183,6 +183,8 @@ def main() -> None:
     app()
 
 
+from clients import cli_render  # noqa: E402,F401  (registers render)
+
 if __name__ == "__main__":
     main()
 from clients import cli_server  # noqa: E402,F401  (registers serve/worker)
