@@ -1,0 +1,53 @@
+"""Distributed mode on a real ``redis-server``: an API-only replica (``--workers 0``) and
+``pathchase worker`` processes; a dead worker node's job is re-queued and finishes."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+
+from svc_helpers import LONG, PATHCHASE, TINY, local_result, pid_alive, wait_status, wait_until
+
+
+def _worker(url: str, tmp_path, env: dict[str, str]) -> subprocess.Popen:
+    log = open(tmp_path / f"worker-{len(os.listdir(tmp_path))}.log", "ab")
+    return subprocess.Popen([PATHCHASE, "worker", "--queue", url], stdout=log, stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL, env=env, start_new_session=True)
+
+
+def test_api_replicas_and_workers_on_redis(serve, redis_url, tmp_path) -> None:
+    env = dict(os.environ, PATHCHASE_FAULT_INJECTION="1", PATHCHASE_DEAD_WORKER_S="3", PATHCHASE_REAPER_INTERVAL_S="1")
+    api = serve("--queue", redis_url, "--workers", "0", env={"PATHCHASE_DEAD_WORKER_S": "3", "PATHCHASE_REAPER_INTERVAL_S": "1"})
+    api2 = serve("--queue", redis_url, "--workers", "0")
+    workers = [_worker(redis_url, tmp_path, env)]
+    try:
+        with api.client() as c, api2.client() as c2:
+            job = c.post("/v1/jobs", json=TINY).json()
+            assert wait_status(c2, job["id"], {"succeeded", "failed"})["status"] == "succeeded"  # any replica answers
+            result = c2.get(f"/v1/jobs/{job['id']}/result").json()
+            result.pop("elapsed_s")
+            assert result == local_result(TINY)
+
+            # a worker node dies (worker and work-horse, kill -9): its job is re-queued and re-run
+            slow = c.post("/v1/jobs", json=LONG).json()
+            rec = wait_until(lambda: (r := c.get(f"/v1/jobs/{slow['id']}").json())["progress"]["iteration"] > 10 and r,
+                             30, "running")
+            horse = int(rec["worker"].rsplit(":", 1)[1])
+            os.killpg(workers[0].pid, signal.SIGKILL)
+            workers[0].wait()
+            wait_until(lambda: not pid_alive(horse), 10, "the work-horse to die with its worker")
+            workers.append(_worker(redis_url, tmp_path, env))
+            rec = wait_status(c, slow["id"], {"succeeded", "failed", "cancelled"}, timeout=60)
+            assert rec["status"] == "succeeded" and rec["attempts"] == 2, rec
+            assert "no heartbeat" in rec["last_error"]
+            result = c.get(f"/v1/jobs/{slow['id']}/result").json()
+            result.pop("elapsed_s")
+            assert result == local_result(LONG)
+    finally:
+        for w in workers:
+            try:
+                os.killpg(w.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            w.wait()
