@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import logging
 import threading
 from collections.abc import AsyncIterator
@@ -60,6 +61,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     svc.queue = q.make_queue(svc.redis, settings)
     # the numerics (shapely, numpy) that validation needs: imported once, off the loop
     await run_in_threadpool(__import__, "planner_core.schema")
+    gc.freeze()  # start-up objects out of the collector's way: shorter GC pauses on the request path
     svc.reaper = threading.Thread(target=_reaper_loop, args=(svc,), name="pathchase-reaper", daemon=True)
     svc.reaper.start()
     log.info("service up on queue %s", _safe_url(settings.queue_url))
@@ -87,7 +89,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     """The service's ASGI app. ``settings`` default to ``PATHCHASE_*`` from the environment."""
     from fastapi import Depends
 
-    from service.middleware import BodySizeLimit
+    from service.middleware import BodySizeLimit, FastJobGet
     from service.openapi import install_openapi
     from service.routers import health, jobs, scenarios
     from service.security import require_token
@@ -101,13 +103,19 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.services = Services(settings=settings)
-    app.dependency_overrides[get_settings] = lambda: settings
+
+    async def _settings() -> Settings:  # async: no thread-pool hop per request
+        return settings
+
+    app.dependency_overrides[get_settings] = _settings
     errors.install(app)
     guard = [Depends(require_token)]
     app.include_router(jobs.router, prefix="/v1", dependencies=guard)
     app.include_router(scenarios.router, prefix="/v1", dependencies=guard)
     app.include_router(health.router)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
+    token = settings.api_token.get_secret_value() if settings.api_token else None
+    app.add_middleware(FastJobGet, token=token)
     if settings.cors_origins:
         from fastapi.middleware.cors import CORSMiddleware
 

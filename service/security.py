@@ -1,4 +1,7 @@
-"""Optional bearer token on ``/v1`` (``PATHCHASE_API_TOKEN``), compared in constant time."""
+"""Optional bearer token on ``/v1`` (``PATHCHASE_API_TOKEN``), compared in constant time.
+
+An ``async`` dependency on purpose: FastAPI runs plain ``def`` dependencies in the thread pool,
+which costs more than the whole ``GET /v1/jobs/{id}``."""
 
 from __future__ import annotations
 
@@ -13,7 +16,7 @@ from service.settings import Settings, get_settings
 bearer = HTTPBearer(auto_error=False, description="Required when the server sets PATHCHASE_API_TOKEN.")
 
 
-def require_token(
+async def require_token(
     credentials: HTTPAuthorizationCredentials | None = Depends(bearer),
     settings: Settings = Depends(get_settings),
 ) -> None:

@@ -30,7 +30,7 @@ from typing import Any
 
 from service import store
 from service.models import JobRecord, utcnow
-from service.settings import Settings
+from service.settings import get_settings
 
 log = logging.getLogger("pathchase.task")
 
@@ -60,7 +60,7 @@ def run_job(job_id: str) -> str:
     conn = rq_job.connection if rq_job is not None else None
     if conn is None:  # pragma: no cover - only outside a worker
         raise RuntimeError("run_job runs inside an RQ worker")
-    settings = Settings()
+    settings = get_settings()
     extra = {"job_id": job_id}
 
     rec = store.get_sync(conn, job_id)

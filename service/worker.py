@@ -22,7 +22,7 @@ from rq.serializers import JSONSerializer
 
 from service import logs, queue as q
 from service.procutil import die_with_parent
-from service.settings import Settings
+from service.settings import Settings, get_settings
 
 log = logging.getLogger("pathchase.worker")
 
@@ -66,11 +66,17 @@ def wait_for_redis(conn, timeout: float = 60.0) -> None:
 
 
 def run_worker(url: str, *, settings: Settings | None = None, burst: bool = False, name: str | None = None) -> None:
-    settings = settings or Settings()
+    settings = settings or get_settings()
     logs.setup(settings.log_level)
     from planner_core.optimiser import warm_up
 
     warm_up()  # JIT once here; every forked work-horse inherits the compiled code
+    import planner_core.simulation  # noqa: F401  (imported once, before the forks)
+    import gc
+
+    get_settings()  # read once; the work-horses inherit it
+    gc.collect()
+    gc.freeze()  # a work-horse's collections then skip (and do not copy-on-write) the inherited heap
     conn = q.connect(url)
     wait_for_redis(conn)
     worker = PathchaseWorker(
