@@ -184,6 +184,7 @@ def main() -> None:
 
 
 from clients import cli_render  # noqa: E402,F401  (registers render)
+from clients import cli_remote  # noqa: E402,F401  (registers submit/status/result/cancel/delete/jobs)
 
 if __name__ == "__main__":
     main()
