@@ -71,7 +71,7 @@ def start_server(workers: int) -> tuple[subprocess.Popen, str, tempfile.Temporar
     raise SystemExit("the server did not start")
 
 
-def wait_done(c: httpx.Client, job_id: str, poll: float = 0.002) -> dict:
+def wait_done(c: httpx.Client, job_id: str, poll: float = 0.005) -> dict:
     while True:
         rec = c.get(f"/v1/jobs/{job_id}").json()
         if rec["status"] in ("succeeded", "failed", "cancelled"):
@@ -90,7 +90,7 @@ def bench_overhead(c: httpx.Client, runs: int) -> dict:
         run(scenarios.get("paper"))
         local.append(time.perf_counter() - t0)
     wait_done(c, c.post("/v1/jobs", json=doc).json()["id"])  # warm the path
-    e2e, over = [], []
+    e2e, over, inside = [], [], []
     for _ in range(runs):
         t0 = time.perf_counter()
         job = c.post("/v1/jobs", json=doc).json()
@@ -98,11 +98,13 @@ def bench_overhead(c: httpx.Client, runs: int) -> dict:
         result = c.get(f"/v1/jobs/{job['id']}/result").json()
         dt = time.perf_counter() - t0
         e2e.append(dt)
+        inside.append(result["elapsed_s"])
         over.append(dt - result["elapsed_s"])
     return {
         "runs": runs,
         "local_run_s_median": statistics.median(local),
         "service_end_to_end_s_median": statistics.median(e2e),
+        "service_run_elapsed_s_median": statistics.median(inside),
         "overhead_ms_median": 1000 * statistics.median(over),
         "overhead_ms_max": 1000 * max(over),
         "overhead_vs_local_ms_median": 1000 * (statistics.median(e2e) - statistics.median(local)),
@@ -122,31 +124,54 @@ async def _submit_all(url: str, n: int) -> list[str]:
         return await asyncio.gather(*(one() for _ in range(n)))
 
 
+def _terminal_count(c: httpx.Client) -> int:
+    total = 0
+    for line in c.get("/metrics").text.splitlines():
+        if line.startswith("pathchase_jobs{") and any(f'"{s}"' in line for s in ("succeeded", "failed", "cancelled")):
+            total += int(float(line.rsplit(" ", 1)[1]))
+    return total
+
+
 def bench_throughput(c: httpx.Client, url: str, n: int) -> dict:
+    """Wall time from the first POST until all n jobs are terminal (read from /metrics)."""
+    base = _terminal_count(c)
     t0 = time.perf_counter()
     ids = asyncio.run(_submit_all(url, n))
     submitted = time.perf_counter() - t0
-    pending = set(ids)
-    while pending:
-        page = c.get("/v1/jobs", params={"limit": 500}).json()["jobs"]
-        pending -= {j["id"] for j in page if j["status"] in ("succeeded", "failed", "cancelled")}
-        if pending:
-            time.sleep(0.01)
+    while _terminal_count(c) < base + n:
+        time.sleep(0.02)
     took = time.perf_counter() - t0
+    failed = [i for i in ids[-5:] if c.get(f"/v1/jobs/{i}").json()["status"] != "succeeded"]
+    assert not failed, failed
     return {"jobs": n, "submit_s": submitted, "all_done_s": took, "jobs_per_s": n / took}
 
 
 async def _poll(url: str, job_id: str, pollers: int, per: int) -> list[float]:
+    """Closed-loop pollers, each on its own keep-alive HTTP/1.1 connection. A minimal client
+    (asyncio streams) rather than httpx, whose own overhead on these 2 cores would dominate."""
+    from urllib.parse import urlsplit
+
+    u = urlsplit(url)
+    request = f"GET /v1/jobs/{job_id} HTTP/1.1\r\nHost: {u.netloc}\r\n\r\n".encode()
     lat: list[float] = []
-    async with httpx.AsyncClient(base_url=url, timeout=30, limits=httpx.Limits(max_connections=pollers)) as c:
-        async def poller() -> None:
+
+    async def poller() -> None:
+        reader, writer = await asyncio.open_connection(u.hostname, u.port)
+        try:
             for _ in range(per):
                 t0 = time.perf_counter()
-                r = await c.get(f"/v1/jobs/{job_id}")
+                writer.write(request)
+                await writer.drain()
+                head = await reader.readuntil(b"\r\n\r\n")
+                assert head.startswith(b"HTTP/1.1 200"), head[:40]
+                length = next(int(line.split(b":", 1)[1]) for line in head.split(b"\r\n")
+                              if line.lower().startswith(b"content-length:"))
+                await reader.readexactly(length)
                 lat.append(time.perf_counter() - t0)
-                assert r.status_code == 200
+        finally:
+            writer.close()
 
-        await asyncio.gather(*(poller() for _ in range(pollers)))
+    await asyncio.gather(*(poller() for _ in range(pollers)))
     return lat
 
 
@@ -197,9 +222,10 @@ def main() -> None:
         print(json.dumps(out, indent=2))
         return
     o, t, lt = out["overhead"], out["throughput"], out["latency"]
-    print(f"overhead, paper scenario ({o['runs']} runs): local run {1000 * o['local_run_s_median']:.1f} ms, "
-          f"service end to end {1000 * o['service_end_to_end_s_median']:.1f} ms, overhead median "
-          f"{o['overhead_ms_median']:.1f} ms (max {o['overhead_ms_max']:.1f} ms)")
+    print(f"overhead, paper scenario ({o['runs']} runs, medians): local run {1000 * o['local_run_s_median']:.1f} ms; "
+          f"service end to end {1000 * o['service_end_to_end_s_median']:.1f} ms (its run's elapsed_s "
+          f"{1000 * o['service_run_elapsed_s_median']:.1f} ms): overhead over the local run "
+          f"{o['overhead_vs_local_ms_median']:.1f} ms, beyond the run itself {o['overhead_ms_median']:.1f} ms")
     print(f"throughput, {t['jobs']} short jobs on {out['workers']} workers: {t['jobs_per_s']:.1f} jobs/s "
           f"(submitted in {t['submit_s']:.2f} s, all done in {t['all_done_s']:.2f} s)")
     print(f"GET /v1/jobs/{{id}}, {lt['pollers']} concurrent pollers, {lt['requests']} requests: p50 {lt['p50_ms']:.1f} ms, "

@@ -21,7 +21,7 @@ from rq import Worker
 from rq.serializers import JSONSerializer
 
 from service import logs, queue as q
-from service.procutil import die_with_parent
+from service.procutil import die_with_parent, libc
 from service.settings import Settings, get_settings
 
 log = logging.getLogger("pathchase.worker")
@@ -75,6 +75,7 @@ def run_worker(url: str, *, settings: Settings | None = None, burst: bool = Fals
     import gc
 
     get_settings()  # read once; the work-horses inherit it
+    libc()  # loaded once; every work-horse calls prctl
     gc.collect()
     gc.freeze()  # a work-horse's collections then skip (and do not copy-on-write) the inherited heap
     conn = q.connect(url)
