@@ -42,6 +42,11 @@ class Settings(BaseSettings):
         False, description="Test only: workers honour the scenario names __crash__ / __sleep__ (see service.tasks)."
     )
 
+    @field_validator("api_token", mode="before")
+    @classmethod
+    def _empty_is_none(cls, value: object) -> object:
+        return None if isinstance(value, str) and not value.strip() else value
+
     @field_validator("cors_origins", mode="before")
     @classmethod
     def _split(cls, value: object) -> object:
