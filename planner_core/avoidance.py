@@ -193,13 +193,17 @@ def leave_ok(world: World, p: np.ndarray, goal: np.ndarray, k: int, state: WallF
     return True
 
 
-def escape(world: World, p: np.ndarray, goal: np.ndarray, k: int, step: float, cfg: OdaConfig) -> np.ndarray | None:
+def escape(
+    world: World, p: np.ndarray, goal: np.ndarray, k: int, step: float, cfg: OdaConfig,
+    last_move: np.ndarray | None = None,
+) -> np.ndarray | None:
     """The safe move (or wait) that keeps the most room from obstacles, towards the goal.
 
     Candidates are waiting and moves of 1, ½ and ¼ step in 24 directions; only collision-free
     ones count. Each is scored by its clearance from the dynamic obstacles over the next
     ``_ESCAPE_HORIZON`` iterations (nearer iterations weigh more: the robot can still move away
-    from later threats), then by its room from static obstacles and walls, then by progress.
+    from later threats), then by its room from static obstacles and walls, then by progress
+    and by how little it turns away from ``last_move`` (so repeated escapes do not zigzag).
     ``None`` only when every move, waiting included, would collide.
     """
     angles = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
@@ -221,6 +225,11 @@ def escape(world: World, p: np.ndarray, goal: np.ndarray, k: int, step: float, c
     wall = np.minimum(world.room.wall_distance(qs), cap) / cap
     progress = -np.hypot(*(qs - goal).T) / step
     score = 4.0 * dyn + 1.0 * stat + 0.5 * wall + 0.1 * progress
+    if last_move is not None and np.hypot(*last_move) > 1e-12:
+        d = qs - p
+        moving = np.hypot(*d.T) > 1e-12
+        turn = np.abs(np.arctan2(last_move[0] * d[:, 1] - last_move[1] * d[:, 0], d @ last_move))
+        score -= np.where(moving, 0.3 * turn / np.pi, 0.0)
     return qs[int(np.argmax(score))]
 
 

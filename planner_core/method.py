@@ -29,6 +29,9 @@ from planner_core.world import World
 
 PSO_BA = "pso-ba"
 ODA = "oda"
+_SLOW_DOWN = np.array([1.0, 0.75, 0.5, 0.25, 0.0])  # fractions of a proposed move to try, in order
+_HOLD = np.array([1.0, 0.0])  # while evading: the whole move, or wait
+_COMFORT = 3  # iterations ahead a move must keep ds from the moving obstacles
 
 #: A waypoint proposer: (position, goal, step, ref_distance, rng) -> point within the step.
 Proposer = Callable[[np.ndarray, np.ndarray, float, float, np.random.Generator], np.ndarray]
@@ -72,6 +75,8 @@ class RobotPlanner:
         self.propose = proposer if proposer is not None else pso_ba_proposer(settings)
         self.mode = mode
         self.oda = oda_config(settings)
+        self.last_move: np.ndarray | None = None
+        self.evading = False  # the last move was an escape from a moving obstacle
         # ST of §2.1.2: the distance from the start to the destination.
         self.st0 = max(float(np.hypot(*(first_goal - start))), self.step)
         self.following: WallFollowing | None = None
@@ -84,12 +89,27 @@ class RobotPlanner:
             q = repair(world, p, q, k, self.oda.ls_scale, self.oda.ds)  # LS (21)–(22)
             if q is None:
                 return None
-        if valid_moves(world, p, q, k, self.oda.hard_margin)[0] and comfortable(world, q, k, self.oda)[0]:
-            return q
-        return None
+        # A moving obstacle about to cross the way: slow down along the same heading (the
+        # spirit of (22): shorten the move, keep its direction) rather than swerve.
+        # After an escape, hold still until the full move is clear for longer (hysteresis):
+        # creeping forward into the path of the obstacle just backed away from would chatter.
+        fractions, horizon = (_HOLD, 2 * _COMFORT) if self.evading else (_SLOW_DOWN, _COMFORT)
+        qs = p + (q - p) * fractions[:, None]
+        ok = valid_moves(world, p, qs, k, self.oda.hard_margin) & comfortable(world, qs, k, self.oda, horizon)
+        if not ok.any():
+            return None
+        if ok[0]:
+            self.evading = False
+        return qs[int(np.argmax(ok))]
 
     def plan(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
         """The robot's next position at iteration k (``None``: no collision-free move exists)."""
+        q, mode = self._plan(world, p, goal, k)
+        if q is not None and float(np.hypot(*(q - p))) > 1e-12:
+            self.last_move = q - p
+        return q, mode
+
+    def _plan(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
         if self.following is not None and leave_ok(world, p, goal, k, self.following, self.oda):
             self.following = None
         if self.following is None:
@@ -106,10 +126,14 @@ class RobotPlanner:
                 side = choose_side(world, p, goal, k, self.oda)
                 self.following = WallFollowing(side=side, hit_point=p.copy(), obstacle=blocker)
         if self.following is None:
-            return escape(world, p, goal, k, self.step, self.oda), ODA
+            return self._escape(world, p, goal, k)
         q = wall_follow(world, p, k, self.following, self.step, self.oda)
         if self.following.lost:
             self.following = None
         if q is not None and comfortable(world, q, k, self.oda)[0]:
             return q, ODA
-        return escape(world, p, goal, k, self.step, self.oda), ODA
+        return self._escape(world, p, goal, k)
+
+    def _escape(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
+        self.evading = True
+        return escape(world, p, goal, k, self.step, self.oda, self.last_move), ODA
