@@ -200,10 +200,12 @@ def escape(
     """The safe move (or wait) that keeps the most room from obstacles, towards the goal.
 
     Candidates are waiting and moves of 1, ½ and ¼ step in 24 directions; only collision-free
-    ones count. Each is scored by its clearance from the dynamic obstacles over the next
-    ``_ESCAPE_HORIZON`` iterations (nearer iterations weigh more: the robot can still move away
-    from later threats), then by its room from static obstacles and walls, then by progress
-    and by how little it turns away from ``last_move`` (so repeated escapes do not zigzag).
+    ones count. Each is judged by rolling it out: the robot keeps that velocity for
+    ``_ESCAPE_HORIZON`` iterations (stopping where a static obstacle or wall would be hit), and
+    the rollout's smallest clearance from the moving obstacles, one iteration ahead of each
+    position, is the main score: a direction that leads out of a closing gap scores high, one
+    that waits for the gap to close scores low. Room from static obstacles and walls, progress
+    and how little it turns away from ``last_move`` (no zigzag) break ties.
     ``None`` only when every move, waiting included, would collide.
     """
     angles = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
@@ -214,17 +216,21 @@ def escape(
         return None
     qs = qs[ok]
     cap = 3.0 * step + cfg.ds
-    dyn = np.zeros(len(qs))
+    dyn = np.full(len(qs), cap)
     if world.n_dynamic:
+        v = qs - p
+        pos = qs.copy()
         for i in range(1, _ESCAPE_HORIZON + 1):
-            # A threat i iterations ahead can be dodged by moving (i − 1) more steps.
-            c = world.dynamic_point_clearance(qs, k + i, cap) + (i - 1) * step
-            dyn = c if i == 1 else np.minimum(dyn, c)
-        dyn = np.minimum(dyn, cap) / cap
-    stat = np.minimum(world.point_clearance(qs, k, cap), cap) / cap
-    wall = np.minimum(world.room.wall_distance(qs), cap) / cap
+            dyn = np.minimum(dyn, world.dynamic_point_clearance(pos, k + i, cap))
+            nxt = pos + v
+            free = world.room.inside(nxt, cfg.ds) & (world.segment_clearance(pos, nxt, k + i, cfg.ds, dynamic=False) >= cfg.ds)
+            # Where the rollout would hit a wall or a static obstacle, it stops there.
+            pos = np.where(free[:, None], nxt, pos)
+            v = np.where(free[:, None], v, 0.0)
+    stat = np.minimum(world.point_clearance(qs, k, cap), cap)
+    wall = np.minimum(world.room.wall_distance(qs), cap)
     progress = -np.hypot(*(qs - goal).T) / step
-    score = 4.0 * dyn + 1.0 * stat + 0.5 * wall + 0.1 * progress
+    score = 4.0 * dyn / cap + 1.0 * stat / cap + 0.5 * wall / cap + 0.1 * progress
     if last_move is not None and np.hypot(*last_move) > 1e-12:
         d = qs - p
         moving = np.hypot(*d.T) > 1e-12

@@ -169,7 +169,8 @@ class World:
 
     # ------------------------------------------------------------------ clearance queries
     def segment_clearance(
-        self, a: np.ndarray, b: np.ndarray, k: int | Sequence[int], cap: float, *, static: bool = True
+        self, a: np.ndarray, b: np.ndarray, k: int | Sequence[int], cap: float, *,
+        static: bool = True, dynamic: bool = True,
     ) -> np.ndarray:
         """Distance from each segment a[i]→b[i] to the obstacles, capped at ``cap``.
 
@@ -187,7 +188,7 @@ class World:
             qi, oi = self.tree.query(segs, predicate="dwithin", distance=cap)
             if qi.size:
                 np.minimum.at(out, qi, shapely.distance(segs[qi], self.static[oi]))
-        if self.n_dynamic:
+        if dynamic and self.n_dynamic:
             for kk in [k] if isinstance(k, (int, np.integer)) else k:
                 self._dynamic_clearance(a, b, int(kk), cap, out)
         return out
