@@ -28,6 +28,10 @@ PLANNERS: dict[str, Factory] = {
     "pso-ba": lambda settings, step, start, goal, rng: RobotPlanner(settings, step, start, goal, rng),
 }
 
+from planner_core.baselines import FACTORIES as _BASELINES  # noqa: E402  (pso, ba, pure-pursuit, apf, visibility)
+
+PLANNERS.update(_BASELINES)
+
 
 def make_planner(settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
                  rng: np.random.Generator) -> Planner:

@@ -307,8 +307,15 @@ _Seed = Annotated[int, Strict(), Field(ge=0, le=LIMITS.seed)]
 class PlannerSettings(_Frozen):
     """Every tuning constant of the paper's method (PSO–BA + LS + ODA) for one robot."""
 
-    algorithm: Literal["pso-ba"] = Field(
-        "pso-ba", description='Planner: "pso-ba" is the paper\'s PSO–BA + LS + ODA (the only one for now).'
+    algorithm: Literal["pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility"] = Field(
+        "pso-ba",
+        description=(
+            'Planner: "pso-ba" is the paper\'s PSO–BA + LS + ODA (default). Baselines (ours, '
+            'planner_core/baselines.py): "pso" and "ba" (each optimiser alone in the same LS + ODA '
+            'loop), "pure-pursuit" (straight at the goal, same LS + ODA), "apf" (artificial potential '
+            'field), "visibility" (shortest path on a visibility graph around the inflated static '
+            'obstacles, replanned every iteration).'
+        ),
     )
     # fitness (1)–(6)
     w1: _Unit = Field(0.5, description="Weight of the distance objective f1 in (4); w1 + w2 = 1 (5). Ours (paper leaves it open).")
@@ -374,6 +381,23 @@ class PlannerSettings(_Frozen):
     )
     hard_margin: PositiveLength = Field(
         0.05, description="Minimum clearance every emitted move keeps from every obstacle and wall (safety). Ours."
+    )
+    # baselines (planner_core/baselines.py); unused by "pso-ba"
+    ba_alpha: _OpenUnit = Field(0.9, description='alpha of (15) for "ba" alone (fixed, no PSO). Ours (Yang\'s usual 0.9).')
+    ba_gamma: _Gamma = Field(0.9, description='gamma of (16) for "ba" alone (fixed, no PSO). Ours (Yang\'s usual 0.9).')
+    apf_gain: _PosSmall = Field(
+        0.2,
+        description=(
+            '"apf": repulsive gain; an obstacle at distance d < apf_influence pushes with '
+            "apf_gain * (1/u - 1) / u**2, u = d / apf_influence (Khatib's field, dimensionless), "
+            "against a unit pull towards the goal. Ours."
+        ),
+    )
+    apf_influence: PositiveLength = Field(
+        5.0, description='"apf": distance beyond which an obstacle does not repel (rho0). Ours.'
+    )
+    visibility_margin: PositiveLength = Field(
+        0.5, description='"visibility": inflation of the static obstacles around which the path is planned (at least 2 x hard_margin is used). Ours.'
     )
 
     @model_validator(mode="after")
