@@ -21,6 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "service"))
 from svc_helpers import LONG, PATHCHASE, TINY, Server, free_port, local_result  # noqa: E402
 
 TOKEN = "cli-s3cret"
+MAX_QUEUED = 4
 HEX32 = re.compile(r"^[0-9a-f]{32}$")
 QUEUED = re.compile(r"^job [0-9a-f]{32} queued on ")
 
@@ -28,7 +29,8 @@ QUEUED = re.compile(r"^job [0-9a-f]{32} queued on ")
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     tmp = tmp_path_factory.mktemp("cli-live")
-    srv = Server(tmp, "--workers", "1", "--data-dir", str(tmp / "data"), env={"PATHCHASE_API_TOKEN": TOKEN})
+    env = {"PATHCHASE_API_TOKEN": TOKEN, "PATHCHASE_MAX_QUEUED": str(MAX_QUEUED), "PATHCHASE_RETRY_AFTER_S": "1"}
+    srv = Server(tmp, "--workers", "1", "--data-dir", str(tmp / "data"), env=env)
     srv.start()
     yield srv
     srv.stop()
@@ -249,6 +251,24 @@ def test_bad_token_exit_3(server: Server, files: dict[str, Path]) -> None:
         assert "refused the request (401: missing or wrong bearer token)" in line and "--token" in line
     r = cli(server, "jobs", token="wrong")
     assert r.returncode == 3 and "401" in one_line_error(r)
+
+
+def test_queue_full_after_the_retries_exit_3(server: Server, files: dict[str, Path]) -> None:
+    from clients import PathchaseClient, RateLimitedError
+
+    submitted: list[str] = []
+    with PathchaseClient(base_url=server.url, token=TOKEN, max_retries=0) as pc:
+        try:
+            with pytest.raises(RateLimitedError):
+                for seed in range(200, 200 + MAX_QUEUED + 3):  # one runs, MAX_QUEUED wait: full
+                    submitted.append(pc.submit(dict(LONG, seed=seed)).id)
+            r = cli(server, "submit", str(files["tiny"]), "--retries", "1")  # waits Retry-After (1 s) once
+            assert r.returncode == 3 and r.stdout == ""
+            line = one_line_error(r)
+            assert "is busy (429: queue full" in line and "retry in 1 s" in line
+        finally:
+            for job_id in submitted:
+                pc.cancel(job_id)
 
 
 def test_python_dash_m_registers_the_remote_commands() -> None:
