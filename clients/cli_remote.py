@@ -356,6 +356,8 @@ def cancel(
     pc = _connect(server, token, retries)
     with pc, _remote(pc):
         job = pc.cancel(job_id)
+    if job.status != "cancelled":
+        _fail(f"job {job.id} already {job.status}; not cancelled")
     if as_json:
         _print_json(_job_json(job))
     else:

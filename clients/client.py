@@ -480,10 +480,21 @@ class PathchaseClient(_Base):
         return doc
 
     def cancel(self, job_id: Union[str, Job]) -> Job:
-        """``POST /v1/jobs/{id}/cancel``: the job ends ``cancelled`` (its record is returned);
-        :class:`~clients.errors.ConflictError` if it had already finished otherwise."""
+        """``POST /v1/jobs/{id}/cancel``: the job ends ``cancelled``; returns its record.
+
+        A job that had already finished otherwise (the server's 409; a race no caller can avoid)
+        is not an error here: its final record is returned, so check ``status``."""
         call = _Call("POST", f"/v1/jobs/{_job_id(job_id)}/cancel")
-        return self._model(Job, call, self._request(call))
+        try:
+            return self._model(Job, call, self._request(call))
+        except E.ConflictError as conflict:
+            try:
+                job = self.get(job_id)
+            except E.PathchaseClientError:
+                raise conflict from None
+            if not job.terminal:
+                raise
+            return job
 
     def delete(self, job_id: Union[str, Job]) -> None:
         """``DELETE /v1/jobs/{id}``: remove a finished job and its result
@@ -742,8 +753,18 @@ class AsyncPathchaseClient(_Base):
         return doc
 
     async def cancel(self, job_id: Union[str, Job]) -> Job:
+        """See :meth:`PathchaseClient.cancel`."""
         call = _Call("POST", f"/v1/jobs/{_job_id(job_id)}/cancel")
-        return self._model(Job, call, await self._request(call))
+        try:
+            return self._model(Job, call, await self._request(call))
+        except E.ConflictError as conflict:
+            try:
+                job = await self.get(job_id)
+            except E.PathchaseClientError:
+                raise conflict from None
+            if not job.terminal:
+                raise
+            return job
 
     async def delete(self, job_id: Union[str, Job]) -> None:
         await self._request(_Call("DELETE", f"/v1/jobs/{_job_id(job_id)}"))

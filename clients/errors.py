@@ -6,7 +6,7 @@ class                          raised when
 ``UnauthorizedError``          401 / 403: no token, or the wrong one (``PATHCHASE_API_TOKEN``)
 ``NotFoundError``              404: no such job (or scenario)
 ``ConflictError``              409: e.g. the result of a job that has not succeeded, deleting a
-                               running job, cancelling a finished one
+                               queued or running job
 ``PayloadTooLargeError``       413: the scenario document is larger than the server accepts
 ``InvalidRequestError``        422 on anything but a submission (e.g. a bad page size)
 ``InvalidScenarioError``       422 on ``POST /v1/jobs``: ``errors`` lists the fields
@@ -88,8 +88,8 @@ class NotFoundError(PathchaseClientError):
 
 
 class ConflictError(PathchaseClientError):
-    """409: the job is not in a state that allows this (result before success, delete of a
-    running job, cancel of a finished one)."""
+    """409: the job is not in a state that allows this (the result before success, deleting a
+    queued or running job). ``cancel`` of a job that already finished returns its record instead."""
 
 
 class PayloadTooLargeError(PathchaseClientError):

@@ -298,6 +298,18 @@ def test_idempotent_calls_are_retried_on_network_errors_and_gateways(sleeps: lis
     assert len(fake.requests) == 1
 
 
+def test_cancel_of_a_finished_job_returns_its_record() -> None:
+    final = job("succeeded", 30, outcome="captured")
+    pc, fake = make([err(409, f"job {ID} already succeeded"), httpx.Response(200, json=final)])
+    rec = pc.cancel(ID)
+    assert rec.status == "succeeded" and rec.outcome == "captured"
+    assert fake.paths == [f"POST /v1/jobs/{ID}/cancel", f"GET /v1/jobs/{ID}"]
+    # a 409 for any other reason stays an error
+    pc, _ = make([err(409, "busy"), httpx.Response(200, json=job("running", 3))])
+    with pytest.raises(E.ConflictError, match="busy"):
+        pc.cancel(ID)
+
+
 def test_delete_whose_answer_was_lost_succeeds_on_the_retry(sleeps: list[float]) -> None:
     pc, fake = make([httpx.ReadTimeout("slow"), err(404, f"no job {ID!r}")])
     pc.delete(ID)

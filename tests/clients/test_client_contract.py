@@ -155,9 +155,22 @@ def test_conflicts_cancel_and_job_cancelled(pc: PathchaseClient) -> None:
         pc.wait(job.id, on_progress=lambda e: None, timeout=30)  # the same through SSE
     done = pc.submit(dict(TINY, seed=42))
     pc.wait(done, timeout=60)
-    with pytest.raises(ConflictError, match="already succeeded"):
-        pc.cancel(done.id)
+    finished = pc.cancel(done.id)  # the server's 409 "already succeeded": the final record
+    assert finished.status == "succeeded" and finished.outcome == "captured"
     pc.delete(job.id)
+
+
+def test_the_spec_example(server: Server) -> None:
+    """Spec §6, as written."""
+    from clients import PathchaseClient as Client
+
+    scenario = dict(TINY, seed=8)
+    seen: list[Any] = []
+    with Client(base_url=server.url, token=TOKEN) as pc:
+        job = pc.submit(scenario)
+        result = pc.wait(job.id, on_progress=seen.append)
+        pc.cancel(job.id)
+    assert result["schema"] == "pathchase.result/1" and len(seen) == result["iterations"]
 
 
 def test_job_failed(pc: PathchaseClient) -> None:
@@ -271,8 +284,7 @@ def test_async_client_against_the_server(server: Server) -> None:
             assert job.id in [j.id async for j in pc.jobs(page_size=2)]
             assert "paper" in [s.name for s in await pc.scenarios()]
             assert (await pc.scenario("paper"))["name"] == "paper"
-            with pytest.raises(ConflictError):
-                await pc.cancel(job.id)
+            assert (await pc.cancel(job.id)).status == "succeeded"  # already finished: its record
             await pc.delete(job.id)
             with pytest.raises(NotFoundError):
                 await pc.get(job.id)
