@@ -161,11 +161,34 @@ def run(
 @app.command("scenarios")
 def list_scenarios(
     show: Annotated[Optional[str], typer.Option("--show", help="Print this scenario's JSON document.")] = None,
+    generate: Annotated[Optional[str], typer.Option("--generate", metavar="FAMILY", help="Generate cases of a family: open, trap, busy or maze (with --out).")] = None,
+    count: Annotated[int, typer.Option("--count", help="With --generate: how many cases.")] = 10,
+    seed: Annotated[int, typer.Option("--seed", help="With --generate: the seed (case i depends only on family, seed and i).")] = 0,
+    out: Annotated[Optional[Path], typer.Option("--out", help="With --generate: directory for one JSON file per case (created).")] = None,
 ) -> None:
-    """List the built-in scenarios, or print one as JSON (``paper`` is the paper's Figure 15)."""
+    """List the built-in scenarios, print one as JSON (``paper`` is the paper's Figure 15), or
+    ``--generate FAMILY --count N --seed S --out DIR`` scenario files."""
     from planner_core import scenarios
     from planner_core.errors import ScenarioError
 
+    if generate is not None:
+        from planner_core.generators import FAMILIES, generate as make_cases
+
+        if generate not in FAMILIES:
+            _fail(f"--generate: unknown family {generate!r}; expected one of {', '.join(FAMILIES)}")
+        if out is None:
+            _fail("--generate needs --out DIR")
+        if count < 1:
+            _fail("--count: must be at least 1")
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            for doc in make_cases(generate, count, seed):
+                path = out / f"{doc['name']}.json"
+                path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+                sys.stdout.write(f"{path}\n")
+        except OSError as exc:
+            _fail(f"--out: cannot write {str(out)!r}: {exc.strerror or exc}")
+        return
     if show is not None:
         try:
             doc = scenarios.get(show)
@@ -185,6 +208,7 @@ def main() -> None:
 
 from clients import cli_render  # noqa: E402,F401  (registers render)
 from clients import cli_remote  # noqa: E402,F401  (registers submit/status/result/cancel/delete/jobs)
+from clients import cli_bench  # noqa: E402,F401  (registers bench)
 
 if __name__ == "__main__":
     main()

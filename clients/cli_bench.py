@@ -1,0 +1,122 @@
+"""``pathchase bench`` (spec §4): registered on :data:`clients.cli.app` when ``clients.cli`` is imported."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+from types import ModuleType
+
+import typer
+
+
+def _host() -> ModuleType:
+    """The ``clients.cli`` module whose app runs (``__main__`` under ``python -m clients.cli``;
+    importing ``clients.cli`` there would build a second app that never runs)."""
+    main = sys.modules.get("__main__")
+    if getattr(getattr(main, "__spec__", None), "name", None) == "clients.cli":
+        return main  # type: ignore[return-value]
+    import importlib
+
+    return importlib.import_module("clients.cli")
+
+
+_cli = _host()
+app: typer.Typer = _cli.app
+_fail = _cli._fail
+EXIT_OK: int = _cli.EXIT_OK
+EXIT_BAD_INPUT: int = _cli.EXIT_BAD_INPUT
+EXIT_UNREACHABLE: int = _cli.EXIT_UNREACHABLE
+
+
+@app.command()
+def bench(
+    suite: Annotated[str, typer.Option("--suite", help="paper | random | movingai | barn | scaling.")] = "random",
+    planners: Annotated[Optional[str], typer.Option("--planners", help="Comma-separated planners (default: all: pso-ba,pso,ba,pure-pursuit,apf,visibility).")] = None,
+    count: Annotated[Optional[int], typer.Option("--count", help="Cases: paper seeds (10), random cases (20), Moving AI problems per map (3), BARN worlds (5), scaling seeds (1).")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the suite's cases.")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the rows (spec §7) as a JSON list on stdout, nothing else.")] = False,
+    server: Annotated[Optional[str], typer.Option("--server", help="Run through this pathchase service (its workers) instead of locally.")] = None,
+    token: Annotated[Optional[str], typer.Option("--token", help="API token for --server (default: $PATHCHASE_API_TOKEN).", show_default=False)] = None,
+    jobs: Annotated[int, typer.Option("--jobs", "-j", help="Local processes (ignored with --server).")] = 1,
+    out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Write report.md, rows.json, runs.json and plots here.")] = None,
+    data: Annotated[Optional[Path], typer.Option("--data", help="Benchmark data folder with movingai/ and barn/ (default: $PATHCHASE_BENCH_DATA or ../shared/benchmarks).")] = None,
+) -> None:
+    """Run a suite with several planners side by side; print a table (or --json rows)."""
+    from clients import bench as B
+
+    names = [p.strip() for p in (planners or ",".join(B.PLANNER_NAMES)).split(",") if p.strip()]
+    unknown = [p for p in names if p not in B.PLANNER_NAMES]
+    if unknown or not names:
+        _fail(f"--planners: unknown planner {unknown[0] if unknown else '(none)'!r}; expected some of {','.join(B.PLANNER_NAMES)}")
+    if jobs < 1:
+        _fail("--jobs: must be at least 1")
+    if out is not None and out.exists() and not out.is_dir():
+        _fail(f"--out: {str(out)!r} is not a directory")
+    try:
+        cases = B.build_suite(suite, count, seed, data)
+    except B.BenchError as exc:
+        _fail(str(exc))
+
+    total = len(cases) * len(names)
+    t0 = time.perf_counter()
+    progress, task = None, None
+    if sys.stderr.isatty():
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        progress = Progress(TextColumn(f"[bold]bench {suite}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                            console=Console(stderr=True), transient=True)
+        task = progress.add_task("runs", total=total)
+        progress.start()
+
+    def on_done(_: dict[str, Any]) -> None:
+        if progress is not None:
+            progress.advance(task)
+
+    try:
+        if server:
+            records = B.run_remote(cases, names, server, token=token or os.environ.get("PATHCHASE_API_TOKEN"),
+                                   on_done=on_done)
+        else:
+            records = B.run_local(cases, names, jobs=jobs, on_done=on_done)
+    except B.BenchError as exc:
+        _fail(str(exc))
+    except B.ServerError as exc:
+        _fail(str(exc), EXIT_UNREACHABLE)
+    except KeyboardInterrupt:
+        _fail("interrupted", 130)
+    finally:
+        if progress is not None:
+            progress.stop()
+    wall = time.perf_counter() - t0
+    rows = B.aggregate(records, names)
+    if out is not None:
+        meta = {
+            "suite": suite,
+            "command": "pathchase " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
+            "machine": B.machine(),
+            "date": _dt.date.today().isoformat(),
+            "mode": f"server {server}" if server else f"local, --jobs {jobs}",
+            "bench_wall_s": wall,
+        }
+        try:
+            B.write_report(out, rows, records, meta)
+        except OSError as exc:
+            _fail(f"--out: cannot write {str(out)!r}: {exc.strerror or exc}")
+    if as_json:
+        sys.stdout.write(json.dumps(rows, allow_nan=False) + "\n")
+        sys.stdout.flush()
+    else:
+        B.print_table(rows)
+        sys.stdout.write(f"{len(records)} runs in {wall:.1f} s ({'server ' + server if server else f'{jobs} local process(es)'})\n")
+    raise typer.Exit(EXIT_OK)
+
+
+__all__ = ["bench", "EXIT_BAD_INPUT"]

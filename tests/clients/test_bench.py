@@ -1,0 +1,260 @@
+"""``pathchase bench``: rows (spec §7), the independent recount, local and server runs, the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+from clients import bench as B
+
+REPO = Path(__file__).resolve().parents[1].parent
+ROW_TYPES = {"suite": str, "planner": str, "runs": int, "success_rate": float, "collisions": int}
+NULLABLE = ("median_capture_ratio", "median_path_ratio", "median_wall_s", "median_iteration_ms")
+
+
+def pathchase(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ, COLUMNS="200")
+    env.pop("PATHCHASE_DEBUG", None)
+    return subprocess.run([sys.executable, "-m", "clients.cli", *args], capture_output=True, text=True,
+                          cwd=REPO, env=env, timeout=timeout)
+
+
+def check_rows(rows: list[dict[str, Any]]) -> None:
+    assert isinstance(rows, list) and rows
+    for row in rows:
+        for key in B.ROW_KEYS:
+            assert key in row, key
+        for key, typ in ROW_TYPES.items():
+            assert isinstance(row[key], typ), (key, row[key])
+        for key in NULLABLE:
+            assert row[key] is None or (isinstance(row[key], float) and math.isfinite(row[key])), key
+        assert 0.0 <= row["success_rate"] <= 1.0 and row["runs"] >= 1 and row["collisions"] >= 0
+        if row["median_capture_ratio"] is not None:
+            assert row["median_capture_ratio"] >= 1.0  # never better than the lower bound
+
+
+# ----------------------------------------------------------------- recount
+
+
+def _result(scenario: dict[str, Any], chaser: list[list[float]], offsets: list | None = None) -> dict[str, Any]:
+    n = len(chaser) - 1
+    return {"scenario": scenario, "trajectories": {"chaser": chaser, "target": [scenario["target"]["start"]] * (n + 1)},
+            "dynamic_obstacle_offsets": offsets if offsets is not None else []}
+
+
+ROOM = {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 100}
+
+
+def test_recount_counts_every_kind_of_collision() -> None:
+    sc = {"room": ROOM, "target": {"start": [90, 90]},
+          "static_obstacles": [{"type": "circle", "center": [20, 20], "radius": 5},
+                               {"type": "rectangle", "min": [40, 0], "max": [50, 10]},
+                               {"type": "polygon", "points": [[60, 60], [70, 60], [65, 70]]}],
+          "dynamic_obstacles": []}
+    clean = [[10, 50], [11, 50], [12, 50]]
+    assert B.recount(_result(sc, clean))[0] == 0
+    assert B.recount(_result(sc, clean))[1] == pytest.approx(math.hypot(8, 30) - 5)
+    through_circle = [[10, 20], [30, 20]]  # the segment crosses the disc, both ends outside
+    assert B.recount(_result(sc, through_circle))[0] == 1
+    touching_box = [[30, 12], [40, 10]]  # ends on the rectangle's corner: touching counts
+    assert B.recount(_result(sc, touching_box))[0] == 1
+    in_polygon = [[65, 55], [65, 64], [65, 55]]
+    assert B.recount(_result(sc, in_polygon))[0] == 2  # ends inside at 1, drives out through it at 2
+    outside = [[99, 50], [101, 50]]
+    assert B.recount(_result(sc, outside))[0] == 1
+    tangent_circle = [[10, 25.0000000001], [30, 25.0000000001]]  # within 1e-9 of the disc
+    assert B.recount(_result(sc, tangent_circle))[0] == 1
+
+
+def test_recount_dynamic_obstacles_use_the_result_offsets() -> None:
+    sc = {"room": ROOM, "target": {"start": [90, 90]}, "static_obstacles": [],
+          "dynamic_obstacles": [{"shape": {"type": "circle", "center": [50, 50], "radius": 2}, "speed": 1, "heading_deg": 0},
+                                {"shape": {"type": "rectangle", "min": [10, 10], "max": [12, 12]}, "speed": 1, "heading_deg": 0}]}
+    path = [[50, 45], [50, 46], [50, 47]]
+    offs_far = [[[0, 0], [20, 0], [20, 0]], [[0, 0], [0, 0], [0, 0]]]
+    assert B.recount(_result(sc, path, offs_far))[0] == 0
+    offs_hit = [[[0, 0], [20, 0], [0, -3]], [[0, 0], [0, 0], [0, 0]]]  # back under the robot at k = 2
+    assert B.recount(_result(sc, path, offs_hit))[0] == 1
+    path2 = [[5, 11], [15, 11]]  # crosses the rectangle where it is at the end of iteration 1
+    assert B.recount(_result(sc, path2, [[[0, 0], [0, 0]], [[0, 0], [0, 0]]]))[0] == 1
+    assert B.recount(_result(sc, path2, [[[0, 0], [0, 0]], [[0, 0], [0, 30]]]))[0] == 0
+
+
+# ----------------------------------------------------------------- suites and rows
+
+
+def test_scaling_worlds_are_valid_and_sized() -> None:
+    from planner_core.schema import parse_scenario
+
+    for n, share in ((6, 0.4), (30, 0.4), (100, 0.0)):
+        doc = B.scaling_world(n, 1, moving_share=share)
+        sc = parse_scenario(doc)
+        assert len(sc.static_obstacles) + len(sc.dynamic_obstacles) == n
+        assert len(sc.dynamic_obstacles) == round(share * n)
+    assert B.scaling_world(1000, 0)["room"]["xmax"] == 2000.0
+
+
+def test_random_suite_cycles_families() -> None:
+    cases = B.build_suite("random", 6, 2)
+    assert [c.group for c in cases] == ["open", "trap", "busy", "maze", "open", "trap"]
+    with pytest.raises(B.BenchError):
+        B.build_suite("nope")
+
+
+def test_local_rows_and_records() -> None:
+    cases = B.build_suite("paper", 1, 0) + B.build_suite("random", 1, 5)
+    records = B.run_local(cases, ["pso-ba", "visibility"], jobs=1)
+    assert len(records) == 4
+    for r in records:
+        assert r["collisions"] == 0 and r["outcome"] == "captured" and r["success"]
+        assert r["lower_bound"] <= r["capture_iteration"]
+        assert r["iteration_ms"] > 0 and r["wall_s"] > 0
+    rows = B.aggregate(records, ["pso-ba", "visibility"])
+    check_rows(rows)
+    assert [(r["suite"], r["planner"]) for r in rows] == [("paper", "pso-ba"), ("paper", "visibility"),
+                                                           ("random", "pso-ba"), ("random", "visibility")]
+    assert all(r["median_path_ratio"] is None for r in rows)  # moving targets
+    md = B.markdown_table(rows)
+    assert md.count("\n") == len(rows) + 1
+
+
+def test_static_target_path_ratio_against_the_geodesic() -> None:
+    from planner_core.generators import generate
+
+    doc = generate("open", 1, 8)[0]
+    doc["target"]["goal"] = doc["target"]["start"]
+    doc["dynamic_obstacles"] = []
+    case = B.Case("random", "static", doc)
+    (rec,) = B.run_local([case], ["visibility"])
+    assert rec["reference_kind"] == "geodesic"
+    assert 1.0 - 1e-9 <= rec["path_ratio"] <= 1.1
+
+
+# ----------------------------------------------------------------- server path (fake transport)
+
+
+class FakeService:
+    """Spec §5 endpoints, running each job with the library when it is first polled."""
+
+    def __init__(self) -> None:
+        self.jobs: dict[str, dict[str, Any]] = {}
+        self.refused_once = False
+        self.polls = 0
+
+    def __call__(self, request: httpx.Request) -> httpx.Response:
+        from planner_core.simulation import run
+
+        path = request.url.path
+        if request.method == "POST" and path == "/v1/jobs":
+            if not self.refused_once:
+                self.refused_once = True
+                return httpx.Response(429, json={"detail": "queue full"})
+            assert request.headers.get("authorization") == "Bearer s3cret"
+            job_id = f"{len(self.jobs):032x}"
+            self.jobs[job_id] = {"doc": json.loads(request.content), "status": "queued"}
+            return httpx.Response(202, json={"id": job_id, "status": "queued"}, headers={"Location": f"/v1/jobs/{job_id}"})
+        parts = path.strip("/").split("/")
+        job = self.jobs.get(parts[2]) if len(parts) >= 3 else None
+        if job is None:
+            return httpx.Response(404, json={"detail": "no job"})
+        if request.method == "GET" and len(parts) == 3:
+            self.polls += 1
+            if job["status"] == "queued":
+                job["status"] = "running"
+            elif job["status"] == "running":
+                job["result"] = run(job["doc"]).model_dump(mode="json")
+                job["status"] = "succeeded"
+            return httpx.Response(200, json={"id": parts[2], "status": job["status"]})
+        if request.method == "GET" and parts[3:] == ["result"]:
+            if job["status"] != "succeeded":
+                return httpx.Response(409, json={"detail": "not yet"})
+            return httpx.Response(200, json=job["result"])
+        return httpx.Response(405)
+
+
+STABLE = ("suite", "case", "planner", "outcome", "iterations", "capture_iteration", "lower_bound", "capture_ratio",
+          "collisions", "success", "path_length", "path_ratio", "smoothness_deg", "min_clearance", "modes")
+
+
+def test_server_path_gives_the_local_numbers() -> None:
+    cases = B.build_suite("paper", 2, 3)
+    fake = FakeService()
+    remote = B.run_remote(cases, ["pso-ba", "apf"], "http://bench.test", token="s3cret",
+                          transport=httpx.MockTransport(fake), poll_s=0.0, window=3)
+    local = B.run_local(cases, ["pso-ba", "apf"], jobs=1)
+    assert fake.refused_once and len(fake.jobs) == 4
+    assert [{k: r[k] for k in STABLE} for r in remote] == [{k: r[k] for k in STABLE} for r in local]
+    check_rows(B.aggregate(remote))
+
+
+def test_server_unreachable_and_failed_jobs() -> None:
+    cases = B.build_suite("paper", 1, 0)
+
+    def down(request: httpx.Request) -> httpx.Response:
+        raise httpx.ConnectError("connection refused", request=request)
+
+    with pytest.raises(B.ServerError):
+        B.run_remote(cases, ["pso-ba"], "http://bench.test", transport=httpx.MockTransport(down))
+
+    def failing(request: httpx.Request) -> httpx.Response:
+        if request.method == "POST":
+            return httpx.Response(202, json={"id": "0" * 32, "status": "queued"})
+        return httpx.Response(200, json={"id": "0" * 32, "status": "failed", "error": "worker died"})
+
+    (rec,) = B.run_remote(cases, ["pso-ba"], "http://bench.test", transport=httpx.MockTransport(failing), poll_s=0.0)
+    assert rec["outcome"] == "failed" and "worker died" in rec["error"] and not rec["success"]
+
+
+# ----------------------------------------------------------------- the command
+
+
+def test_cli_json_rows_only_on_stdout(tmp_path: Path) -> None:
+    p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pso-ba,pure-pursuit", "--json",
+                  "--out", str(tmp_path / "rep"))
+    assert p.returncode == 0, p.stderr
+    rows = json.loads(p.stdout)
+    check_rows(rows)
+    assert [r["planner"] for r in rows] == ["pso-ba", "pure-pursuit"]
+    names = {f.name for f in (tmp_path / "rep").iterdir()}
+    assert {"report.md", "rows.json", "runs.json", "success_capture_ratio.png", "iteration_ms_vs_obstacles.png"} <= names
+    assert "| pso-ba |" in (tmp_path / "rep" / "report.md").read_text()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--suite", "everything"], "--suite"),
+    (["--planners", "pso-ba,dijkstra"], "--planners"),
+    (["--count", "0"], "--count"),
+    (["--jobs", "0"], "--jobs"),
+    (["--suite", "movingai", "--data", "/nonexistent"], "benchmark data"),
+])
+def test_cli_bad_usage_exits_2(args: list[str], needle: str) -> None:
+    p = pathchase("bench", *args)
+    assert p.returncode == 2 and needle in p.stderr and "Traceback" not in p.stderr
+    assert p.stdout == ""
+
+
+def test_cli_unreachable_server_exits_3() -> None:
+    p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pso-ba", "--server", "http://127.0.0.1:9")
+    assert p.returncode == 3 and p.stderr.startswith("error:")
+
+
+def test_scenarios_generate(tmp_path: Path) -> None:
+    p = pathchase("scenarios", "--generate", "busy", "--count", "3", "--seed", "4", "--out", str(tmp_path / "g"))
+    assert p.returncode == 0, p.stderr
+    files = sorted((tmp_path / "g").glob("*.json"))
+    assert [f.name for f in files] == ["busy-0000.json", "busy-0001.json", "busy-0002.json"]
+    from planner_core.generators import generate
+    from planner_core.schema import parse_scenario
+
+    assert json.loads(files[1].read_text()) == generate("busy", 3, 4)[1]
+    parse_scenario(json.loads(files[0].read_text()))
+    bad = pathchase("scenarios", "--generate", "forest", "--out", str(tmp_path / "h"))
+    assert bad.returncode == 2 and "forest" in bad.stderr
