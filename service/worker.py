@@ -39,6 +39,28 @@ class PathchaseWorker(Worker):
         self._pathchase_parent = os.getpid()
         return super().fork_work_horse(job, queue)
 
+    def unsubscribe(self) -> None:  # type: ignore[override]
+        # RQ unsubscribes first and then stops the pubsub thread; with redis-py 8.2 that thread,
+        # no longer subscribed, waits up to 60 s for a subscription and stop() joins it without a
+        # timeout: a worker then takes a minute to exit. Stop the thread first, then unsubscribe
+        # (the server's reply wakes it up), and wait at most 2 s.
+        thread = self.pubsub_thread
+        if not thread:
+            return
+        try:
+            thread.stop(timeout=0.01)
+        except TypeError:  # pragma: no cover - a redis-py without stop(timeout)
+            thread._running.clear()
+        try:
+            self.pubsub.unsubscribe()
+        except Exception:  # the connection may already be gone
+            pass
+        thread.join(timeout=2)
+        try:
+            self.pubsub.close()
+        except Exception:  # pragma: no cover
+            pass
+
     def handle_job_failure(self, job, queue, started_job_registry=None, exc_string="", execution=None):  # type: ignore[override]
         super().handle_job_failure(job, queue, started_job_registry=started_job_registry,
                                    exc_string=exc_string, execution=execution)

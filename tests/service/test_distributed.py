@@ -51,3 +51,33 @@ def test_api_replicas_and_workers_on_redis(serve, redis_url, tmp_path) -> None:
             except ProcessLookupError:
                 pass
             w.wait()
+
+
+def test_progress_written_at_most_10_times_a_second(redis_url, tmp_path) -> None:
+    import json
+
+    import redis
+
+    from service import queue as q
+    from service import store
+    from service.settings import Settings
+
+    settings = Settings(queue_url=redis_url)
+    conn = q.connect(redis_url)
+    doc = dict(LONG)  # __slow__: ~20 ms per iteration, ~3 s in all
+    from planner_core.schema import parse_scenario
+
+    sc = parse_scenario(doc)
+    rec = q.submit(conn, q.make_queue(conn, settings), settings, json.dumps(sc.model_dump(mode="json")), sc.name, sc.seed,
+                   sc.max_iterations)
+    conn.config_resetstat()
+    env = dict(os.environ, PATHCHASE_FAULT_INJECTION="1")
+    t0 = __import__("time").monotonic()
+    subprocess.run([PATHCHASE, "worker", "--queue", redis_url, "--burst"], env=env, check=True, timeout=120,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    took = __import__("time").monotonic() - t0
+    stats = redis.Redis.from_url(redis_url).info("commandstats")
+    pushes = stats.get("cmdstat_rpush", {}).get("calls", 0)
+    done = store.get_sync(conn, rec.id)
+    assert done.status == "succeeded" and conn.llen(store.k_events(rec.id)) == done.progress.iteration > 100
+    assert 10 <= pushes <= 10 * took + 2, (pushes, took)  # batched: far fewer writes than iterations
