@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import re
 import time
 from collections.abc import AsyncIterator
@@ -20,6 +21,7 @@ from service.errors import ApiError
 from service.models import ErrorBody, JobList, JobRecord
 
 router = APIRouter(tags=["jobs"])
+log = logging.getLogger("pathchase.api")
 
 _ID = re.compile(r"^[0-9a-f]{32}$")
 JSON = "application/json"
@@ -82,6 +84,7 @@ async def submit_job(request: Request, response: Response) -> Any:
     body = await request.body()
     scenario_json, name, seed, max_iterations = await run_in_threadpool(_validate, body)
     rec = await run_in_threadpool(q.submit, svc.redis, svc.queue, svc.settings, scenario_json, name, seed, max_iterations)
+    log.info("accepted %r (seed %d, max_iterations %d)", name, seed, max_iterations, extra={"job_id": rec.id})
     return Response(rec.dumps(), status_code=202, media_type=JSON, headers={"Location": f"/v1/jobs/{rec.id}"})
 
 
@@ -135,6 +138,7 @@ async def cancel_job(request: Request, job_id: str) -> Any:
         return Response(rec.dumps(), media_type=JSON)
     if rec.terminal:
         raise ApiError(409, f"job {job_id} already {rec.status}")
+    log.info("cancellation requested while %s", rec.status, extra={"job_id": job_id})
     rec = await run_in_threadpool(q.cancel_queued, svc.redis, svc.queue, job_id)
     deadline = time.monotonic() + CANCEL_GRACE_S
     while rec is not None and not rec.terminal and time.monotonic() < deadline:
@@ -157,6 +161,7 @@ async def delete_job(request: Request, job_id: str) -> Response:
     if not rec.terminal:
         raise ApiError(409, f"job {job_id} is {rec.status}: cancel it first")
     await run_in_threadpool(q.delete, svc.redis, job_id)
+    log.info("deleted", extra={"job_id": job_id})
     return Response(status_code=204)
 
 
