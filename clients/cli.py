@@ -209,7 +209,7 @@ def main() -> None:
 from clients import cli_render  # noqa: E402,F401  (registers render)
 from clients import cli_remote  # noqa: E402,F401  (registers submit/status/result/cancel/delete/jobs)
 from clients import cli_bench  # noqa: E402,F401  (registers bench)
+from clients import cli_server  # noqa: E402,F401  (registers serve/worker)
 
 if __name__ == "__main__":
     main()
-from clients import cli_server  # noqa: E402,F401  (registers serve/worker)
