@@ -20,7 +20,9 @@ Every result is scored here, independently of the planner's own metrics:
   path's length, or else the geodesic itself. The final distance is added so that stopping
   ``capture_radius`` short is not scored as a shorter path;
 * smoothness (the result's), minimum clearance (recounted), wall time (``elapsed_s``: the chase
-  of both robots, without the one-off JIT compilation), time per iteration (wall / iterations).
+  of both robots, without the one-off JIT compilation), time per iteration (wall / iterations),
+  and, for local runs, the chase loop's own time per iteration (``loop_ms``: without building the
+  world and computing the metrics, which ``elapsed_s`` includes).
 
 Suites (:func:`build_suite`): ``paper`` (the paper's Figure 15 scenario, ``count`` seeds),
 ``random`` (``count`` generated cases, the four families in turn), ``movingai`` (``count``
@@ -533,11 +535,39 @@ def _init_worker() -> None:
     warm_baselines()
 
 
-def _run_one(case: Case, planner: str) -> dict[str, Any]:
+def _run_one(case: Case, planner: str, repeat: int = 1) -> dict[str, Any]:
+    """Run and score one (case, planner); with ``repeat`` > 1 the run is repeated and the
+    fastest ``elapsed_s`` kept (the chase itself is deterministic: same result every time)."""
     from planner_core.simulation import run
 
-    result = run(with_planner(case.doc, planner)).model_dump(mode="json")
-    return score(case, planner, result)
+    doc = with_planner(case.doc, planner)
+
+    def timed() -> tuple[Any, float | None]:
+        """The result, and the chase loop's time per iteration: from the end of iteration 1
+        to the end of the last one, over the iterations in between."""
+        mark = {"first": 0.0, "last": 0.0, "k": 0}
+
+        def tick(p: Any) -> None:
+            now = time.perf_counter()
+            if p.iteration == 1:
+                mark["first"] = now
+            mark["last"], mark["k"] = now, p.iteration
+
+        res = run(doc, callback=tick)
+        k = int(mark["k"])
+        return res, ((mark["last"] - mark["first"]) / (k - 1) if k > 1 else None)
+
+    result, loop = timed()
+    best = result.elapsed_s
+    for _ in range(max(repeat, 1) - 1):
+        again, l2 = timed()
+        best = min(best, again.elapsed_s)
+        loop = l2 if loop is None else (loop if l2 is None else min(loop, l2))
+    out = result.model_dump(mode="json")
+    out["elapsed_s"] = best
+    rec = score(case, planner, out)
+    rec["loop_ms"] = None if loop is None else 1000.0 * loop
+    return rec
 
 
 def tasks_of(cases: Sequence[Case], planners: Sequence[str]) -> list[tuple[int, str]]:
@@ -545,14 +575,15 @@ def tasks_of(cases: Sequence[Case], planners: Sequence[str]) -> list[tuple[int, 
 
 
 def run_local(cases: Sequence[Case], planners: Sequence[str], jobs: int = 1,
-              on_done: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
-    """Every (case, planner) here, in ``jobs`` processes; records in task order."""
+              on_done: Callable[[dict[str, Any]], None] | None = None, repeat: int = 1) -> list[dict[str, Any]]:
+    """Every (case, planner) here, in ``jobs`` processes; records in task order. ``repeat``:
+    time each run that many times and keep the fastest (for timing on a busy machine)."""
     tasks = tasks_of(cases, planners)
     records: list[dict[str, Any] | None] = [None] * len(tasks)
     if jobs <= 1:
         _init_worker()
         for t, (i, p) in enumerate(tasks):
-            records[t] = _run_one(cases[i], p)
+            records[t] = _run_one(cases[i], p, repeat)
             if on_done:
                 on_done(records[t])
         return records  # type: ignore[return-value]
@@ -561,7 +592,7 @@ def run_local(cases: Sequence[Case], planners: Sequence[str], jobs: int = 1,
 
     ctx = mp.get_context("forkserver" if sys.platform != "win32" else "spawn")
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker) as pool:
-        futs = {pool.submit(_run_one, cases[i], p): t for t, (i, p) in enumerate(tasks)}
+        futs = {pool.submit(_run_one, cases[i], p, repeat): t for t, (i, p) in enumerate(tasks)}
         for fut in as_completed(futs):
             t = futs[fut]
             records[t] = fut.result()
@@ -686,6 +717,7 @@ def aggregate(records: Sequence[dict[str, Any]], planners: Sequence[str] | None 
             "median_path_ratio": _median(r["path_ratio"] for r in rs),
             "median_wall_s": _median(r["wall_s"] for r in rs),
             "median_iteration_ms": _median(r["iteration_ms"] for r in rs),
+            "median_loop_ms": _median(r.get("loop_ms") for r in rs),
             "captured": sum(r["outcome"] == "captured" for r in rs),
             "timeouts": sum(r["outcome"] == "timeout" for r in rs),
             "failed": sum(r["outcome"] == "failed" for r in rs),
@@ -722,6 +754,7 @@ TABLE_COLUMNS = (
     ("min clear.", "min_clearance", 3),
     ("wall (s)", "median_wall_s", 3),
     ("ms / iter", "median_iteration_ms", 2),
+    ("loop ms / iter", "median_loop_ms", 2),
 )
 
 
@@ -785,7 +818,8 @@ def write_report(out: Path, rows: Sequence[dict[str, Any]], records: Sequence[di
         "the hindsight lower bound (spec §8) over captured runs; path ratio = median over successful "
         "static-target runs of (path length + final distance to the goal) / reference optimum; smooth. = "
         "median sum of heading changes; min clear. = smallest clearance over all runs; wall = median chase "
-        "time (both robots); ms / iter = median wall / iterations.", ""]
+        "time (both robots); ms / iter = median wall / iterations; loop ms / iter = median time per iteration "
+        "of the chase loop alone, without building the world and computing the metrics (local runs only).", ""]
     for p in plots:
         lines += [f"![{p.stem}]({p.name})", ""]
     if not plots:
@@ -847,17 +881,26 @@ def _plots(out: Path, rows: Sequence[dict[str, Any]], records: Sequence[dict[str
     written.append(p)
     scal = [r for r in rows if r.get("axis")]
     if scal:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-        for ax, axis, label in ((axes[0], "obstacles", "obstacles"), (axes[1], "iterations", "max_iterations")):
+        panels = (("obstacles", "obstacles (60 % static, 40 % moving)"), ("static", "static obstacles only"),
+                  ("iterations", "max_iterations (100 obstacles)"))
+        fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+        colours = {pl: f"C{i}" for i, pl in enumerate(planners)}
+        for ax, (axis, label) in zip(axes, panels):
             for pl in planners:
                 rs = sorted((r for r in scal if r["axis"] == axis and r["planner"] == pl), key=lambda r: r["value"])
-                if rs:
-                    ax.plot([r["value"] for r in rs], [r["median_iteration_ms"] for r in rs], marker="o", label=pl)
+                if not rs:
+                    continue
+                xs = [r["value"] for r in rs]
+                ax.plot(xs, [r["median_iteration_ms"] for r in rs], marker="o", color=colours[pl], label=f"{pl} (wall)")
+                if all(r.get("median_loop_ms") is not None for r in rs):
+                    ax.plot(xs, [r["median_loop_ms"] for r in rs], ls="--", marker=".", color=colours[pl],
+                            label=f"{pl} (loop)")
             ax.set_xscale("log")
             ax.set_xlabel(label)
             ax.set_ylabel("median ms per iteration")
             ax.set_title(f"scaling: {axis}")
-            ax.legend(fontsize=7)
+            ax.set_ylim(bottom=0)
+            ax.legend(fontsize=6, ncol=2)
         fig.tight_layout()
         p = out / "scaling.png"
         fig.savefig(p, dpi=110)

@@ -45,6 +45,7 @@ def bench(
     server: Annotated[Optional[str], typer.Option("--server", help="Run through this pathchase service (its workers) instead of locally.")] = None,
     token: Annotated[Optional[str], typer.Option("--token", help="API token for --server (default: $PATHCHASE_API_TOKEN).", show_default=False)] = None,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Local processes (ignored with --server).")] = 1,
+    repeat: Annotated[int, typer.Option("--repeat", help="Local runs: time each run this many times, keep the fastest (the results are identical).")] = 1,
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Write report.md, rows.json, runs.json and plots here.")] = None,
     data: Annotated[Optional[Path], typer.Option("--data", help="Benchmark data folder with movingai/ and barn/ (default: $PATHCHASE_BENCH_DATA or ../shared/benchmarks).")] = None,
 ) -> None:
@@ -57,6 +58,8 @@ def bench(
         _fail(f"--planners: unknown planner {unknown[0] if unknown else '(none)'!r}; expected some of {','.join(B.PLANNER_NAMES)}")
     if jobs < 1:
         _fail("--jobs: must be at least 1")
+    if repeat < 1:
+        _fail("--repeat: must be at least 1")
     if out is not None and out.exists() and not out.is_dir():
         _fail(f"--out: {str(out)!r} is not a directory")
     try:
@@ -85,7 +88,7 @@ def bench(
             records = B.run_remote(cases, names, server, token=token or os.environ.get("PATHCHASE_API_TOKEN"),
                                    on_done=on_done)
         else:
-            records = B.run_local(cases, names, jobs=jobs, on_done=on_done)
+            records = B.run_local(cases, names, jobs=jobs, on_done=on_done, repeat=repeat)
     except B.BenchError as exc:
         _fail(str(exc))
     except B.ServerError as exc:
@@ -103,7 +106,7 @@ def bench(
             "command": "pathchase " + " ".join(shlex.quote(a) for a in sys.argv[1:]),
             "machine": B.machine(),
             "date": _dt.date.today().isoformat(),
-            "mode": f"server {server}" if server else f"local, --jobs {jobs}",
+            "mode": f"server {server}" if server else f"local, --jobs {jobs}" + (f", fastest of {repeat}" if repeat > 1 else ""),
             "bench_wall_s": wall,
         }
         try:

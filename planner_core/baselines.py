@@ -285,8 +285,8 @@ def _first_safe(world: World, p: np.ndarray, heading: float, length: float, k: i
     """
     if length <= 0.0:
         return None
-    for f in (1.0, 0.5):
-        hs = heading + _TURNS
+    for f, turns in ((1.0, _TURNS[:1]), (1.0, _TURNS[1:]), (0.5, _TURNS)):  # straight on first: cheap
+        hs = heading + turns
         qs = p + f * length * np.stack([np.cos(hs), np.sin(hs)], axis=1)
         ok = valid_moves(world, p, qs, k, cfg.hard_margin) & comfortable(world, qs, k, cfg)
         if clearance > 0.0 and ok.any():
