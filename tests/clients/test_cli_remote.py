@@ -42,6 +42,9 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     docs: dict[str, Any] = {
         "tiny": TINY,
         "slow": LONG,
+        # ~470 iterations at 20 ms: still running after a few CLI round trips on a loaded machine
+        "slower": dict(LONG, room={"xmin": 0, "ymin": 0, "xmax": 1200, "ymax": 40},
+                       target={"start": [1180, 20], "goal": [1190, 30], "step": 1.0}, max_iterations=2000),
         "crash": dict(TINY, name="__crash__"),
         "bad": dict(TINY, target={"start": [30, 20], "goal": [52, 30], "step": 1.0}),  # inside the circle
         "list": [TINY],
@@ -185,7 +188,7 @@ def test_jobs_table_and_json(server: Server, files: dict[str, Path]) -> None:
 
 
 def test_cancel_delete_and_job_failures(server: Server, files: dict[str, Path]) -> None:
-    job_id = cli(server, "submit", str(files["slow"])).stdout.strip()
+    job_id = cli(server, "submit", str(files["slower"])).stdout.strip()
     r = cli(server, "result", job_id)  # not finished yet
     assert r.returncode == 2 and f"job {job_id} is " in one_line_error(r) and "--wait" in r.stderr
     r = cli(server, "delete", job_id)
