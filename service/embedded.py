@@ -114,9 +114,11 @@ def _socket_path(data_dir: Path) -> Path:
     return Path(tempfile.gettempdir()) / f"pathchase-{os.getuid()}-{digest}.sock"
 
 
-def _preexec(parent: int):
+def _preexec(parent: int, ignore_sigint: bool = False):
     def fn() -> None:
         die_with_parent(expected_parent=parent, sig=signal.SIGKILL)
+        if ignore_sigint:  # Ctrl-C in the terminal: this process is stopped by serve, in order
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     return fn
 
@@ -204,7 +206,8 @@ class Supervisor:
             + "\n"
         )
         self.redis_proc = subprocess.Popen(
-            [exe, str(conf)], stdin=subprocess.DEVNULL, preexec_fn=_preexec(os.getpid()), close_fds=True
+            [exe, str(conf)], stdin=subprocess.DEVNULL, preexec_fn=_preexec(os.getpid(), ignore_sigint=True),
+            close_fds=True
         )
         url = f"unix://{sock}?db=0"
         conn = redis.Redis(unix_socket_path=str(sock), socket_timeout=5)
@@ -237,6 +240,8 @@ class Supervisor:
     def _watch(self, url: str) -> None:
         """Restart workers that exit; stop the service when Redis exits."""
         while not self.stopping.wait(0.5):
+            if self.stopping.is_set():
+                return
             if self.redis_proc is not None and self.redis_proc.poll() is not None:
                 self.failed = f"the embedded redis exited with code {self.redis_proc.returncode}"
                 log.error("%s: stopping", self.failed)
@@ -284,7 +289,14 @@ class Supervisor:
             sys.stderr.flush()
             config = uvicorn.Config(app, host=self.host, port=self.port, log_level="warning", access_log=False,
                                     lifespan="on", timeout_graceful_shutdown=5)
-            server = uvicorn.Server(config)
+            stopping = self.stopping
+
+            class _Server(uvicorn.Server):
+                def handle_exit(self, sig: int, frame: object) -> None:  # SIGINT/SIGTERM
+                    stopping.set()  # from now on an exiting child is no failure
+                    super().handle_exit(sig, frame)
+
+            server = _Server(config)
             server.run()
             return 1 if self.failed or not server.started else 0
         finally:

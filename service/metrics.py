@@ -3,7 +3,7 @@ same numbers for the whole fleet (workers record into Redis, see :mod:`service.s
 
 * ``pathchase_jobs{status}``: jobs stored, by status
 * ``pathchase_queue_depth``: jobs waiting in the queue
-* ``pathchase_workers``: RQ workers registered on the queue
+* ``pathchase_workers``: RQ workers registered on the queue (whose registration has not expired)
 * ``pathchase_job_duration_seconds``: histogram, start of the last attempt to the terminal state
 * ``pathchase_queue_wait_seconds``: histogram, acceptance to the first start
 """
@@ -26,10 +26,13 @@ async def gather(aredis: Any, queue_key: str) -> dict[str, Any]:
     async with aredis.pipeline(transaction=False) as pipe:
         pipe.hgetall(store.K_COUNTS)
         pipe.llen(queue_key)
-        pipe.scard("rq:workers:pathchase")
+        pipe.smembers("rq:workers:pathchase")
         pipe.hgetall(store.k_hist(store.HIST_JOB))
         pipe.hgetall(store.k_hist(store.HIST_WAIT))
-        counts, depth, workers, job_h, wait_h = await pipe.execute()
+        counts, depth, members, job_h, wait_h = await pipe.execute()
+    workers = 0
+    if members:  # registered and not expired (RQ leaves a dead worker's entry until its key expires)
+        workers = int(await aredis.exists(*members))
     return {"counts": counts, "depth": depth, "workers": workers, "job": job_h, "wait": wait_h}
 
 

@@ -297,8 +297,25 @@ def reap(conn: redis.Redis, queue: Queue, settings: Settings, *, all_dead: bool 
     return touched
 
 
+WORKERS_KEY = "rq:workers"
+QUEUE_WORKERS_KEY = f"rq:workers:{QUEUE_NAME}"
+
+
+def forget_workers(conn: redis.Redis) -> int:
+    """Drop every worker registration (embedded start-up: none of them is alive)."""
+    keys = [k.decode() for k in conn.smembers(WORKERS_KEY)]
+    with conn.pipeline(transaction=True) as pipe:
+        for key in keys:
+            pipe.delete(key, f"{key}:executions")
+        pipe.delete(WORKERS_KEY, QUEUE_WORKERS_KEY)
+        pipe.execute()
+    return len(keys)
+
+
 def recover_after_restart(conn: redis.Redis, settings: Settings) -> list[str]:
     """Embedded server start-up: nothing of the previous run is alive, so every started
-    execution is dead now (each costs the job one attempt)."""
+    execution is dead now (each costs the job one attempt), and so is every registered worker."""
     conn.delete(store.REAPER_LOCK)
-    return reap(conn, make_queue(conn, settings), settings, all_dead=True)
+    touched = reap(conn, make_queue(conn, settings), settings, all_dead=True)
+    forget_workers(conn)
+    return touched

@@ -36,14 +36,15 @@ TINY: dict[str, Any] = {
     "seed": 3,
 }
 
-# About 120 iterations: with the __slow__ fault injection (20 ms per iteration) ~3 s.
+# About 250 iterations: with the __slow__ fault injection (20 ms per iteration) ~5 s, long
+# enough to act on a running job even on a loaded machine.
 LONG: dict[str, Any] = {
     "name": "__slow__",
-    "room": {"xmin": 0, "ymin": 0, "xmax": 200, "ymax": 40},
-    "static_obstacles": [{"type": "circle", "center": [100, 20], "radius": 4}],
-    "target": {"start": [180, 20], "goal": [190, 30], "step": 1.0},
+    "room": {"xmin": 0, "ymin": 0, "xmax": 400, "ymax": 40},
+    "static_obstacles": [{"type": "circle", "center": [200, 20], "radius": 4}],
+    "target": {"start": [380, 20], "goal": [390, 30], "step": 1.0},
     "chaser": {"start": [10, 20], "step": 1.5},
-    "max_iterations": 400,
+    "max_iterations": 400,  # tests/clients/test_cli_remote.py reads "N/400" off a progress bar
     "seed": 5,
 }
 
@@ -83,13 +84,16 @@ class Server:
             start_new_session=True,
         )
         fh.close()
+        workers = int(self.args[self.args.index("--workers") + 1]) if "--workers" in self.args else 0
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
                 raise AssertionError(f"serve exited with {self.proc.returncode}:\n{self.log_text()}")
             try:
                 if httpx.get(self.url + "/readyz", timeout=1).status_code == 200:
-                    return self
+                    # ready, and (when it runs workers here) they have registered on the queue
+                    if workers == 0 or f"pathchase_workers {workers}.0" in httpx.get(self.url + "/metrics", timeout=2).text:
+                        return self
             except httpx.HTTPError:
                 pass
             time.sleep(0.1)
