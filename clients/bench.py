@@ -27,7 +27,8 @@ Every result is scored here, independently of the planner's own metrics:
 Suites (:func:`build_suite`): ``paper`` (the paper's Figure 15 scenario, ``count`` seeds),
 ``random`` (``count`` generated cases, the four families in turn), ``movingai`` (``count``
 problems per map, see :func:`movingai_cases`), ``barn`` (the BARN worlds), ``scaling``
-(obstacle count 6 → 1000 at constant density, and run length 100 → 3000 iterations).
+(obstacle count 6 → 1000 at constant density, 40 % of them moving or all static, and run
+length 100 → 3000 iterations).
 """
 
 from __future__ import annotations

@@ -39,10 +39,11 @@ EXIT_UNREACHABLE: int = _cli.EXIT_UNREACHABLE
 def bench(
     suite: Annotated[str, typer.Option("--suite", help="paper | random | movingai | barn | scaling.")] = "random",
     planners: Annotated[Optional[str], typer.Option("--planners", help="Comma-separated planners (default: all: pso-ba,pso,ba,pure-pursuit,apf,visibility).")] = None,
-    count: Annotated[Optional[int], typer.Option("--count", help="Cases: paper seeds (10), random cases (20), Moving AI problems per map (3), BARN worlds (5), scaling seeds (1).")] = None,
+    count: Annotated[Optional[int], typer.Option("--count", help="Cases: paper seeds (10), random cases (20), Moving AI problems per map (3), BARN worlds (5), scaling seeds (3).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the suite's cases.")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print the rows (spec §7) as a JSON list on stdout, nothing else.")] = False,
-    server: Annotated[Optional[str], typer.Option("--server", help="Run through this pathchase service (its workers) instead of locally.")] = None,
+    server: Annotated[Optional[str], typer.Option("--server", envvar="PATHCHASE_URL", help="Run through this pathchase service (its workers) instead of locally.")] = None,
+    local: Annotated[bool, typer.Option("--local", help="Run here even when PATHCHASE_URL is set.")] = False,
     token: Annotated[Optional[str], typer.Option("--token", help="API token for --server (default: $PATHCHASE_API_TOKEN).", show_default=False)] = None,
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Local processes (ignored with --server).")] = 1,
     repeat: Annotated[int, typer.Option("--repeat", help="Local runs: time each run this many times, keep the fastest (the results are identical).")] = 1,
@@ -67,6 +68,8 @@ def bench(
     except B.BenchError as exc:
         _fail(str(exc))
 
+    if local:
+        server = None
     total = len(cases) * len(names)
     t0 = time.perf_counter()
     progress, task = None, None

@@ -20,9 +20,11 @@ ROW_TYPES = {"suite": str, "planner": str, "runs": int, "success_rate": float, "
 NULLABLE = ("median_capture_ratio", "median_path_ratio", "median_wall_s", "median_iteration_ms")
 
 
-def pathchase(*args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
+def pathchase(*args: str, timeout: float = 300, extra_env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     env = dict(os.environ, COLUMNS="200")
-    env.pop("PATHCHASE_DEBUG", None)
+    for var in ("PATHCHASE_DEBUG", "PATHCHASE_URL", "PATHCHASE_API_TOKEN"):
+        env.pop(var, None)
+    env.update(extra_env or {})
     return subprocess.run([sys.executable, "-m", "clients.cli", *args], capture_output=True, text=True,
                           cwd=REPO, env=env, timeout=timeout)
 
@@ -244,6 +246,11 @@ def test_cli_bad_usage_exits_2(args: list[str], needle: str) -> None:
 def test_cli_unreachable_server_exits_3() -> None:
     p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pso-ba", "--server", "http://127.0.0.1:9")
     assert p.returncode == 3 and p.stderr.startswith("error:")
+    env = {"PATHCHASE_URL": "http://127.0.0.1:9"}
+    p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pso-ba", "--json", extra_env=env)
+    assert p.returncode == 3  # the URL comes from the environment too (spec §4)
+    p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pso-ba", "--json", "--local", extra_env=env)
+    assert p.returncode == 0 and json.loads(p.stdout)[0]["runs"] == 1
 
 
 def test_scenarios_generate(tmp_path: Path) -> None:
