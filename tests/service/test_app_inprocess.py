@@ -25,6 +25,13 @@ def test_bearer_token_on_v1_only(redis_url) -> None:
         assert c.get("/v1/jobs", headers={"Authorization": "Bearer wrong"}).status_code == 401
         assert c.post("/v1/jobs", json=TINY).status_code == 401
         assert c.get("/v1/jobs", headers={"Authorization": "Bearer s3cret"}).status_code == 200
+        good = {"Authorization": "Bearer s3cret"}
+        job = c.post("/v1/jobs", json=TINY, headers=good).json()
+        # the GET /v1/jobs/{id} fast path keeps the same rules and answers
+        assert c.get(f"/v1/jobs/{job['id']}").status_code == 401
+        assert c.get(f"/v1/jobs/{job['id']}", headers={"Authorization": "Bearer s3cre"}).status_code == 401
+        assert c.get(f"/v1/jobs/{job['id']}", headers=good).json()["id"] == job["id"]
+        assert c.get("/v1/jobs/" + "0" * 32, headers=good).status_code == 404
         assert c.get("/healthz").status_code == 200 and c.get("/metrics").status_code == 200
 
 
