@@ -337,6 +337,14 @@ def _tail(path: Path, n: int = 3) -> str:
         return "(no log)"
 
 
+def cores() -> int:
+    """The cores this process may run on (its CPU affinity; a container's cpuset)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
 def serve(host: str = "127.0.0.1", port: int = 8000, workers: int | None = None, queue_url: str | None = None,
           data_dir: Path | None = None) -> int:
     from service import logs
@@ -344,7 +352,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int | None = None,
 
     settings = Settings()
     logs.setup(settings.log_level)
-    n = (os.cpu_count() or 1) if workers is None else workers
+    n = cores() if workers is None else workers
     sup = Supervisor(host=host, port=port, workers=n, queue_url=queue_url,
                      data_dir=(data_dir or default_data_dir()).expanduser().resolve(), settings=settings)
     return sup.run()
