@@ -29,6 +29,7 @@ services:
     restart: unless-stopped
 
   worker:
+    build: .
     image: pathchase
     command: ["worker", "--queue", "redis://redis:6379/0"]
     healthcheck:
