@@ -17,6 +17,7 @@ services:
   api:
     build: .
     image: pathchase
+    init: true
     command: ["serve", "--host", "0.0.0.0", "--port", "8000", "--queue", "redis://redis:6379/0", "--workers", "0"]
     environment:
       PATHCHASE_API_TOKEN: ${PATHCHASE_API_TOKEN:-}
@@ -31,6 +32,7 @@ services:
   worker:
     build: .
     image: pathchase
+    init: true
     command: ["worker", "--queue", "redis://redis:6379/0"]
     healthcheck:
       disable: true  # no HTTP server in a worker
