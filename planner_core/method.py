@@ -104,7 +104,11 @@ class RobotPlanner:
 
     def plan(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
         """The robot's next position at iteration k (``None``: no collision-free move exists)."""
-        q, mode = self._plan(world, p, goal, k)
+        # Every query of one move stays within a few steps of the robot (the escape rollout
+        # reaches furthest: _ESCAPE_HORIZON + 1 steps plus its cap).
+        reach = 12.0 * self.step + 2.0 * (self.oda.ls_scale + self.oda.ds)
+        with world.focus(p, reach, k, k + 8):
+            q, mode = self._plan(world, p, goal, k)
         if q is not None and float(np.hypot(*(q - p))) > 1e-12:
             self.last_move = q - p
         return q, mode

@@ -25,6 +25,16 @@ def smoothness_deg(path: np.ndarray) -> float:
     return float(np.degrees(np.abs(turn)).sum())
 
 
+def _chunks(n: int, size: int = 512) -> list[slice]:
+    return [slice(i, min(i + size, n)) for i in range(0, n, size)]
+
+
+def _box_gap(lo: np.ndarray, hi: np.ndarray, qlo: np.ndarray, qhi: np.ndarray) -> np.ndarray:
+    """Distance between axis-aligned boxes (broadcast): an exact lower bound of geometry distance."""
+    gap = np.maximum(np.maximum(lo - qhi, qlo - hi), 0.0)
+    return np.hypot(gap[..., 0], gap[..., 1])
+
+
 def collisions(world: World, path: np.ndarray) -> int:
     """Iterations with a collision as defined in spec §1 (touching counts)."""
     path = np.asarray(path, dtype=float)
@@ -38,13 +48,21 @@ def collisions(world: World, path: np.ndarray) -> int:
             hit[1 + np.unique(world.tree.query(segs, predicate="intersects")[0])] = True
     if world.n_dynamic:
         offs = world.offsets_until(n - 1)  # (n_dyn, n, 2)
-        for j in range(world.n_dynamic):
-            local = path - offs[j]
-            hit |= shapely.intersects(shapely.points(local), world.dynamic[j])
-            if n > 1:
-                # The segment of iteration k against the obstacle where it is at the end of k.
-                seg = segments(path[:-1] - offs[j, 1:], local[1:])
-                hit[1:] |= shapely.intersects(seg, world.dynamic[j])
+        bounds = world.dynamic_bounds
+        prev = np.concatenate([path[:1], path[:-1]])  # segment of iteration k: prev[k] → path[k]
+        for sl in _chunks(n):
+            # Only (obstacle, iteration) pairs whose boxes meet the segment's box need geometry.
+            lo = bounds[:, None, :2] + offs[:, sl]
+            hi = bounds[:, None, 2:] + offs[:, sl]
+            seg_lo = np.minimum(prev[sl], path[sl])[None]
+            seg_hi = np.maximum(prev[sl], path[sl])[None]
+            j, kk = np.nonzero(_box_gap(lo, hi, seg_lo, seg_hi) == 0.0)
+            if not j.size:
+                continue
+            k = kk + sl.start
+            local = segments(prev[k] - offs[j, k], path[k] - offs[j, k])
+            bad = shapely.intersects(local, world.dynamic[j])
+            hit[k[bad]] = True
     return int(hit.sum())
 
 
@@ -57,8 +75,21 @@ def min_clearance(world: World, path: np.ndarray) -> float | None:
         best = min(best, float(dist.min()))
     if world.n_dynamic:
         offs = world.offsets_until(len(path) - 1)
-        for j in range(world.n_dynamic):
-            best = min(best, float(shapely.distance(shapely.points(path - offs[j]), world.dynamic[j]).min()))
+        bounds = world.dynamic_bounds
+        diag = np.hypot(bounds[:, 2] - bounds[:, 0], bounds[:, 3] - bounds[:, 1])[:, None]
+        for sl in _chunks(len(path)):
+            lo = bounds[:, None, :2] + offs[:, sl]
+            hi = bounds[:, None, 2:] + offs[:, sl]
+            low = _box_gap(lo, hi, path[None, sl], path[None, sl])  # ≤ the true distance
+            # The true distance is at most box gap + box diagonal: only pairs whose lower bound
+            # beats the best such upper bound (and the best so far) can hold the minimum.
+            cut = min(best, float((low + diag).min()))
+            j, kk = np.nonzero(low <= cut)
+            if not j.size:
+                continue
+            k = kk + sl.start
+            d = shapely.distance(shapely.points(path[k] - offs[j, k]), world.dynamic[j])
+            best = min(best, float(d.min()))
     return None if not np.isfinite(best) else best
 
 

@@ -28,9 +28,24 @@ PLANNERS: dict[str, Factory] = {
     "pso-ba": lambda settings, step, start, goal, rng: RobotPlanner(settings, step, start, goal, rng),
 }
 
-from planner_core.baselines import FACTORIES as _BASELINES  # noqa: E402  (pso, ba, pure-pursuit, apf, visibility)
+from planner_core import baselines  # noqa: E402  (pso, ba, pure-pursuit, apf, visibility)
+from planner_core import optimiser  # noqa: E402
 
-PLANNERS.update(_BASELINES)
+PLANNERS.update(baselines.FACTORIES)
+
+# The compiled kernels each planner uses; compiling is a one-off per process, not run time.
+_KERNELS: dict[str, tuple[Callable[[], None], ...]] = {
+    "pso-ba": (optimiser.warm_up,),
+    "ba": (optimiser.warm_up,),
+    "pso": (baselines.warm_up,),
+}
+
+
+def warm_up(algorithms: set[str] | None = None) -> None:
+    """Compile (or load from numba's on-disk cache) the kernels of these planners (all: None)."""
+    for name in sorted(PLANNERS if algorithms is None else algorithms):
+        for kernel in _KERNELS.get(name, ()):
+            kernel()
 
 
 def make_planner(settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,

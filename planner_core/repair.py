@@ -87,7 +87,11 @@ def neighbourhood_distance(world: World, p: np.ndarray, q: np.ndarray, k: int, s
             best = min(best, float(np.nanmin(shapely.distance(pt, parts))))
     if world.n_dynamic:
         off = world.offset(k)
-        for j in range(world.n_dynamic):
+        # Only obstacles whose box meets the band's box can hold a point of the band.
+        blo, bhi = np.minimum(p, q) - s, np.maximum(p, q) + s
+        ob = world.dynamic_bounds
+        meets = np.all(ob[:, 2:] + off >= blo, axis=1) & np.all(ob[:, :2] + off <= bhi, axis=1)
+        for j in np.nonzero(meets)[0]:
             # Work in the obstacle's frame: translate the query, not the shape.
             local = shapely.buffer(shapely.linestrings([p - off[j], q - off[j]]), s)
             if shapely.intersects(local, world.dynamic[j]):

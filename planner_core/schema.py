@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
 
@@ -183,6 +183,38 @@ class PolygonShape(_Frozen):
         return PolygonShape(type="polygon", points=tuple((x + dx, y + dy) for x, y in self.points))
 
 
+def circle_rings(circles: Sequence[CircleShape], segments: int = CIRCLE_SEGMENTS) -> Any:
+    """(n, segments, 2) vertices of the circumscribed regular polygons of many circles at once.
+
+    The vertex radius is ``radius / cos(pi / segments)``; one formula for :meth:`CircleShape.polygon`
+    and :func:`shape_polygons`, so both give the same geometry to the last bit.
+    """
+    import numpy as np
+
+    if segments < 3:
+        raise ValueError("segments must be at least 3")
+    step = 2.0 * math.pi / segments
+    unit = np.array([(math.cos(i * step), math.sin(i * step)) for i in range(segments)])
+    centers = np.array([c.center for c in circles], dtype=float).reshape(-1, 1, 2)
+    radii = np.array([c.radius for c in circles], dtype=float).reshape(-1, 1, 1) / math.cos(math.pi / segments)
+    return centers + radii * unit[None, :, :]
+
+
+def shape_polygons(shapes: Sequence[Any]) -> Any:
+    """The polygons of many shapes (circles built in one vectorised call), as an object array."""
+    import numpy as np
+    import shapely
+
+    out = np.empty(len(shapes), dtype=object)
+    circles = [i for i, sh in enumerate(shapes) if isinstance(sh, CircleShape)]
+    if circles:
+        out[circles] = shapely.polygons(circle_rings([shapes[i] for i in circles]))
+    for i, sh in enumerate(shapes):
+        if not isinstance(sh, CircleShape):
+            out[i] = sh.polygon()
+    return out
+
+
 class CircleShape(_Frozen):
     """A disc."""
 
@@ -202,14 +234,7 @@ class CircleShape(_Frozen):
         """
         import shapely
 
-        if segments < 3:
-            raise ValueError("segments must be at least 3")
-        r = self.radius / math.cos(math.pi / segments)
-        cx, cy = self.center
-        step = 2.0 * math.pi / segments
-        return shapely.Polygon(
-            [(cx + r * math.cos(i * step), cy + r * math.sin(i * step)) for i in range(segments)]
-        )
+        return shapely.polygons(circle_rings([self], segments)[0])
 
     def bounds(self) -> tuple[float, float, float, float]:
         """Bounds of the exact disc (not of the circumscribed polygon)."""

@@ -18,8 +18,7 @@ import numpy as np
 
 from planner_core.errors import Cancelled
 from planner_core.metrics import robot_metrics
-from planner_core.optimiser import warm_up
-from planner_core.planners import make_planner
+from planner_core.planners import make_planner, warm_up
 from planner_core.schema import Result, Scenario, parse_scenario
 from planner_core.world import World
 
@@ -55,7 +54,7 @@ def run(
     ``elapsed_s``).
     """
     sc = scenario if isinstance(scenario, Scenario) else parse_scenario(scenario)
-    warm_up()  # JIT compilation is a one-off per process, not part of a run's time
+    warm_up({sc.planner.algorithm, sc.target_planner.algorithm})  # JIT: once per process, not run time
     t0 = time.perf_counter()
     world = World.from_scenario(sc)
     t_rng, c_rng = _rngs(int(sc.seed))

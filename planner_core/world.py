@@ -13,7 +13,8 @@ of building translated shapes, which keeps every call a single vectorised shapel
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +22,7 @@ import shapely
 from shapely import Polygon
 
 _CHUNK = 256
+_FOCUS_MIN = 16  # below this many moving obstacles, focusing costs more than it saves
 
 
 def segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -114,15 +116,18 @@ class World:
         vel = np.zeros((n_dyn, 2)) if velocities is None else np.asarray(velocities, dtype=float)
         self._vel = vel.reshape(n_dyn, 2)
         self._offsets = np.zeros((n_dyn, 1, 2))
+        self._focus: tuple[np.ndarray, np.ndarray, int, int, np.ndarray] | None = None
 
     @classmethod
     def from_scenario(cls, scenario: object) -> World:
         """Build the world of a validated :class:`planner_core.schema.Scenario`."""
         r = scenario.room  # type: ignore[attr-defined]
         room = Room(float(r.xmin), float(r.ymin), float(r.xmax), float(r.ymax))
-        static = [s.polygon() for s in scenario.static_obstacles]  # type: ignore[attr-defined]
+        from planner_core.schema import shape_polygons
+
+        static = shape_polygons(scenario.static_obstacles)  # type: ignore[attr-defined]
         dyn = scenario.dynamic_obstacles  # type: ignore[attr-defined]
-        shapes = [d.shape.polygon() for d in dyn]
+        shapes = shape_polygons([d.shape for d in dyn])
         heading = np.radians([float(d.heading_deg) for d in dyn])
         speed = np.array([float(d.speed) for d in dyn])
         vel = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1) if dyn else None
@@ -133,6 +138,11 @@ class World:
     @property
     def n_dynamic(self) -> int:
         return len(self.dynamic)
+
+    @property
+    def dynamic_bounds(self) -> np.ndarray:
+        """(n_dynamic, 4) bounds (minx, miny, maxx, maxy) of the dynamic polygons at offset 0."""
+        return self._dyn_bounds
 
     def _extend(self, k: int) -> None:
         have = self._offsets.shape[1]
@@ -193,12 +203,49 @@ class World:
                 self._dynamic_clearance(a, b, int(kk), cap, out)
         return out
 
+    @contextmanager
+    def focus(self, center: np.ndarray, radius: float, k_from: int, k_to: int) -> Iterator[None]:
+        """Within the block, dynamic-obstacle queries inside the square ``center ± radius`` at
+        iterations ``k_from..k_to`` only look at the obstacles that come near that square.
+
+        A robot's queries for one move all lie near it, so with many moving obstacles this
+        makes a query cost O(nearby) instead of O(all). A query reaching outside the square or
+        the iterations falls back to every obstacle, so the answer never changes.
+        """
+        if self.n_dynamic < _FOCUS_MIN:
+            yield
+            return
+        offs = self.offsets_until(k_to)[:, k_from : k_to + 1]
+        lo = self._dyn_bounds[:, :2] + offs.min(axis=1)
+        hi = self._dyn_bounds[:, 2:] + offs.max(axis=1)
+        c = np.asarray(center, dtype=float)
+        near = np.all(hi >= c - radius, axis=1) & np.all(lo <= c + radius, axis=1)
+        saved = self._focus
+        self._focus = (c - radius, c + radius, k_from, k_to, np.nonzero(near)[0])
+        try:
+            yield
+        finally:
+            self._focus = saved
+
+    def _dynamic_subset(self, lo: np.ndarray, hi: np.ndarray, k: int) -> np.ndarray | None:
+        """The focused obstacle indices if the query box lo..hi at iteration k is covered."""
+        f = self._focus
+        if f is None or not (f[2] <= k <= f[3]) or np.any(lo < f[0]) or np.any(hi > f[1]):
+            return None
+        return f[4]
+
     def _dynamic_clearance(self, a: np.ndarray, b: np.ndarray, k: int, cap: float, out: np.ndarray) -> None:
         off = self.offset(k)
         seg_lo = np.minimum(a, b)
         seg_hi = np.maximum(a, b)
-        ob_lo = self._dyn_bounds[:, :2] + off
-        ob_hi = self._dyn_bounds[:, 2:] + off
+        bounds, shapes = self._dyn_bounds, self.dynamic
+        sub = self._dynamic_subset(seg_lo.min(axis=0) - cap, seg_hi.max(axis=0) + cap, k)
+        if sub is not None:
+            if not sub.size:
+                return
+            off, bounds, shapes = off[sub], bounds[sub], shapes[sub]
+        ob_lo = bounds[:, :2] + off
+        ob_hi = bounds[:, 2:] + off
         # Bounding-box gap per (segment, obstacle) pair: a cheap exact lower bound of distance.
         gap = np.maximum(
             np.maximum(ob_lo[None, :, :] - seg_hi[:, None, :], seg_lo[:, None, :] - ob_hi[None, :, :]), 0.0
@@ -208,7 +255,7 @@ class World:
         if not qi.size:
             return
         segs = segments(a[qi] - off[oi], b[qi] - off[oi])
-        np.minimum.at(out, qi, shapely.distance(segs, self.dynamic[oi]))
+        np.minimum.at(out, qi, shapely.distance(segs, shapes[oi]))
 
     def point_clearance(self, pts: np.ndarray, k: int | Sequence[int], cap: float) -> np.ndarray:
         """Distance from each point to the obstacles (dynamic ones at iteration(s) k), capped."""
