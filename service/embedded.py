@@ -179,7 +179,7 @@ class Supervisor:
         sock = _socket_path(self.data_dir)
         if sock.exists():
             try:  # a Redis still answering here is an orphan of ours: let it shut down cleanly
-                redis.Redis(unix_socket_path=str(sock), socket_timeout=2).shutdown(nosave=False)
+                _shutdown_redis(sock)
             except Exception:  # not answering: a stale socket
                 pass
             try:
@@ -297,6 +297,11 @@ class Supervisor:
                     super().handle_exit(sig, frame)
 
             server = _Server(config)
+            # uvicorn re-raises a captured SIGINT/SIGTERM after its shutdown, with the handlers
+            # it found installed: make those no-ops, so that the children are stopped in order
+            # (below) instead of the process dying on the spot.
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(sig, lambda *_: None)
             server.run()
             return 1 if self.failed or not server.started else 0
         finally:
@@ -304,6 +309,7 @@ class Supervisor:
 
     def shutdown(self) -> None:
         self.stopping.set()
+        t0 = time.monotonic()
         for proc in self.worker_procs:
             if proc.poll() is None:
                 proc.send_signal(signal.SIGTERM)
@@ -314,11 +320,13 @@ class Supervisor:
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait()
+        if self.worker_procs:
+            log.info("workers stopped in %.1f s", time.monotonic() - t0)
         if self.redis_proc is not None and self.redis_proc.poll() is None:
             import redis
 
             try:
-                redis.Redis(unix_socket_path=str(_socket_path(self.data_dir)), socket_timeout=5).shutdown(nosave=False)
+                _shutdown_redis(_socket_path(self.data_dir))
             except Exception:
                 pass
             try:
@@ -326,8 +334,20 @@ class Supervisor:
             except subprocess.TimeoutExpired:
                 self.redis_proc.kill()
                 self.redis_proc.wait()
+        if self.redis_proc is not None:
+            log.info("stopped in %.1f s", time.monotonic() - t0)
         if self.lock is not None:
             self.lock.release()
+
+
+def _shutdown_redis(sock: Path) -> None:
+    """SHUTDOWN (with its final AOF fsync). No retries: the server closing the connection is
+    the expected answer (redis-py would otherwise retry with backoff for seconds)."""
+    import redis
+    from redis.backoff import NoBackoff
+    from redis.retry import Retry
+
+    redis.Redis(unix_socket_path=str(sock), socket_timeout=5, retry=Retry(NoBackoff(), 0)).shutdown(nosave=False)
 
 
 def _tail(path: Path, n: int = 3) -> str:

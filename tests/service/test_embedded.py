@@ -58,3 +58,13 @@ def test_orphans_of_a_previous_run_are_killed(serve, tmp_path) -> None:
         if orphan.poll() is None:
             orphan.kill()
         orphan.wait()
+
+
+def test_sigterm_stops_everything_cleanly(serve, tmp_path) -> None:
+    data = tmp_path / "data"
+    srv = serve("--workers", "2", "--data-dir", str(data))
+    children = json.loads((data / "serve.json").read_text())["children"]
+    srv.proc.send_signal(signal.SIGTERM)
+    assert srv.proc.wait(timeout=30) == 0
+    assert not any(pid_alive(p) for p in children)
+    assert not (data / "redis.sock").exists()  # Redis shut down by itself (SHUTDOWN), not killed
