@@ -68,3 +68,16 @@ def test_sigterm_stops_everything_cleanly(serve, tmp_path) -> None:
     assert srv.proc.wait(timeout=30) == 0
     assert not any(pid_alive(p) for p in children)
     assert not (data / "redis.sock").exists()  # Redis shut down by itself (SHUTDOWN), not killed
+
+
+def test_a_worker_that_dies_is_restarted(serve, tmp_path) -> None:
+    data = tmp_path / "data"
+    srv = serve("--workers", "1", "--data-dir", str(data))
+    redis_pid, worker = json.loads((data / "serve.json").read_text())["children"]
+    os.kill(worker, signal.SIGKILL)
+    new = wait_until(lambda: (c := json.loads((data / "serve.json").read_text())["children"])[1] != worker and c[1], 15,
+                     "a new worker")
+    assert pid_alive(new) and pid_alive(redis_pid)
+    with srv.client() as c:
+        job = c.post("/v1/jobs", json=TINY).json()
+        assert wait_status(c, job["id"], {"succeeded", "failed"}, timeout=60)["status"] == "succeeded"
