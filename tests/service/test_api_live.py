@@ -130,13 +130,15 @@ def test_list_newest_first_paginated_and_delete(server) -> None:
         ({"static_obstacles": [{"type": "polygon", "points": [[1, 1], [2, 2]]}]}, "static_obstacles[0].points"),
         ({"planner": {"algorithm": "magic"}}, "planner.algorithm"),
         ({"typo": 1}, "typo"),
+        ({"room": {"xmin": 0, "ymin": 0, "xmax": 1e7, "ymax": 40}}, "room.xmax"),  # coordinate limit
+        ({"chaser": {"start": [8, float("nan")], "step": 1.5}}, "chaser.start[1]"),
     ],
 )
 def test_bad_input_422_names_the_field(server, patch: dict[str, Any], field: str) -> None:
     doc = copy.deepcopy(TINY)
     doc.update(patch)
-    with server.client() as c:
-        r = c.post("/v1/jobs", json=doc)
+    with server.client() as c:  # json.dumps writes NaN as the (non-standard) literal NaN
+        r = c.post("/v1/jobs", content=json.dumps(doc), headers={"content-type": "application/json"})
     assert r.status_code == 422, r.text
     assert field in [d["field"] for d in r.json()["detail"]], r.json()
 
