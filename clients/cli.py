@@ -212,4 +212,8 @@ from clients import cli_bench  # noqa: E402,F401  (registers bench)
 from clients import cli_server  # noqa: E402,F401  (registers serve/worker)
 
 if __name__ == "__main__":
-    main()
+    # Under ``python -m clients.cli`` this file runs as ``__main__``; the commands registered
+    # themselves on the imported ``clients.cli`` module's app, so run that one.
+    from clients.cli import main as _main
+
+    _main()

@@ -11,23 +11,12 @@ import time
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
-from types import ModuleType
 
 import typer
 
 
-def _host() -> ModuleType:
-    """The ``clients.cli`` module whose app runs (``__main__`` under ``python -m clients.cli``;
-    importing ``clients.cli`` there would build a second app that never runs)."""
-    main = sys.modules.get("__main__")
-    if getattr(getattr(main, "__spec__", None), "name", None) == "clients.cli":
-        return main  # type: ignore[return-value]
-    import importlib
+from clients import cli as _cli  # noqa: E402  (the app these commands register on)
 
-    return importlib.import_module("clients.cli")
-
-
-_cli = _host()
 app: typer.Typer = _cli.app
 _fail = _cli._fail
 EXIT_OK: int = _cli.EXIT_OK

@@ -23,7 +23,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
-from types import ModuleType, SimpleNamespace
+from types import SimpleNamespace
 from typing import TYPE_CHECKING, Annotated, Any, Optional
 
 import typer
@@ -33,18 +33,8 @@ if TYPE_CHECKING:
     from clients.models import Job
 
 
-def _host() -> ModuleType:
-    """The ``clients.cli`` module whose app runs (``__main__`` under ``python -m clients.cli``;
-    importing ``clients.cli`` there would build a second app that never runs)."""
-    main = sys.modules.get("__main__")
-    if getattr(getattr(main, "__spec__", None), "name", None) == "clients.cli":
-        return main  # type: ignore[return-value]
-    import importlib
+from clients import cli as _cli  # noqa: E402  (the app these commands register on)
 
-    return importlib.import_module("clients.cli")
-
-
-_cli = _host()
 app: typer.Typer = _cli.app
 _fail = _cli._fail
 _read_text = _cli._read_text

@@ -11,26 +11,13 @@ import json
 import os
 import sys
 from pathlib import Path
-from types import ModuleType
 from typing import Annotated, Any, Optional
 
 import typer
 
 
-def _host() -> ModuleType:
-    """The ``clients.cli`` module whose app runs. Under ``python -m clients.cli`` that is
-    ``__main__``; importing ``clients.cli`` there would build a second app that never runs."""
-    main = sys.modules.get("__main__")
-    if getattr(getattr(main, "__spec__", None), "name", None) == "clients.cli":
-        return main  # type: ignore[return-value]
-    import importlib
+from clients import cli as _cli  # noqa: E402  (the app these commands register on)
 
-    # Mid-import (clients.cli imports this module at its end): sys.modules has it, the package
-    # attribute does not yet.
-    return importlib.import_module("clients.cli")
-
-
-_cli = _host()
 app: typer.Typer = _cli.app
 _fail = _cli._fail
 _read_text = _cli._read_text

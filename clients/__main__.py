@@ -1,0 +1,5 @@
+"""``python -m clients``: the ``pathchase`` command line."""
+
+from clients.cli import main
+
+main()
