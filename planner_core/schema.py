@@ -50,6 +50,9 @@ class Limits:
     polygon_vertices: int = 1000  # per polygon
     total_vertices: int = 500_000  # all obstacles; a circle counts CIRCLE_SEGMENTS, a rectangle 4
     max_iterations: int = 100_000
+    # (max_iterations + 1) * (dynamic obstacles + 2): points a result (and its progress events)
+    # may record; keeps one result document under ~100 MB of JSON
+    recorded_points: int = 2_000_000
     coordinate: float = 1e6  # |any coordinate, length or speed|
     swarm_size: int = 1000  # pso_particles, ba_bats
     optimiser_iterations: int = 1000  # pso_iterations, ba_iterations
@@ -512,6 +515,14 @@ def _geometry_errors(sc: Scenario) -> Iterator[tuple[str, str]]:
     )
     if total > LIMITS.total_vertices:
         yield ("static_obstacles", f"obstacles have {total} vertices in all, over the limit of {LIMITS.total_vertices}")
+        return
+    points = (sc.max_iterations + 1) * (len(sc.dynamic_obstacles) + 2)
+    if points > LIMITS.recorded_points:
+        yield (
+            "max_iterations",
+            f"(max_iterations + 1) * (dynamic obstacles + 2) = {points} positions to record, over the limit of "
+            f"{LIMITS.recorded_points}: lower max_iterations or the number of dynamic obstacles",
+        )
         return
 
     room = sc.room

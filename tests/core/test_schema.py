@@ -420,3 +420,27 @@ def test_readme_documents_every_planner_field_and_limit() -> None:
         assert f"`{name}`" in readme, name
     for name in LIMITS.as_dict():
         assert f"`{name}`" in readme, name
+
+
+def test_recorded_points_limit_names_max_iterations() -> None:
+    from planner_core.errors import ScenarioError as _E
+
+    doc = {
+        "room": {"xmin": 0, "ymin": 0, "xmax": 1000, "ymax": 1000},
+        "dynamic_obstacles": [
+            {"shape": {"type": "circle", "center": [500 + 3 * (i % 20), 100 + 3 * (i // 20)], "radius": 1},
+             "speed": 0.5, "heading_deg": 0}
+            for i in range(100)
+        ],
+        "target": {"start": [10, 10], "goal": [20, 20], "step": 1.0},
+        "chaser": {"start": [30, 30], "step": 1.5},
+        "max_iterations": 100_000,
+    }
+    try:
+        parse_scenario(doc)
+    except _E as exc:
+        assert exc.field == "max_iterations" and "limit" in str(exc)
+    else:  # pragma: no cover - the assertion below reports it
+        raise AssertionError("a scenario recording 10.2M positions was accepted")
+    doc["max_iterations"] = 10_000
+    assert parse_scenario(doc).max_iterations == 10_000
