@@ -1,0 +1,258 @@
+"""The viewer end to end: real headless Chromium against a live ``pathchase serve``.
+
+Compose and run the paper scenario from the form, watch it to the capture, check the DOM against
+the API's result and the canvas's pixels; 422 field errors next to their fields; replay (slider,
+keyboard, play/pause), downloads; a live job drawn while it runs and cancelled from the jobs list;
+the API token; a narrow screen. No console errors anywhere (but the 422s the bad-input test asks for).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import time
+from typing import Any
+
+import pytest
+from PIL import Image
+
+try:
+    from playwright.sync_api import expect
+except ImportError:  # the browser fixture fails in CI without it; here, say why and skip
+    if os.environ.get("CI"):
+        raise
+    pytest.skip("the playwright package is not installed (pip install -e '.[test]')", allow_module_level=True)
+
+from svc_helpers import LONG, Server, wait_status
+from viewer_helpers import TOKEN, Page, canvas_image, changed_pixels, count_colour
+
+COLOURS = {"target": "#0072B2", "chaser": "#D55E00", "static": "#333333", "dynamic": "#009E73"}
+LOAD_422 = "status of 422"  # Chromium logs every failed fetch as a console error
+
+expect.set_options(timeout=30_000)
+
+
+def open_viewer(page: Any, url: str, query: str = "") -> None:
+    page.goto(f"{url}/{query}")
+    page.wait_for_selector("#builtin option[value=paper]", state="attached")
+    expect(page.locator("#scenario-json")).to_have_value(re.compile(r'"name": "paper"'))
+
+
+def job_id(page: Any) -> str:
+    m = re.search(r"[?&]job=([0-9a-f]{32})", page.url)
+    assert m, page.url
+    return m.group(1)
+
+
+def submit_api(server: Server, doc: dict[str, Any]) -> tuple[str, dict[str, Any]]:
+    with server.client() as c:
+        jid = c.post("/v1/jobs", json=doc).json()["id"]
+        wait_status(c, jid, {"succeeded"})
+        return jid, c.get(f"/v1/jobs/{jid}/result").json()
+
+
+def test_paper_from_the_form_to_the_capture(page: Any, server: Server) -> None:
+    open_viewer(page, server.url)
+    page.select_option("#builtin", "paper")
+    page.fill("#f-seed", "1")
+    page.click("#run")
+    expect(page.locator("#run-status")).to_have_attribute("data-status", "succeeded", timeout=60_000)
+    jid = job_id(page)
+    with server.client() as c:
+        result = c.get(f"/v1/jobs/{jid}/result").json()
+    n = result["iterations"]
+    assert result["outcome"] == "captured" and n > 20
+    expect(page.locator("#run-status")).to_have_text(f"Captured at iteration {result['capture_iteration']}.")
+    expect(page.locator("#result-iterations")).to_have_text(str(n))
+    expect(page.locator("#slider")).to_have_attribute("max", str(n))
+    expect(page.locator("#slider")).to_have_value(str(n))  # the capture is what is shown
+    expect(page.locator("#now-iteration")).to_have_text(f"{n} of {n}")
+    expect(page.locator("#progress-text")).to_have_text(f"{n} / {n}")
+    expect(page.locator("#now-chaser-mode")).to_have_text("PSO–BA")
+    mc = result["metrics"]["chaser"]
+    expect(page.locator("#metrics-body")).to_contain_text(f"{mc['path_length']:.1f}")
+    tx, ty = result["trajectories"]["target"][n]
+    expect(page.locator("#readout")).to_contain_text(f"target ({tx:.2f}, {ty:.2f})")
+
+    img = canvas_image(page)
+    counts = {name: count_colour(img, hexc) for name, hexc in COLOURS.items()}
+    assert counts["static"] > 2000, counts      # six static obstacles
+    assert counts["dynamic"] > 200, counts      # four moving ones
+    assert counts["target"] > 150, counts       # both trails (and robots)
+    assert counts["chaser"] > 150, counts
+
+    page.click("#tab-jobs")
+    row = page.locator(f"#jobs-body tr[data-id='{jid}']")
+    expect(row).to_have_attribute("data-status", "succeeded")
+    expect(row).to_have_class(re.compile(r"\bcurrent\b"))
+    assert page.errors == []
+
+
+def test_422_field_errors_next_to_their_fields(page: Any, server: Server) -> None:
+    open_viewer(page, server.url)
+    # a planner constant out of its bounds: pydantic's error, on planner.w2
+    page.fill("#f-planner_w2", "3")
+    expect(page.locator("#scenario-json")).to_have_value(re.compile(r'"w2": 3'))
+    page.click("#run")
+    expect(page.locator("#run-status")).to_have_attribute("data-status", "invalid")
+    err = page.locator("[data-field='planner.w2'] .field-error")
+    expect(err).to_be_visible()
+    expect(err).to_contain_text("less than or equal to 1")
+    expect(page.locator("#f-planner_w2")).to_have_attribute("aria-invalid", "true")
+    expect(page.locator("#f-planner_w2")).to_be_focused()
+
+    # the geometry check: the target's start inside the first static obstacle
+    page.fill("#f-planner_w2", "")
+    page.fill("#f-target_start-x", "50")
+    page.fill("#f-target_start-y", "100")
+    expect(page.locator("[data-field='planner.w2'] .field-error")).to_be_hidden()  # editing clears it
+    page.click("#run")
+    err = page.locator("[data-field='target.start'] .field-error")
+    expect(err).to_have_text("inside static_obstacles[0]")
+    expect(err).to_be_visible()
+    # next to the field: in the same box as its inputs, and what they are described by
+    box = page.locator("[data-field='target.start']")
+    expect(box.locator("#f-target_start-x")).to_have_attribute("aria-invalid", "true")
+    assert "err-target_start" in (page.get_attribute("#f-target_start-y", "aria-describedby") or "")
+    expect(page.locator("#run-status")).to_contain_text("target.start: inside static_obstacles[0]")
+
+    # an error on a path the form has no input for goes next to the JSON text, with its path
+    doc = json.loads(page.input_value("#scenario-json"))
+    doc["target"]["start"] = [120, 120]
+    doc["static_obstacles"][1]["radius"] = -1
+    page.fill("#scenario-json", json.dumps(doc))
+    page.click("#run")
+    err = page.locator("[data-field='document'] .field-error")
+    expect(err).to_contain_text("static_obstacles[1].radius")
+
+    # not even JSON: said before anything is sent
+    page.fill("#scenario-json", "{nope")
+    page.click("#run")
+    expect(err).to_contain_text("not valid JSON")
+    assert page.errors_except(LOAD_422) == []
+    assert len(page.errors) == 3  # the three 422 answers
+
+
+def test_replay_slider_keyboard_and_downloads(page: Any, server: Server) -> None:
+    jid, result = submit_api(server, {**_paper(server), "seed": 4})
+    n = result["iterations"]
+    open_viewer(page, server.url, f"?job={jid}")
+    expect(page.locator("#run-status")).to_have_attribute("data-status", "succeeded")
+    readout = page.locator("#readout")
+    traj = result["trajectories"]
+
+    page.locator("#slider").fill("0")
+    expect(readout).to_have_attribute("data-k", "0")
+    at0 = canvas_image(page)
+    page.locator("#slider").fill("60")
+    expect(readout).to_have_attribute("data-k", "60")
+    tx, ty = traj["target"][60]
+    hx, hy = traj["chaser"][60]
+    expect(readout).to_have_text(f"iteration 60: target ({tx:.2f}, {ty:.2f}), chaser ({hx:.2f}, {hy:.2f})")
+    at60 = canvas_image(page)
+    assert at0.size == at60.size
+    assert changed_pixels(at0, at60) > 500  # the robots (and their trails, the moving obstacles) moved
+    assert count_colour(at60, COLOURS["chaser"]) > count_colour(at0, COLOURS["chaser"])  # a longer trail
+
+    # keyboard: arrows step, Shift+arrow steps 10, Home / End, Space plays and pauses
+    page.locator("#stage").focus()
+    page.keyboard.press("ArrowRight")
+    expect(readout).to_have_attribute("data-k", "61")
+    page.keyboard.press("Shift+ArrowLeft")
+    expect(readout).to_have_attribute("data-k", "51")
+    page.keyboard.press("Home")
+    expect(readout).to_have_attribute("data-k", "0")
+    page.keyboard.press("Space")
+    expect(page.locator("#play")).to_have_attribute("aria-label", "pause")
+    expect(readout).not_to_have_attribute("data-k", "0")
+    page.keyboard.press("Space")
+    expect(page.locator("#play")).to_have_attribute("aria-label", "play")
+    k = int(readout.get_attribute("data-k"))
+    time.sleep(0.3)
+    assert int(readout.get_attribute("data-k")) == k  # paused
+    page.keyboard.press("End")
+    expect(readout).to_have_attribute("data-k", str(n))
+
+    with page.expect_download() as dl:
+        page.click("#dl-json")
+    assert json.loads(open(dl.value.path()).read()) == result
+    assert dl.value.suggested_filename == f"pathchase-paper-{jid[:8]}.json"
+    with page.expect_download() as dl:
+        page.click("#dl-png")
+    png = Image.open(dl.value.path())
+    assert png.format == "PNG"
+    assert png.size == (int(page.get_attribute("#view", "width")), int(page.get_attribute("#view", "height")))
+    assert dl.value.suggested_filename.endswith(f"-k{n}.png")
+    assert page.errors == []
+
+
+def test_live_job_drawn_then_cancelled_from_the_jobs_list(page: Any, server: Server) -> None:
+    open_viewer(page, server.url)
+    page.fill("#scenario-json", json.dumps(LONG))  # pasted: ~20 ms an iteration (fault injection)
+    expect(page.locator("#f-chaser_start-x")).to_have_value(str(LONG["chaser"]["start"][0]))
+    page.click("#run")
+    status = page.locator("#run-status")
+    expect(status).to_have_attribute("data-status", "running")
+    expect(status).to_contain_text(re.compile(r"Running: iteration [1-9]\d* of 400"))
+    expect(page.locator("#live")).to_be_visible()
+    expect(page.locator("#now-chaser-mode")).not_to_have_text("—")
+    expect(page.locator("#readout")).not_to_have_attribute("data-k", "0")
+    img = canvas_image(page)
+    assert count_colour(img, COLOURS["chaser"]) > 20 and count_colour(img, COLOURS["static"]) > 20
+    jid = job_id(page)
+
+    page.click("#tab-jobs")
+    row = page.locator(f"#jobs-body tr[data-id='{jid}']")
+    expect(row).to_have_attribute("data-status", "running")
+    row.get_by_role("button", name=re.compile("^cancel job")).click()
+    expect(status).to_have_attribute("data-status", "cancelled")
+    expect(status).to_contain_text(re.compile(r"Cancelled at iteration \d+"))
+    expect(row).to_have_attribute("data-status", "cancelled")
+    expect(page.locator("#live")).to_be_hidden()
+    k = int(page.locator("#slider").get_attribute("max"))
+    assert 0 < k < 400
+    with server.client() as c:
+        assert c.get(f"/v1/jobs/{jid}").json()["status"] == "cancelled"
+    assert page.errors == []
+
+
+def test_api_token_entered_on_the_page(page: Any, token_server: Server) -> None:
+    page.goto(token_server.url + "/")
+    banner = page.locator("#banner")
+    expect(banner).to_be_visible()
+    expect(banner).to_contain_text("needs an API token")
+    page.fill("#token", TOKEN)
+    page.click("#token-use")
+    expect(banner).to_be_hidden()
+    expect(page.locator("#scenario-json")).to_have_value(re.compile(r'"name": "paper"'))
+    page.click("#run")  # the events come through fetch with the Authorization header
+    expect(page.locator("#run-status")).to_have_attribute("data-status", "succeeded", timeout=60_000)
+    expect(page.locator("#result-iterations")).to_have_text(re.compile(r"^\d+$"))
+    assert page.errors_except("status of 401") == []
+
+
+@pytest.mark.parametrize("viewport", [{"width": 390, "height": 844}])
+def test_narrow_screen(browser: Any, server: Server, viewport: dict[str, int]) -> None:
+    ctx = browser.new_context(viewport=viewport)
+    try:
+        page = Page(ctx.new_page())
+        open_viewer(page, server.url)
+        page.click("#run")
+        expect(page.locator("#run-status")).to_have_attribute("data-status", "succeeded", timeout=60_000)
+        width = page.evaluate("document.documentElement.scrollWidth")
+        assert width <= viewport["width"], width  # no sideways scrolling
+        box = page.locator("#view").bounding_box()
+        assert box["x"] >= 0 and box["x"] + box["width"] <= viewport["width"]
+        assert box["width"] > 0.8 * viewport["width"]
+        assert count_colour(canvas_image(page), COLOURS["chaser"]) > 50
+        page.locator("#run").scroll_into_view_if_needed()
+        expect(page.locator("#run")).to_be_in_viewport()
+        assert page.errors == []
+    finally:
+        ctx.close()
+
+
+def _paper(server: Server) -> dict[str, Any]:
+    with server.client() as c:
+        return c.get("/v1/scenarios/paper").json()

@@ -1,0 +1,45 @@
+"""Helpers of the viewer tests: the canvas as pixels, colour counts."""
+
+from __future__ import annotations
+
+import io
+from typing import Any
+
+import numpy as np
+
+TOKEN = "viewer-s3cret"  # PATHCHASE_API_TOKEN of the token_server fixture
+
+
+class Page:
+    """A Playwright page plus what its console said."""
+
+    def __init__(self, page: Any) -> None:
+        self.page = page
+        self.errors: list[str] = []
+        page.on("console", lambda m: self.errors.append(f"console.{m.type}: {m.text}") if m.type == "error" else None)
+        page.on("pageerror", lambda e: self.errors.append(f"uncaught: {e}"))
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.page, name)
+
+    def errors_except(self, *allowed: str) -> list[str]:
+        return [e for e in self.errors if not any(a in e for a in allowed)]
+
+
+def canvas_image(page: Any) -> Any:
+    """The canvas as a PIL image (RGB), from a screenshot of the element."""
+    from PIL import Image
+
+    return Image.open(io.BytesIO(page.locator("#view").screenshot())).convert("RGB")
+
+
+def count_colour(img: Any, hex_colour: str, tol: int = 12) -> int:
+    """Pixels within ``tol`` (per channel) of a colour."""
+    want = np.array([int(hex_colour[i:i + 2], 16) for i in (1, 3, 5)])
+    px = np.asarray(img, dtype=int)
+    return int((np.abs(px - want) <= tol).all(axis=-1).sum())
+
+
+def changed_pixels(a: Any, b: Any) -> int:
+    """Pixels that differ between two images of the same size."""
+    return int((np.asarray(a, dtype=int) != np.asarray(b, dtype=int)).any(axis=-1).sum())
