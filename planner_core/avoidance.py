@@ -49,7 +49,7 @@ class WallFollowing:
 
     side: int  # +1: obstacle kept on the robot's right; −1: on its left
     hit_point: np.ndarray
-    obstacle: int  # id of the obstacle that blocked the way (see World.near_segment)
+    obstacle: int  # id of the obstacle being followed (at first the one that blocked the way)
     memory: list[np.ndarray] = field(default_factory=list)
     steps: int = 0
     flips: int = 0
@@ -119,10 +119,13 @@ def wall_follow(
     world: World, p: np.ndarray, k: int, state: WallFollowing, step: float, cfg: OdaConfig
 ) -> np.ndarray | None:
     """One wall-following move, or ``None`` when there is nothing to follow or no safe move."""
-    # Follow the obstacle that blocked the way, unless another one is nearer than the wall
-    # distance: then that one is the wall the robot actually runs along.
+    # Follow the obstacle that blocked the way; one that comes nearer than the wall distance
+    # is the wall the robot actually runs along now, and it stays the followed one (switching
+    # back as soon as it is out of reach would bounce the robot between the two, as in a door).
     near = world.nearest_obstacle_point(p, k, cfg.wall_distance, dynamic=False)
-    if near is None:
+    if near is not None:
+        state.obstacle = near[2]
+    else:
         near = world.nearest_obstacle_point(p, k, 3.0 * cfg.sensing_range, among={state.obstacle}, dynamic=False)
     if near is None:
         state.lost = True
@@ -131,7 +134,9 @@ def wall_follow(
     # Loop detection: back near where the episode started, after having been well away.
     start = np.asarray([state.hit_point, *state.memory[:_LOOP_START]])
     gone = float(np.hypot(*(start - p).T).min())
-    state.far = state.far or gone > 2.0 * cfg.sensing_range
+    # "Away" is relative to the step, so a loop round an obstacle smaller than the sensing
+    # range is caught too.
+    state.far = state.far or gone > 4.0 * step + 2.0 * cfg.memory_radius
     if state.far and gone < 2.0 * step + cfg.memory_radius:
         state.looped = True
     state.memory.append(p.copy())

@@ -114,8 +114,19 @@ class RobotPlanner:
         return q, mode
 
     def _plan(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
-        if self.following is not None and leave_ok(world, p, goal, k, self.following, self.oda):
-            self.following = None
+        f = self.following
+        if f is not None:
+            if leave_ok(world, p, goal, k, f, self.oda):
+                self.following = None
+            else:
+                # Bug2: once closer to the goal than where this episode began, an obstacle other
+                # than the followed one in the way starts a new episode on that obstacle (each
+                # new hit point is closer, so this cannot cycle).
+                blocker = blocking_obstacle(world, p, goal, k, self.oda)
+                closer = float(np.hypot(*(goal - p))) < float(np.hypot(*(goal - f.hit_point))) - 1e-9
+                if blocker is not None and blocker != f.obstacle and (closer or f.looped):
+                    side = choose_side(world, p, goal, k, self.oda)
+                    self.following = WallFollowing(side=side, hit_point=p.copy(), obstacle=blocker)
         if self.following is None:
             blocker = blocking_obstacle(world, p, goal, k, self.oda)
             if blocker is None:
