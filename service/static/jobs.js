@@ -3,13 +3,6 @@
 
 const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
 
-function cell(text, cls) {
-  const td = document.createElement("td");
-  td.textContent = text;
-  if (cls) td.className = cls;
-  return td;
-}
-
 function button(label, title, onClick, cls) {
   const b = document.createElement("button");
   b.type = "button";
@@ -24,7 +17,11 @@ function button(label, title, onClick, cls) {
 function when(iso) {
   if (!iso) return "";
   const d = new Date(iso);
-  return Number.isNaN(d.getTime()) ? iso : d.toLocaleTimeString([], { hour: "2-digit", minute: "2-digit", second: "2-digit" });
+  if (Number.isNaN(d.getTime())) return iso;
+  const pad = (v) => String(v).padStart(2, "0");
+  const today = new Date().toDateString() === d.toDateString();
+  const time = `${pad(d.getHours())}:${pad(d.getMinutes())}:${pad(d.getSeconds())}`;
+  return today ? time : `${d.getFullYear()}-${pad(d.getMonth() + 1)}-${pad(d.getDate())} ${time}`;
 }
 
 export class JobsList {
@@ -74,15 +71,25 @@ export class JobsList {
       tr.dataset.status = job.status;
       if (job.id === this.current) tr.classList.add("current");
       const p = job.progress || { iteration: 0, max_iterations: 0 };
-      const status = cell(job.status, `status status-${job.status}`);
-      tr.append(
-        cell(job.name || "unnamed", "name"),
-        status,
-        cell(job.outcome || (job.status === "running" ? `${p.iteration} / ${p.max_iterations}` : ""), "outcome"),
-        cell(String(p.iteration), "num"),
-        cell(when(job.created_at), "time"),
-      );
+      const what = document.createElement("td");
+      what.className = "job";
+      const name = document.createElement("span");
+      name.className = "name";
+      name.textContent = job.name || "unnamed";
+      const meta = document.createElement("span");
+      meta.className = "meta num";
+      meta.textContent = `${job.id.slice(0, 8)} · seed ${job.seed} · ${when(job.created_at)}`;
+      what.append(name, meta);
+      const status = document.createElement("td");
+      const badge = document.createElement("span");
+      badge.className = `status status-${job.status}`;
+      badge.textContent = job.status;
+      const detail = document.createElement("span");
+      detail.className = "meta num";
+      detail.textContent = job.outcome ? `${job.outcome} · ${p.iteration}` : `${p.iteration} / ${p.max_iterations}`;
+      status.append(badge, detail);
       if (job.error) status.title = job.error;
+      tr.append(what, status);
       const actions = document.createElement("td");
       actions.className = "actions";
       actions.append(button("Open", `open job ${job.name} (${job.id.slice(0, 8)})`, () => this.onOpen(job.id)));

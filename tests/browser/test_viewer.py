@@ -187,6 +187,52 @@ def test_replay_slider_keyboard_and_downloads(page: Any, server: Server) -> None
     assert page.errors == []
 
 
+def test_modes_and_sensor_rays_match_the_planner(page: Any, server: Server) -> None:
+    """u-trap: the chaser follows walls (ODA). The page's mode is the result's, and the sensor
+    readings it computes in the browser are planner_core.sensors.sense's, at every iteration."""
+    import numpy as np
+
+    from planner_core.schema import parse_scenario
+    from planner_core.sensors import sense
+    from planner_core.world import World
+
+    with server.client() as c:
+        doc = c.get("/v1/scenarios/u-trap").json()
+    jid, result = submit_api(server, doc)
+    modes = result["modes"]["chaser"]
+    oda = [k for k in range(1, result["iterations"] + 1) if modes[k - 1] == "oda"]
+    assert oda, "u-trap should make the chaser follow a wall"
+    open_viewer(page, server.url, f"?job={jid}")
+    expect(page.locator("#run-status")).to_have_attribute("data-status", "succeeded")
+    k = oda[len(oda) // 2]
+    page.locator("#slider").fill(str(k))
+    expect(page.locator("#now-chaser-mode")).to_have_text("ODA (wall following)")
+    expect(page.locator("#now-chaser-mode")).to_have_attribute("data-mode", "oda")
+
+    sc = result["scenario"]
+    n, sr = sc["planner"]["n_sensors"], sc["planner"]["sensing_range"]
+    world = World.from_scenario(parse_scenario(sc))
+    chaser = result["trajectories"]["chaser"]
+    ks = list(range(result["iterations"] + 1))
+    offsets = [[o[k] for o in result["dynamic_obstacle_offsets"]] for k in ks]
+    browser_ranges = page.evaluate(
+        """async ([sc, points, offsets, n, sr]) => {
+             const m = await import(location.origin + "/viewer/scene.js");
+             const prep = m.prepareObstacles(sc);
+             return points.map((p, i) => m.sense(prep, offsets[i], p, n, sr).map((s) => s.range));
+           }""",
+        [sc, [chaser[k] for k in ks], offsets, n, sr],
+    )
+    ours = np.array([sense(world, np.array(chaser[k]), k, n, sr).ranges for k in ks])
+    theirs = np.array(browser_ranges)
+    assert theirs.shape == ours.shape
+    assert (ours < sr).sum() > 100  # the walls are in sight most of the time
+    np.testing.assert_allclose(theirs, ours, rtol=0, atol=1e-7)
+    firing = int((ours[k] < sr).sum())
+    expect(page.locator("#now-sensors")).to_contain_text(f"{firing} of {n} see an obstacle")
+    assert page.errors == []
+
+
 def test_live_job_drawn_then_cancelled_from_the_jobs_list(page: Any, server: Server) -> None:
     open_viewer(page, server.url)
     page.fill("#scenario-json", json.dumps(LONG))  # pasted: ~20 ms an iteration (fault injection)
