@@ -314,6 +314,7 @@ export class Composer {
     clearTimeout(this.timer);  // the text is read now: a pending re-read would clear the answer's errors
     if (!this.readText()) { this.text.focus(); return; }
     this.clearErrors();
-    await this.onSubmit(this.doc, JSON.stringify(this.doc));
+    // the text as it stands, not re-serialised: JSON.parse rounds integers beyond 2^53 (a seed)
+    await this.onSubmit(this.doc, this.text.value);
   }
 }

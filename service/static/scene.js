@@ -259,10 +259,12 @@ export class Scene {
     const dyns = sc.dynamic_obstacles || [];
     if (this.options.tracks && k > 0) {  // the moving obstacles' tracks: their centroid over the offsets
       ctx.save(); ctx.strokeStyle = COLOURS.dynamic; ctx.lineWidth = 1; ctx.setLineDash([5, 4]);
+      // at most ~200000 track vertices a frame: with many obstacles, only their recent tracks
+      const from = Math.max(0, k - Math.floor(200000 / Math.max(1, dyns.length)));
       dyns.forEach((d, j) => {
-        const ref = this.refs[j];
-        ctx.beginPath(); ctx.moveTo(this.X(ref[0]), this.Y(ref[1]));
-        for (let i = 1; i <= k; i++) { const o = t.offset(i, j); ctx.lineTo(this.X(ref[0] + o[0]), this.Y(ref[1] + o[1])); }
+        const ref = this.refs[j], o0 = t.offset(from, j);
+        ctx.beginPath(); ctx.moveTo(this.X(ref[0] + o0[0]), this.Y(ref[1] + o0[1]));
+        for (let i = from + 1; i <= k; i++) { const o = t.offset(i, j); ctx.lineTo(this.X(ref[0] + o[0]), this.Y(ref[1] + o[1])); }
         ctx.stroke();
       });
       ctx.restore();

@@ -173,6 +173,11 @@ def test_replay_slider_keyboard_and_downloads(page: Any, server: Server) -> None
     assert int(readout.get_attribute("data-k")) == k  # paused
     page.keyboard.press("End")
     expect(readout).to_have_attribute("data-k", str(n))
+    page.keyboard.press("+")
+    expect(page.locator("#speed")).to_have_value("2")
+    page.keyboard.press("-")
+    page.keyboard.press("-")
+    expect(page.locator("#speed")).to_have_value("0.5")
 
     with page.expect_download() as dl:
         page.click("#dl-json")
@@ -235,7 +240,8 @@ def test_modes_and_sensor_rays_match_the_planner(page: Any, server: Server) -> N
 
 def test_live_job_drawn_then_cancelled_from_the_jobs_list(page: Any, server: Server) -> None:
     open_viewer(page, server.url)
-    page.fill("#scenario-json", json.dumps(LONG))  # pasted: ~20 ms an iteration (fault injection)
+    # pasted: ~20 ms an iteration (fault injection); a seed JavaScript's numbers cannot hold is sent as typed
+    page.fill("#scenario-json", json.dumps({**LONG, "seed": 2**53 + 1}))
     expect(page.locator("#f-chaser_start-x")).to_have_value(str(LONG["chaser"]["start"][0]))
     page.click("#run")
     status = page.locator("#run-status")
@@ -259,7 +265,8 @@ def test_live_job_drawn_then_cancelled_from_the_jobs_list(page: Any, server: Ser
     k = int(page.locator("#slider").get_attribute("max"))
     assert 0 < k < 400
     with server.client() as c:
-        assert c.get(f"/v1/jobs/{jid}").json()["status"] == "cancelled"
+        rec = c.get(f"/v1/jobs/{jid}").json()
+        assert rec["status"] == "cancelled" and rec["seed"] == 2**53 + 1
     assert page.errors == []
 
 
