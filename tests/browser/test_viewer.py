@@ -27,6 +27,16 @@ except ImportError:  # the browser fixture fails in CI without it; here, say why
 from svc_helpers import LONG, Server, wait_status
 from viewer_helpers import TOKEN, Page, canvas_image, changed_pixels, count_colour
 
+# ~650 iterations at 20 ms each (the __slow__ fault injection): a job that runs ~13 s, long enough
+# to watch and cancel on a loaded machine
+SLOW: dict[str, Any] = {
+    **LONG,
+    "room": {"xmin": 0, "ymin": 0, "xmax": 1000, "ymax": 40},
+    "static_obstacles": [{"type": "circle", "center": [500, 20], "radius": 4}],
+    "target": {"start": [980, 20], "goal": [990, 30], "step": 1.0},
+    "max_iterations": 1000,
+    "seed": 2**53 + 1,  # a seed JavaScript's numbers cannot hold: sent as typed
+}
 COLOURS = {"target": "#0072B2", "chaser": "#D55E00", "static": "#333333", "dynamic": "#009E73"}
 LOAD_422 = "status of 422"  # Chromium logs every failed fetch as a console error
 
@@ -240,13 +250,12 @@ def test_modes_and_sensor_rays_match_the_planner(page: Any, server: Server) -> N
 
 def test_live_job_drawn_then_cancelled_from_the_jobs_list(page: Any, server: Server) -> None:
     open_viewer(page, server.url)
-    # pasted: ~20 ms an iteration (fault injection); a seed JavaScript's numbers cannot hold is sent as typed
-    page.fill("#scenario-json", json.dumps({**LONG, "seed": 2**53 + 1}))
-    expect(page.locator("#f-chaser_start-x")).to_have_value(str(LONG["chaser"]["start"][0]))
+    page.fill("#scenario-json", json.dumps(SLOW))  # pasted
+    expect(page.locator("#f-target_start-x")).to_have_value("980")
     page.click("#run")
     status = page.locator("#run-status")
     expect(status).to_have_attribute("data-status", "running")
-    expect(status).to_contain_text(re.compile(r"Running: iteration [1-9]\d* of 400"))
+    expect(status).to_contain_text(re.compile(r"Running: iteration [1-9]\d* of 1000"))
     expect(page.locator("#live")).to_be_visible()
     expect(page.locator("#now-chaser-mode")).not_to_have_text("—")
     expect(page.locator("#readout")).not_to_have_attribute("data-k", "0")
@@ -263,7 +272,7 @@ def test_live_job_drawn_then_cancelled_from_the_jobs_list(page: Any, server: Ser
     expect(row).to_have_attribute("data-status", "cancelled")
     expect(page.locator("#live")).to_be_hidden()
     k = int(page.locator("#slider").get_attribute("max"))
-    assert 0 < k < 400
+    assert 0 < k < 1000
     with server.client() as c:
         rec = c.get(f"/v1/jobs/{jid}").json()
         assert rec["status"] == "cancelled" and rec["seed"] == 2**53 + 1
