@@ -276,6 +276,10 @@ def test_live_job_drawn_then_cancelled_from_the_jobs_list(page: Any, server: Ser
     with server.client() as c:
         rec = c.get(f"/v1/jobs/{jid}").json()
         assert rec["status"] == "cancelled" and rec["seed"] == 2**53 + 1
+    row.get_by_role("button", name=re.compile("^delete job")).click()  # finished: it can go
+    expect(row).to_have_count(0)
+    with server.client() as c:
+        assert c.get(f"/v1/jobs/{jid}").status_code == 404
     assert page.errors == []
 
 
