@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 # Reinstall only when the project's dependencies change.
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv test serve
+.PHONY: venv test serve system-deps
 
 venv: $(STAMP)
 
@@ -15,7 +15,11 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -e ".[test]"
 	touch $@
 
-test: venv
+# Debian's redis-server and chromium for the service and browser tests (installed when missing).
+system-deps:
+	bash scripts/system-deps.sh
+
+test: venv system-deps
 	$(BIN)/python -m pytest -q -n 2
 
 # The REST service on http://127.0.0.1:8000 with an embedded queue (redis-server from PATH, or

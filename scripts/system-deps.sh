@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Debian packages the test suite needs, installed when missing: a real redis-server (the
+# service's distributed-mode tests) and Chromium (tests/browser drives /usr/bin/chromium with
+# Playwright; `playwright install` is never run). As root, or through passwordless sudo;
+# otherwise it says what is missing and the tests that need it fail (CI) or skip (elsewhere).
+set -euo pipefail
+missing=()
+command -v redis-server >/dev/null 2>&1 || missing+=(redis-server)
+[ -x /usr/bin/chromium ] || missing+=(chromium)
+[ ${#missing[@]} -eq 0 ] && exit 0
+if [ "$(id -u)" -eq 0 ]; then
+    sudo=()
+elif command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then
+    sudo=(sudo -n)
+else
+    echo "system-deps: missing Debian packages: ${missing[*]} (install them as root: apt-get install ${missing[*]})" >&2
+    exit 0
+fi
+if ! command -v apt-get >/dev/null 2>&1; then
+    echo "system-deps: no apt-get here; install ${missing[*]} with this system's package manager" >&2
+    exit 0
+fi
+export DEBIAN_FRONTEND=noninteractive
+"${sudo[@]}" apt-get update
+"${sudo[@]}" apt-get install -y "${missing[@]}"
