@@ -1,7 +1,7 @@
 """Fixtures of the viewer's end-to-end tests: Debian's Chromium driven by Playwright against a live
 ``pathchase serve`` (embedded Redis in a tmp data dir, one worker) on loopback.
 
-The browser is ``/usr/bin/chromium`` (``apt-get install chromium``; ``.ci/run`` installs it), or
+The browser is ``/usr/bin/chromium`` (``apt-get install chromium``; ``make test`` installs it: ``scripts/system-deps.sh``), or
 ``PATHCHASE_CHROMIUM``. Playwright only drives it: ``playwright install`` (a download of its own
 browser) is never run. Without Chromium or Playwright the browser tests fail in CI (``CI`` set)
 and are skipped elsewhere, with the reason.
@@ -33,7 +33,7 @@ VIEWPORT = {"width": 1280, "height": 800}
 
 def _unavailable(reason: str) -> None:
     if os.environ.get("CI"):
-        pytest.fail(f"{reason} (CI: the browser tests must run; .ci/run installs Debian's chromium)", pytrace=False)
+        pytest.fail(f"{reason} (CI: the browser tests must run; make test installs Debian's chromium: scripts/system-deps.sh)", pytrace=False)
     pytest.skip(reason)
 
 
