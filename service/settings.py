@@ -30,7 +30,12 @@ class Settings(BaseSettings):
     )
     max_attempts: int = Field(3, ge=1, le=10, description="Attempts of a job whose worker dies (RQ Retry(max=N-1)).")
     dead_worker_s: float = Field(
-        20.0, gt=0, description="A running job whose worker has not sent a heartbeat for this long is re-queued."
+        20.0,
+        ge=10.0,
+        description=(
+            "A running job whose worker has not sent a heartbeat for this long is re-queued. At least "
+            "10: workers send one every 5 s, and a shorter time would expire jobs that are still running."
+        ),
     )
     reaper_interval_s: float = Field(5.0, gt=0, description="How often the API checks for jobs of dead workers.")
     cors_origins: Annotated[list[str], NoDecode] = Field(

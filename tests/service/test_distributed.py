@@ -17,8 +17,8 @@ def _worker(url: str, tmp_path, env: dict[str, str]) -> subprocess.Popen:
 
 
 def test_api_replicas_and_workers_on_redis(serve, redis_url, tmp_path) -> None:
-    env = dict(os.environ, PATHCHASE_FAULT_INJECTION="1", PATHCHASE_DEAD_WORKER_S="3", PATHCHASE_REAPER_INTERVAL_S="1")
-    api = serve("--queue", redis_url, "--workers", "0", env={"PATHCHASE_DEAD_WORKER_S": "3", "PATHCHASE_REAPER_INTERVAL_S": "1"})
+    env = dict(os.environ, PATHCHASE_FAULT_INJECTION="1", PATHCHASE_DEAD_WORKER_S="12", PATHCHASE_REAPER_INTERVAL_S="1")
+    api = serve("--queue", redis_url, "--workers", "0", env={"PATHCHASE_DEAD_WORKER_S": "12", "PATHCHASE_REAPER_INTERVAL_S": "1"})
     api2 = serve("--queue", redis_url, "--workers", "0")
     workers = [_worker(redis_url, tmp_path, env)]
     try:
@@ -38,7 +38,10 @@ def test_api_replicas_and_workers_on_redis(serve, redis_url, tmp_path) -> None:
             workers[0].wait()
             wait_until(lambda: not pid_alive(horse), 10, "the work-horse to die with its worker")
             workers.append(_worker(redis_url, tmp_path, env))
-            rec = wait_status(c, slow["id"], {"succeeded", "failed", "cancelled"}, timeout=60)
+            # Re-queued within 60 s (12 s without a heartbeat + a reaper round), then re-run; the
+            # heartbeat comes every 5 s, so a shorter dead-worker time would also expire live jobs.
+            wait_until(lambda: c.get(f"/v1/jobs/{slow['id']}").json()["attempts"] == 2, 60, "the job to be re-queued")
+            rec = wait_status(c, slow["id"], {"succeeded", "failed", "cancelled"}, timeout=120)
             assert rec["status"] == "succeeded" and rec["attempts"] == 2, rec
             assert "no heartbeat" in rec["last_error"]
             result = c.get(f"/v1/jobs/{slow['id']}/result").json()
