@@ -156,16 +156,10 @@ def test_usage_errors_exit_2(args: list[str]) -> None:
     assert proc.stdout == ""
 
 
-# ------------------------------------------------------------------ runs (need planner_core.simulation)
-
-
-def _need_simulation() -> None:
-    if not (REPO / "planner_core" / "simulation.py").exists():
-        pytest.skip("planner_core/simulation.py has not landed yet")
+# ------------------------------------------------------------------ runs
 
 
 def test_run_json_paper(tmp_path: Path) -> None:
-    _need_simulation()
     out = tmp_path / "result.json"
     proc = pathchase("run", "--scenario", "paper", "--json", "--out", str(out))
     assert proc.returncode in (0, 1), proc.stderr
@@ -185,7 +179,6 @@ def test_run_json_paper(tmp_path: Path) -> None:
 
 
 def test_run_file_seed_override_and_summary(tmp_path: Path) -> None:
-    _need_simulation()
     path = write(tmp_path, GOOD)
     a = pathchase("run", str(path), "--json", "--seed", "11")
     b = pathchase("run", "-", "--json", "--seed", "11", stdin=json.dumps(GOOD))
@@ -200,7 +193,6 @@ def test_run_file_seed_override_and_summary(tmp_path: Path) -> None:
 
 
 def test_run_timeout_exit_1(tmp_path: Path) -> None:
-    _need_simulation()
     short = dict(GOOD, max_iterations=2)
     proc = pathchase("run", str(write(tmp_path, short)), "--json")
     assert proc.returncode == 1, proc.stderr

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import copy
 import importlib
-import importlib.util
 import sys
 from pathlib import Path
 
@@ -20,19 +19,9 @@ import independent_geometry as ig  # noqa: E402
 REPO = HERE.parent.parent
 
 
-def module_available(name: str) -> bool:
-    """True when ``planner_core.<name>`` exists as a file (modules land concurrently); an
-    existing module that fails to import is an error, not a skip."""
-    return (REPO / "planner_core" / f"{name}.py").exists() and \
-        importlib.util.find_spec(f"planner_core.{name}") is not None
-
-
 def require(name: str):
-    """Import ``planner_core.<name>`` or skip the test while it has not landed yet."""
-    if not module_available(name):
-        pytest.skip(f"planner_core/{name}.py has not landed yet")
+    """Import ``planner_core.<name>``."""
     return importlib.import_module(f"planner_core.{name}")
-
 
 
 def base_scenario(**over) -> dict:
@@ -114,7 +103,6 @@ class Helpers:
     hand_result = staticmethod(hand_result)
     run_document = staticmethod(run_document)
     require = staticmethod(require)
-    module_available = staticmethod(module_available)
 
 
 @pytest.fixture(scope="session")

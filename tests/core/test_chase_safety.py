@@ -273,13 +273,9 @@ def test_generated_case_is_deterministic(helpers):
 
 
 def _pathchase() -> str:
+    """The installed console script (the acceptance suite runs exactly that)."""
     exe = Path(sys.executable).with_name("pathchase")
-    if exe.exists():
-        return str(exe)
-    found = shutil.which("pathchase")
-    if found is None:
-        pytest.skip("the pathchase console script is not installed")
-    return found
+    return str(exe) if exe.exists() else (shutil.which("pathchase") or str(exe))
 
 
 def test_cli_run_json_on_a_generated_file(helpers, tmp_path):
