@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 import os
 import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, NoReturn, Optional
 
@@ -75,6 +77,13 @@ def _run_with_progress(scenario: Scenario) -> Result:
 
     if not sys.stderr.isatty():
         return simulate(scenario)
+    with iteration_bar(scenario.name, scenario.max_iterations) as advance:
+        return simulate(scenario, callback=lambda p: advance(p.iteration, p.max_iterations))
+
+
+@contextmanager
+def iteration_bar(label: str, total: int) -> Iterator[Callable[[int, int | None], None]]:
+    """A rich progress bar of iterations on stderr (transient); yields ``advance(done, total)``."""
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -86,12 +95,8 @@ def _run_with_progress(scenario: Scenario) -> Result:
         console=Console(stderr=True),
         transient=True,
     ) as bar:
-        task = bar.add_task(scenario.name, total=scenario.max_iterations)
-
-        def on_progress(p: Any) -> None:
-            bar.update(task, completed=p.iteration, total=p.max_iterations)
-
-        return simulate(scenario, callback=on_progress)
+        task = bar.add_task(label, total=total)
+        yield lambda done, new_total=None: bar.update(task, completed=done, total=new_total or total)
 
 
 def _summary(result: Result) -> None:

@@ -130,23 +130,8 @@ def _wait(pc: PathchaseClient, job: Job, label: str) -> dict[str, Any]:
     """The result document; a rich progress bar of iterations on stderr when it is a terminal."""
     if not sys.stderr.isatty():
         return pc.wait(job.id, poll_interval=POLL_INTERVAL_S)
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=Console(stderr=True),
-        transient=True,
-    ) as bar:
-        task = bar.add_task(label, total=job.progress.max_iterations)
-
-        def on_progress(event: Any) -> None:
-            bar.update(task, completed=event.iteration, total=event.max_iterations or job.progress.max_iterations)
-
-        return pc.wait(job.id, on_progress=on_progress)
+    with _cli.iteration_bar(label, job.progress.max_iterations) as advance:
+        return pc.wait(job.id, on_progress=lambda event: advance(event.iteration, event.max_iterations))
 
 
 def _summary(doc: dict[str, Any], job_id: str) -> None:

@@ -53,6 +53,7 @@ from planner_core.method import ODA, Proposer, RobotPlanner, oda_config
 from planner_core.optimiser import (
     PsoBaConfig,
     _fitness_scalar,
+    _stretch_to_step,
     complete_step,
     project_to_disc,
     pso_ba_pick,
@@ -152,16 +153,7 @@ def _pso_kernel(px: float, py: float, gx: float, gy: float, step: float, ref: fl
                 gi = i
     bx, by, bf = pb[gi, 0], pb[gi, 1], pbf[gi]
     if step_completion and not goal_in_disc:
-        dx = bx - px
-        dy = by - py
-        nn = math.sqrt(dx * dx + dy * dy)
-        if nn > 0.0:
-            scale = step / nn
-            cx = px + dx * scale
-            cy = py + dy * scale
-            fc = _fitness_scalar(cx, cy, px, py, gx, gy, ref, w1, w2, e, floor)
-            if fc >= bf:
-                bx, by, bf = cx, cy, fc
+        bx, by, bf = _stretch_to_step(bx, by, bf, px, py, gx, gy, step, ref, w1, w2, e, floor)
     return bx, by, bf
 
 

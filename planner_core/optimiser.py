@@ -443,6 +443,25 @@ def _fitness_scalar(cx: float, cy: float, px: float, py: float, gx: float, gy: f
 
 
 @njit(cache=True)
+def _stretch_to_step(bx: float, by: float, bf: float, px: float, py: float, gx: float, gy: float,
+                     step: float, ref: float, w1: float, w2: float, e: float,
+                     floor: float) -> tuple[float, float, float]:
+    """Step completion: the best point stretched to the full step along its own heading, kept
+    when its fitness (6) is not worse (ties too: prefer the full step)."""
+    dx = bx - px
+    dy = by - py
+    n = math.sqrt(dx * dx + dy * dy)
+    if n > 0.0:
+        scale = step / n
+        cx = px + dx * scale
+        cy = py + dy * scale
+        fc = _fitness_scalar(cx, cy, px, py, gx, gy, ref, w1, w2, e, floor)
+        if fc >= bf:
+            return cx, cy, fc
+    return bx, by, bf
+
+
+@njit(cache=True)
 def _pso_ba_kernel(
     px: float, py: float, gx: float, gy: float, step: float, ref: float, goal_in_disc: bool,
     step_completion: bool,
@@ -559,16 +578,7 @@ def _pso_ba_kernel(
                 if k_fit > s_fit:
                     sx, sy, s_fit = kx, ky, k_fit
             if step_completion and not goal_in_disc:
-                dx = sx - px
-                dy = sy - py
-                n = math.sqrt(dx * dx + dy * dy)
-                if n > 0.0:
-                    scale = step / n
-                    cx = px + dx * scale
-                    cy = py + dy * scale
-                    fc = _fitness_scalar(cx, cy, px, py, gx, gy, ref, w1, w2, e, floor)
-                    if fc >= s_fit:
-                        sx, sy, s_fit = cx, cy, fc
+                sx, sy, s_fit = _stretch_to_step(sx, sy, s_fit, px, py, gx, gy, step, ref, w1, w2, e, floor)
             # --- end of the BA run: its best bat is the particle's fitness ---
             if s_fit > out_fit:
                 out_x, out_y, out_fit = sx, sy, s_fit
