@@ -23,7 +23,7 @@ import shapely
 
 from planner_core.repair import repair, valid_moves
 from planner_core.sensors import bearing, gap_bearings, sense
-from planner_core.world import World
+from planner_core.geometry import Obstacles
 
 _TURN = np.radians(15.0)  # heading increment when the preferred heading is blocked (Δ/2)
 _LOOP_START = 10  # wall-following points that mark where an episode started
@@ -58,7 +58,7 @@ class WallFollowing:
     lost: bool = False  # the followed obstacle is out of reach: the episode is over
 
 
-def blocking_obstacle(world: World, p: np.ndarray, goal: np.ndarray, k: int, cfg: OdaConfig) -> int | None:
+def blocking_obstacle(view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int, cfg: OdaConfig) -> int | None:
     """The static obstacle sensed on the way to the goal within the sensing range, or ``None``.
 
     Only static obstacles start wall following: following the wall of a moving obstacle drags
@@ -75,29 +75,29 @@ def blocking_obstacle(world: World, p: np.ndarray, goal: np.ndarray, k: int, cfg
     if dist < 1e-12:
         return None
     end = p + d / dist * min(cfg.sensing_range, dist)
-    _, around = world.near_segment(p, p, k, cfg.ds, dynamic=False)
+    _, around = view.near_segment(p, p, k, cfg.ds, dynamic=False)
     here = float(around.min()) if around.size else cfg.ds
     need = min(cfg.ds, 0.9 * here)
-    ids, dists = world.near_segment(p, end, k, need, dynamic=False)
+    ids, dists = view.near_segment(p, end, k, need, dynamic=False)
     hits = ids[dists < need]
     if hits.size <= 1:
         return int(hits[0]) if hits.size else None
-    near = [float(shapely.distance(shapely.points(p), world.obstacle(int(i), k))) for i in hits]
+    near = [float(shapely.distance(shapely.points(p), view.obstacle(int(i), k))) for i in hits]
     return int(hits[int(np.argmin(near))])
 
 
-def way_blocked(world: World, p: np.ndarray, goal: np.ndarray, k: int, cfg: OdaConfig) -> bool:
+def way_blocked(view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int, cfg: OdaConfig) -> bool:
     """Whether an obstacle is sensed on the way to the goal (see :func:`blocking_obstacle`)."""
-    return blocking_obstacle(world, p, goal, k, cfg) is not None
+    return blocking_obstacle(view, p, goal, k, cfg) is not None
 
 
-def choose_side(world: World, p: np.ndarray, goal: np.ndarray, k: int, cfg: OdaConfig) -> int:
+def choose_side(view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int, cfg: OdaConfig) -> int:
     """Pick the wall-following side from the gap vector (Figure 8).
 
     Take the free gap nearest to the goal's bearing; if it lies counter-clockwise of the goal
     (a left turn) keep the obstacle on the right (+1), else on the left (−1).
     """
-    reading = sense(world, p, k, cfg.n_sensors, cfg.sensing_range)
+    reading = sense(view, p, k, cfg.n_sensors, cfg.sensing_range)
     gb = bearing(goal - p)
     free = np.nonzero(reading.vg)[0]
     if free.size == 0:
@@ -109,24 +109,24 @@ def choose_side(world: World, p: np.ndarray, goal: np.ndarray, k: int, cfg: OdaC
     return -1 if signed > 0 else 1
 
 
-def _near_wall(world: World, p: np.ndarray, sr: float) -> bool:
+def _near_wall(view: Obstacles, p: np.ndarray, sr: float) -> bool:
     """Figure 10: the room boundary is within the sensing range."""
-    r = world.room
+    r = view.room
     return bool(min(p[0] - r.xmin, r.xmax - p[0], p[1] - r.ymin, r.ymax - p[1]) <= sr)
 
 
 def wall_follow(
-    world: World, p: np.ndarray, k: int, state: WallFollowing, step: float, cfg: OdaConfig
+    view: Obstacles, p: np.ndarray, k: int, state: WallFollowing, step: float, cfg: OdaConfig
 ) -> np.ndarray | None:
     """One wall-following move, or ``None`` when there is nothing to follow or no safe move."""
     # Follow the obstacle that blocked the way; one that comes nearer than the wall distance
     # is the wall the robot actually runs along now, and it stays the followed one (switching
     # back as soon as it is out of reach would bounce the robot between the two, as in a door).
-    near = world.nearest_obstacle_point(p, k, cfg.wall_distance, dynamic=False)
+    near = view.nearest_obstacle_point(p, k, cfg.wall_distance, dynamic=False)
     if near is not None:
         state.obstacle = near[2]
     else:
-        near = world.nearest_obstacle_point(p, k, 3.0 * cfg.sensing_range, among={state.obstacle}, dynamic=False)
+        near = view.nearest_obstacle_point(p, k, 3.0 * cfg.sensing_range, among={state.obstacle}, dynamic=False)
     if near is None:
         state.lost = True
         return None
@@ -141,21 +141,21 @@ def wall_follow(
         state.looped = True
     state.memory.append(p.copy())
     state.steps += 1
-    q, h0 = _follow_heading(world, p, c, d, k, state.side, step, cfg)
+    q, h0 = _follow_heading(view, p, c, d, k, state.side, step, cfg)
     ahead = p + 2.0 * step * np.array([np.cos(h0), np.sin(h0)])
-    into_wall = not bool(world.room.inside(ahead, cfg.ds)[0])
-    if (q is None or into_wall) and _near_wall(world, p, cfg.sensing_range) and state.flips < 4:
+    into_wall = not bool(view.room.inside(ahead, cfg.ds)[0])
+    if (q is None or into_wall) and _near_wall(view, p, cfg.sensing_range) and state.flips < 4:
         # Figure 11: the room boundary ends this way round the obstacle; go back the other way.
         state.side = -state.side
         state.flips += 1
-        q2, _ = _follow_heading(world, p, c, d, k, state.side, step, cfg)
+        q2, _ = _follow_heading(view, p, c, d, k, state.side, step, cfg)
         if q2 is not None:
             return q2
     return q
 
 
 def _follow_heading(
-    world: World, p: np.ndarray, c: np.ndarray, d: float, k: int, side: int, step: float, cfg: OdaConfig
+    view: Obstacles, p: np.ndarray, c: np.ndarray, d: float, k: int, side: int, step: float, cfg: OdaConfig
 ) -> tuple[np.ndarray | None, float]:
     """Try headings from the wall tangent outwards; return the move and the tangent heading."""
     theta_o = float(np.arctan2(c[1] - p[1], c[0] - p[0]))
@@ -165,22 +165,22 @@ def _follow_heading(
     turns = np.concatenate([np.arange(0, 13), -np.arange(1, 4)])
     headings = h0 + side * turns * _TURN
     qs = p + step * np.stack([np.cos(headings), np.sin(headings)], axis=1)
-    ok = valid_moves(world, p, qs, k, cfg.hard_margin)
-    here = float(world.point_clearance(p, k, cfg.ds)[0])
-    roomy = world.segment_clearance(np.broadcast_to(p, qs.shape), qs, k, cfg.ds) >= min(cfg.ds, 0.9 * here)
+    ok = valid_moves(view, p, qs, k, cfg.hard_margin)
+    here = float(view.point_clearance(p, k, cfg.ds)[0])
+    roomy = view.segment_clearance(np.broadcast_to(p, qs.shape), qs, k, cfg.ds) >= min(cfg.ds, 0.9 * here)
     good = np.nonzero(ok & roomy)[0]
     if good.size:
         return qs[good[0]], h0
     for i in range(len(qs)):
-        r = repair(world, p, qs[i], k, cfg.ls_scale, cfg.ds)
-        if r is not None and np.hypot(*(r - p)) > 0.05 * step and valid_moves(world, p, r, k, cfg.hard_margin)[0]:
+        r = repair(view, p, qs[i], k, cfg.ls_scale, cfg.ds)
+        if r is not None and np.hypot(*(r - p)) > 0.05 * step and valid_moves(view, p, r, k, cfg.hard_margin)[0]:
             return r, h0
     return None, h0
 
 
-def leave_ok(world: World, p: np.ndarray, goal: np.ndarray, k: int, state: WallFollowing, cfg: OdaConfig) -> bool:
+def leave_ok(view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int, state: WallFollowing, cfg: OdaConfig) -> bool:
     """Return to PSO–BA: way clear, not back over remembered points (Fig. 13), and progress."""
-    if way_blocked(world, p, goal, k, cfg):
+    if way_blocked(view, p, goal, k, cfg):
         return False
     dist = float(np.hypot(*(goal - p)))
     if not state.looped and dist >= float(np.hypot(*(goal - state.hit_point))) - 1e-9:
@@ -199,7 +199,7 @@ def leave_ok(world: World, p: np.ndarray, goal: np.ndarray, k: int, state: WallF
 
 
 def escape(
-    world: World, p: np.ndarray, goal: np.ndarray, k: int, step: float, cfg: OdaConfig,
+    view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int, step: float, cfg: OdaConfig,
     last_move: np.ndarray | None = None,
 ) -> np.ndarray | None:
     """The safe move (or wait) that keeps the most room from obstacles, towards the goal.
@@ -216,24 +216,24 @@ def escape(
     angles = np.linspace(0.0, 2 * np.pi, 24, endpoint=False)
     dirs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
     qs = np.concatenate([p[None, :], *(p + f * step * dirs for f in (1.0, 0.5, 0.25))])
-    ok = valid_moves(world, p, qs, k, cfg.hard_margin)
+    ok = valid_moves(view, p, qs, k, cfg.hard_margin)
     if not ok.any():
         return None
     qs = qs[ok]
     cap = 3.0 * step + cfg.ds
     dyn = np.full(len(qs), cap)
-    if world.n_dynamic:
+    if view.n_dynamic:
         v = qs - p
         pos = qs.copy()
         for i in range(1, _ESCAPE_HORIZON + 1):
-            dyn = np.minimum(dyn, world.dynamic_point_clearance(pos, k + i, cap))
+            dyn = np.minimum(dyn, view.dynamic_point_clearance(pos, k + i, cap))
             nxt = pos + v
-            free = world.room.inside(nxt, cfg.ds) & (world.segment_clearance(pos, nxt, k + i, cfg.ds, dynamic=False) >= cfg.ds)
+            free = view.room.inside(nxt, cfg.ds) & (view.segment_clearance(pos, nxt, k + i, cfg.ds, dynamic=False) >= cfg.ds)
             # Where the rollout would hit a wall or a static obstacle, it stops there.
             pos = np.where(free[:, None], nxt, pos)
             v = np.where(free[:, None], v, 0.0)
-    stat = np.minimum(world.point_clearance(qs, k, cap), cap)
-    wall = np.minimum(world.room.wall_distance(qs), cap)
+    stat = np.minimum(view.point_clearance(qs, k, cap), cap)
+    wall = np.minimum(view.room.wall_distance(qs), cap)
     progress = -np.hypot(*(qs - goal).T) / step
     score = 4.0 * dyn / cap + 1.0 * stat / cap + 0.5 * wall / cap + 0.1 * progress
     if last_move is not None and np.hypot(*last_move) > 1e-12:
@@ -244,10 +244,10 @@ def escape(
     return qs[int(np.argmax(score))]
 
 
-def comfortable(world: World, qs: np.ndarray, k: int, cfg: OdaConfig, horizon: int = 3) -> np.ndarray:
+def comfortable(view: Obstacles, qs: np.ndarray, k: int, cfg: OdaConfig, horizon: int = 3) -> np.ndarray:
     """Whether each end point keeps ``ds`` from the dynamic obstacles over the next iterations."""
     qs = np.asarray(qs, dtype=float).reshape(-1, 2)
     ok = np.ones(len(qs), dtype=bool)
     for kk in range(k + 1, k + 1 + horizon):
-        ok &= world.dynamic_point_clearance(qs, kk, cfg.ds) >= cfg.ds
+        ok &= view.dynamic_point_clearance(qs, kk, cfg.ds) >= cfg.ds
     return ok

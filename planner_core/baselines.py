@@ -1,6 +1,6 @@
 """Baseline planners to compare the paper's method with (``planner.algorithm``).
 
-All of them answer ``plan(world, p, goal, k) -> (next position | None, mode)`` and obey the
+All of them answer ``plan(view, p, goal, k) -> (next position | None, mode)`` and obey the
 invariant of :mod:`planner_core.planners`: an emitted move passes
 :func:`~planner_core.repair.valid_moves`; when nothing else is safe they fall back to
 :func:`~planner_core.avoidance.escape` (mode ``"oda"``), and ``None`` means boxed in.
@@ -60,7 +60,8 @@ from planner_core.optimiser import (
     pso_velocity,
 )
 from planner_core.repair import valid_moves
-from planner_core.world import World
+from planner_core.geometry import Obstacles
+from planner_core.observation import View
 
 __all__ = [
     "ApfPlanner",
@@ -268,7 +269,7 @@ def pure_pursuit_proposer(settings: Any) -> Proposer:
 # ============================================================================ shared move selection
 
 
-def _first_safe(world: World, p: np.ndarray, heading: float, length: float, k: int, cfg: Any,
+def _first_safe(view: Obstacles, p: np.ndarray, heading: float, length: float, k: int, cfg: Any,
                 clearance: float = 0.0) -> np.ndarray | None:
     """The first safe move along ``heading`` turned by 0, ±15°, … ±90°, at full then half length.
 
@@ -280,11 +281,11 @@ def _first_safe(world: World, p: np.ndarray, heading: float, length: float, k: i
     for f, turns in ((1.0, _TURNS[:1]), (1.0, _TURNS[1:]), (0.5, _TURNS)):  # straight on first: cheap
         hs = heading + turns
         qs = p + f * length * np.stack([np.cos(hs), np.sin(hs)], axis=1)
-        ok = valid_moves(world, p, qs, k, cfg.hard_margin) & comfortable(world, qs, k, cfg)
+        ok = valid_moves(view, p, qs, k, cfg.hard_margin) & comfortable(view, qs, k, cfg)
         if clearance > 0.0 and ok.any():
-            here = float(world.segment_clearance(p[None, :], p[None, :], k, clearance, static=True)[0])
+            here = float(view.segment_clearance(p[None, :], p[None, :], k, clearance, static=True)[0])
             need = min(clearance, 0.9 * here)
-            ok &= world.segment_clearance(np.broadcast_to(p, qs.shape), qs, k, clearance) >= need
+            ok &= view.segment_clearance(np.broadcast_to(p, qs.shape), qs, k, clearance) >= need
         idx = np.flatnonzero(ok)
         if idx.size:
             return qs[idx[0]]
@@ -306,16 +307,16 @@ class ApfPlanner:
         self.gain = float(settings.apf_gain)
         self.rho = float(settings.apf_influence)
 
-    def force(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> np.ndarray:
+    def force(self, view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int) -> np.ndarray:
         d = goal - p
         dist = float(np.hypot(*d))
         f = d / dist if dist > 1e-12 else np.zeros(2)
-        near = world.nearby(p, k, self.rho)
+        near = view.nearby(p, k, self.rho)
         pts: list[np.ndarray] = []
         if near:
             lines = shapely.shortest_line(shapely.points(p), np.asarray(near, dtype=object))
             pts.append(shapely.get_coordinates(lines).reshape(-1, 2, 2)[:, 1, :])
-        r = world.room
+        r = view.room
         walls = np.array([[r.xmin, p[1]], [r.xmax, p[1]], [p[0], r.ymin], [p[0], r.ymax]])
         pts.append(walls)
         c = np.concatenate(pts)
@@ -328,22 +329,22 @@ class ApfPlanner:
             f = f + (mag[:, None] * away[use] / dd[use][:, None]).sum(axis=0)
         return f
 
-    def plan(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
         dist = float(np.hypot(*(goal - p)))
         if dist < 1e-12:
-            if valid_moves(world, p, p, k, self.cfg.hard_margin)[0] and comfortable(world, p, k, self.cfg)[0]:
+            if valid_moves(view, p, p, k, self.cfg.hard_margin)[0] and comfortable(view, p, k, self.cfg)[0]:
                 return p.copy(), self.mode
-            return escape(world, p, goal, k, self.step, self.cfg), ODA
+            return escape(view, p, goal, k, self.step, self.cfg), ODA
         if dist <= self.step:
             q = np.asarray(goal, dtype=float).copy()
-            if valid_moves(world, p, q, k, self.cfg.hard_margin)[0] and comfortable(world, q, k, self.cfg)[0]:
+            if valid_moves(view, p, q, k, self.cfg.hard_margin)[0] and comfortable(view, q, k, self.cfg)[0]:
                 return q, self.mode
-        f = self.force(world, p, goal, k)
+        f = self.force(view, p, goal, k)
         heading = math.atan2(f[1], f[0]) if np.hypot(*f) > 1e-12 else math.atan2(goal[1] - p[1], goal[0] - p[0])
-        q = _first_safe(world, p, heading, min(self.step, dist), k, self.cfg)
+        q = _first_safe(view, p, heading, min(self.step, dist), k, self.cfg)
         if q is not None:
             return q, self.mode
-        return escape(world, p, goal, k, self.step, self.cfg), ODA
+        return escape(view, p, goal, k, self.step, self.cfg), ODA
 
 
 # ============================================================================ visibility graph
@@ -374,24 +375,29 @@ class VisibilityPlanner:
         self.step = float(step)
         self.cfg = oda_config(settings)
         self.margins = (max(float(settings.visibility_margin), 2.0 * self.cfg.hard_margin), 2.0 * self.cfg.hard_margin)
-        self._world: World | None = None
+        self._version = -1  # the view's static_version the graphs were built on
         self._graphs: dict[float, Geodesic] = {}
         self._path: np.ndarray | None = None  # the last plan, from the position it put us at
         self._goal: np.ndarray | None = None
         self._len = math.inf
         self.searches = 0  # A* runs (for the bench's diagnostics)
 
-    def _graph(self, world: World, margin: float) -> Geodesic:
-        if world is not self._world:
-            self._world, self._graphs = world, {}
+    def _graph(self, view: View, margin: float) -> Geodesic:
         g = self._graphs.get(margin)
         if g is None:
-            r = world.room
-            g = Geodesic(list(world.static), (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin, reduce_to=16)
+            r = view.room
+            g = Geodesic(view.static_geometries(), (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin, reduce_to=16)
             self._graphs[margin] = g
         return g
 
-    def _plan_path(self, world: World, p: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+    def _plan_path(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+        if view.static_version != self._version:
+            # The robot learnt static obstacles (always, under "sensors", as it explores):
+            # plan on what it knows now, the unknown assumed free. The last path is no
+            # shortcut any more.
+            self._version, self._graphs = view.static_version, {}
+            self._path = self._goal = None
+            self._len = math.inf
         if (self._path is not None and self._goal is not None and np.array_equal(goal, self._goal)
                 and np.array_equal(p, self._path[0])):
             return self._path
@@ -401,7 +407,7 @@ class VisibilityPlanner:
             # shortest path is not longer, unless those links are blocked (then search again).
             bound = self._len + float(np.hypot(*(p - self._path[0]))) + float(np.hypot(*(goal - self._goal))) + 1e-6
         for margin in self.margins:
-            g = self._graph(world, margin)
+            g = self._graph(view, margin)
             self.searches += 1
             path = g.shortest_path(p, goal, bound=bound)
             if path is None and math.isfinite(bound):
@@ -411,35 +417,35 @@ class VisibilityPlanner:
                 return path
         return None
 
-    def plan(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
         goal = np.asarray(goal, dtype=float)
         cfg = self.cfg
-        path = self._plan_path(world, p, goal)
+        path = self._plan_path(view, p, goal)
         self._path = None
         if path is None:
             # No path around the inflated obstacles (goal or robot inside them): head for the goal.
             d = goal - p
             dist = float(np.hypot(*d))
             if dist < 1e-12:
-                ok = valid_moves(world, p, p, k, cfg.hard_margin)[0] and comfortable(world, p, k, cfg)[0]
-                return (p.copy(), self.mode) if ok else (escape(world, p, goal, k, self.step, cfg), ODA)
-            q = _first_safe(world, p, math.atan2(d[1], d[0]), min(self.step, dist), k, cfg)
+                ok = valid_moves(view, p, p, k, cfg.hard_margin)[0] and comfortable(view, p, k, cfg)[0]
+                return (p.copy(), self.mode) if ok else (escape(view, p, goal, k, self.step, cfg), ODA)
+            q = _first_safe(view, p, math.atan2(d[1], d[0]), min(self.step, dist), k, cfg)
             if q is not None:
                 return q, self.mode
-            return escape(world, p, goal, k, self.step, cfg), ODA
+            return escape(view, p, goal, k, self.step, cfg), ODA
         total = float(np.hypot(*np.diff(path, axis=0).T).sum())
         chord, nxt = _advance(path, self.step)
         moves = [(chord, nxt)]
         if len(path) > 2 and nxt > 1:  # the chord cuts a corner: also try stopping at the corner
             moves.append((path[1].copy(), 2))
         want = 0.5 * self.margins[0]
-        here = float(world.segment_clearance(p[None, :], p[None, :], k, want, static=True)[0])
+        here = float(view.segment_clearance(p[None, :], p[None, :], k, want, static=True)[0])
         for q, i in moves:
             if np.array_equal(q, p):
-                ok = valid_moves(world, p, q, k, cfg.hard_margin)[0] and comfortable(world, q, k, cfg)[0]
+                ok = valid_moves(view, p, q, k, cfg.hard_margin)[0] and comfortable(view, q, k, cfg)[0]
             else:
-                ok = (valid_moves(world, p, q, k, cfg.hard_margin)[0] and comfortable(world, q, k, cfg)[0]
-                      and world.segment_clearance(p[None, :], q[None, :], k, want)[0] >= min(want, 0.9 * here))
+                ok = (valid_moves(view, p, q, k, cfg.hard_margin)[0] and comfortable(view, q, k, cfg)[0]
+                      and view.segment_clearance(p[None, :], q[None, :], k, want)[0] >= min(want, 0.9 * here))
             if ok:
                 self._path = np.concatenate([q[None, :], path[i:]])
                 self._goal = goal.copy()
@@ -448,10 +454,10 @@ class VisibilityPlanner:
         d = path[1] - p if len(path) > 1 else goal - p
         dist = float(np.hypot(*d))
         if dist > 1e-12:
-            q = _first_safe(world, p, math.atan2(d[1], d[0]), min(self.step, total), k, cfg)
+            q = _first_safe(view, p, math.atan2(d[1], d[0]), min(self.step, total), k, cfg)
             if q is not None:
                 return q, self.mode  # sidestep (a moving obstacle is in the way)
-        return escape(world, p, goal, k, self.step, cfg), ODA
+        return escape(view, p, goal, k, self.step, cfg), ODA
 
 
 # ============================================================================ registry

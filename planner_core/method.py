@@ -25,7 +25,8 @@ from planner_core.avoidance import (
 )
 from planner_core.optimiser import PsoBaConfig, pso_ba_pick
 from planner_core.repair import feasible, repair, valid_moves
-from planner_core.world import World
+from planner_core.geometry import Obstacles
+from planner_core.observation import View
 
 PSO_BA = "pso-ba"
 ODA = "oda"
@@ -81,12 +82,12 @@ class RobotPlanner:
         self.st0 = max(float(np.hypot(*(first_goal - start))), self.step)
         self.following: WallFollowing | None = None
 
-    def _pso_ba_move(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> np.ndarray | None:
+    def _pso_ba_move(self, view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int) -> np.ndarray | None:
         ref = max(self.st0, float(np.hypot(*(goal - p))) + self.step)
         q = self.propose(p, goal, self.step, ref, self.rng)
         moving = float(np.hypot(*(q - p))) > 1e-9  # holding still at the goal needs no LS
-        if moving and not feasible(world, p, q, k, self.oda.ls_scale)[0]:
-            q = repair(world, p, q, k, self.oda.ls_scale, self.oda.ds)  # LS (21)–(22)
+        if moving and not feasible(view, p, q, k, self.oda.ls_scale)[0]:
+            q = repair(view, p, q, k, self.oda.ls_scale, self.oda.ds)  # LS (21)–(22)
             if q is None:
                 return None
         # A moving obstacle about to cross the way: slow down along the same heading (the
@@ -95,60 +96,60 @@ class RobotPlanner:
         # creeping forward into the path of the obstacle just backed away from would chatter.
         fractions, horizon = (_HOLD, 2 * _COMFORT) if self.evading else (_SLOW_DOWN, _COMFORT)
         qs = p + (q - p) * fractions[:, None]
-        ok = valid_moves(world, p, qs, k, self.oda.hard_margin) & comfortable(world, qs, k, self.oda, horizon)
+        ok = valid_moves(view, p, qs, k, self.oda.hard_margin) & comfortable(view, qs, k, self.oda, horizon)
         if not ok.any():
             return None
         if ok[0]:
             self.evading = False
         return qs[int(np.argmax(ok))]
 
-    def plan(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
         """The robot's next position at iteration k (``None``: no collision-free move exists)."""
         # Every query of one move stays within a few steps of the robot (the escape rollout
         # reaches furthest: _ESCAPE_HORIZON + 1 steps plus its cap).
         reach = 12.0 * self.step + 2.0 * (self.oda.ls_scale + self.oda.ds)
-        with world.focus(p, reach, k, k + 8):
-            q, mode = self._plan(world, p, goal, k)
+        with view.focus(p, reach, k, k + 8):
+            q, mode = self._plan(view, p, goal, k)
         if q is not None and float(np.hypot(*(q - p))) > 1e-12:
             self.last_move = q - p
         return q, mode
 
-    def _plan(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
+    def _plan(self, view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
         f = self.following
         if f is not None:
-            if leave_ok(world, p, goal, k, f, self.oda):
+            if leave_ok(view, p, goal, k, f, self.oda):
                 self.following = None
             else:
                 # Bug2: once closer to the goal than where this episode began, an obstacle other
                 # than the followed one in the way starts a new episode on that obstacle (each
                 # new hit point is closer, so this cannot cycle).
-                blocker = blocking_obstacle(world, p, goal, k, self.oda)
+                blocker = blocking_obstacle(view, p, goal, k, self.oda)
                 closer = float(np.hypot(*(goal - p))) < float(np.hypot(*(goal - f.hit_point))) - 1e-9
                 if blocker is not None and blocker != f.obstacle and (closer or f.looped):
-                    side = choose_side(world, p, goal, k, self.oda)
+                    side = choose_side(view, p, goal, k, self.oda)
                     self.following = WallFollowing(side=side, hit_point=p.copy(), obstacle=blocker)
         if self.following is None:
-            blocker = blocking_obstacle(world, p, goal, k, self.oda)
+            blocker = blocking_obstacle(view, p, goal, k, self.oda)
             if blocker is None:
-                q = self._pso_ba_move(world, p, goal, k)
+                q = self._pso_ba_move(view, p, goal, k)
                 if q is not None:
                     return q, self.mode
                 # LS could not make the pick safe: follow the nearest static wall if one is
                 # close, else (a moving obstacle is in the way) sidestep it.
-                near = world.nearest_obstacle_point(p, k, self.oda.sensing_range, dynamic=False)
+                near = view.nearest_obstacle_point(p, k, self.oda.sensing_range, dynamic=False)
                 blocker = near[2] if near is not None and near[0] < 2.0 * self.oda.wall_distance else None
             if blocker is not None:
-                side = choose_side(world, p, goal, k, self.oda)
+                side = choose_side(view, p, goal, k, self.oda)
                 self.following = WallFollowing(side=side, hit_point=p.copy(), obstacle=blocker)
         if self.following is None:
-            return self._escape(world, p, goal, k)
-        q = wall_follow(world, p, k, self.following, self.step, self.oda)
+            return self._escape(view, p, goal, k)
+        q = wall_follow(view, p, k, self.following, self.step, self.oda)
         if self.following.lost:
             self.following = None
-        if q is not None and comfortable(world, q, k, self.oda)[0]:
+        if q is not None and comfortable(view, q, k, self.oda)[0]:
             return q, ODA
-        return self._escape(world, p, goal, k)
+        return self._escape(view, p, goal, k)
 
-    def _escape(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
+    def _escape(self, view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
         self.evading = True
-        return escape(world, p, goal, k, self.step, self.oda, self.last_move), ODA
+        return escape(view, p, goal, k, self.step, self.oda, self.last_move), ODA

@@ -1,9 +1,14 @@
 """Planners selectable as ``planner.algorithm`` (one registry, one interface).
 
-A planner is built per robot by :func:`make_planner` and answers ``plan(world, p, goal, k) ->
-(next position or None, mode)``. Every planner obeys the same invariant: an emitted move
-satisfies :func:`~planner_core.repair.valid_moves`; ``None`` means no collision-free move
-exists (the run then ends ``failed``).
+A planner is built per robot by :func:`make_planner` and answers ``plan(view, p, goal, k) ->
+(next position or None, mode)``. It sees the world only through ``view``, a
+:class:`~planner_core.observation.View` of what its robot has observed (spec §9), never the
+simulation's :class:`~planner_core.world.World`. Every planner obeys the same invariant: an
+emitted move satisfies :func:`~planner_core.repair.valid_moves` on what it knows (which, with
+the knowledge rules, keeps it collision-free in the truth; the simulation counts any collision
+anyway); ``None`` means no collision-free move exists (the run then ends ``failed``).
+For the chaser, ``planner.aim = "intercept"`` wraps any planner in
+:class:`~planner_core.aim.Aimed`, which hands it the meeting point as its goal.
 """
 
 from __future__ import annotations
@@ -13,12 +18,13 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from planner_core.aim import Aimed
 from planner_core.method import RobotPlanner
-from planner_core.world import World
+from planner_core.observation import View
 
 
 class Planner(Protocol):
-    def plan(self, world: World, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]: ...
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]: ...
 
 
 #: (settings, step, start, first goal, rng) -> Planner
@@ -49,6 +55,10 @@ def warm_up(algorithms: set[str] | None = None) -> None:
 
 
 def make_planner(settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
-                 rng: np.random.Generator) -> Planner:
-    """The planner named by ``settings.algorithm``, for one robot."""
-    return PLANNERS[settings.algorithm](settings, float(step), start, first_goal, rng)
+                 rng: np.random.Generator, *, chaser: bool = False, capture_radius: float = 0.0) -> Planner:
+    """The planner named by ``settings.algorithm``, for one robot (the chaser's aimed by
+    ``settings.aim``; the target ignores ``aim``)."""
+    planner = PLANNERS[settings.algorithm](settings, float(step), start, first_goal, rng)
+    if chaser and getattr(settings, "aim", "target") == "intercept":
+        return Aimed(planner, float(step), float(capture_radius))
+    return planner

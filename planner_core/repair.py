@@ -17,10 +17,10 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from planner_core.world import World
+from planner_core.geometry import Obstacles
 
 
-def valid_moves(world: World, p: np.ndarray, qs: np.ndarray, k: int, margin: float) -> np.ndarray:
+def valid_moves(view: Obstacles, p: np.ndarray, qs: np.ndarray, k: int, margin: float) -> np.ndarray:
     """Whether each move p→q at iteration k is collision-free with clearance ``margin``.
 
     The move must end inside the room, its segment must keep ``margin`` from the static
@@ -32,15 +32,15 @@ def valid_moves(world: World, p: np.ndarray, qs: np.ndarray, k: int, margin: flo
     """
     qs = np.asarray(qs, dtype=float).reshape(-1, 2)
     p = np.asarray(p, dtype=float)
-    ok = world.room.inside(qs, margin)
+    ok = view.room.inside(qs, margin)
     a = np.broadcast_to(p, qs.shape)
-    ok &= world.segment_clearance(a, qs, k, 2 * margin) >= margin
-    if world.n_dynamic:
-        ok &= world.dynamic_point_clearance(qs, k + 1, 2 * margin) >= margin
+    ok &= view.segment_clearance(a, qs, k, 2 * margin) >= margin
+    if view.n_dynamic:
+        ok &= view.dynamic_point_clearance(qs, k + 1, 2 * margin) >= margin
     return ok
 
 
-def band_width(world: World, p: np.ndarray, k: int, s: float) -> float:
+def band_width(view: Obstacles, p: np.ndarray, k: int, s: float) -> float:
     """Half-width of the neighbourhood N(Wp, Wpi): the grid scale ``s``, narrowed to 0.9 of
     the clearance Wp already has.
 
@@ -49,11 +49,11 @@ def band_width(world: World, p: np.ndarray, k: int, s: float) -> float:
     zero for ever; with it, only moves that get closer to an obstacle than the robot is now
     are infeasible.
     """
-    here = float(world.point_clearance(np.asarray(p, dtype=float), k, s)[0])
+    here = float(view.point_clearance(np.asarray(p, dtype=float), k, s)[0])
     return min(s, 0.9 * here)
 
 
-def feasible(world: World, p: np.ndarray, qs: np.ndarray, k: int, s: float) -> np.ndarray:
+def feasible(view: Obstacles, p: np.ndarray, qs: np.ndarray, k: int, s: float) -> np.ndarray:
     """(17)–(20): a candidate is feasible when no obstacle point lies in N(Wp, Wpi).
 
     N is the band of half-width :func:`band_width` around the segment Wp→Wpi; a candidate
@@ -61,11 +61,11 @@ def feasible(world: World, p: np.ndarray, qs: np.ndarray, k: int, s: float) -> n
     """
     qs = np.asarray(qs, dtype=float).reshape(-1, 2)
     a = np.broadcast_to(np.asarray(p, dtype=float), qs.shape)
-    w = band_width(world, p, k, s)
-    return world.segment_clearance(a, qs, k, 2 * s) >= w
+    w = band_width(view, p, k, s)
+    return view.segment_clearance(a, qs, k, 2 * s) >= w
 
 
-def neighbourhood_distance(world: World, p: np.ndarray, q: np.ndarray, k: int, s: float) -> float:
+def neighbourhood_distance(view: Obstacles, p: np.ndarray, q: np.ndarray, k: int, s: float) -> float:
     """(21): |Wp − Wq|, Wq = argmin over obstacle points O in N(Wp, Wpi) of |Wp − O|.
 
     N(Wp, Wpi) is the band of half-width :func:`band_width` around the segment. Returns
@@ -74,33 +74,33 @@ def neighbourhood_distance(world: World, p: np.ndarray, q: np.ndarray, k: int, s
     p = np.asarray(p, dtype=float)
     q = np.asarray(q, dtype=float)
     best = np.inf
-    s = band_width(world, p, k, s)
+    s = band_width(view, p, k, s)
     if s <= 0.0:
         return 0.0
     seg = shapely.linestrings([p, q])
     band = shapely.buffer(seg, s)
     pt = shapely.points(p)
-    if world.tree is not None:
-        idx = world.tree.query(band, predicate="intersects")
-        if idx.size:
-            parts = shapely.intersection(world.static[idx], band)
+    if view.has_static():
+        _, geoms, _ = view.static_query(band, "intersects")
+        if geoms.size:
+            parts = shapely.intersection(geoms, band)
             best = min(best, float(np.nanmin(shapely.distance(pt, parts))))
-    if world.n_dynamic:
-        off = world.offset(k)
+    if view.n_dynamic:
+        off = view.offset(k)
         # Only obstacles whose box meets the band's box can hold a point of the band.
         blo, bhi = np.minimum(p, q) - s, np.maximum(p, q) + s
-        ob = world.dynamic_bounds
+        ob = view.dynamic_bounds
         meets = np.all(ob[:, 2:] + off >= blo, axis=1) & np.all(ob[:, :2] + off <= bhi, axis=1)
         for j in np.nonzero(meets)[0]:
             # Work in the obstacle's frame: translate the query, not the shape.
             local = shapely.buffer(shapely.linestrings([p - off[j], q - off[j]]), s)
-            if shapely.intersects(local, world.dynamic[j]):
-                part = shapely.intersection(world.dynamic[j], local)
+            if shapely.intersects(local, view.dynamic[j]):
+                part = shapely.intersection(view.dynamic[j], local)
                 best = min(best, float(shapely.distance(shapely.points(p - off[j]), part)))
     return best
 
 
-def repair(world: World, p: np.ndarray, q: np.ndarray, k: int, s: float, ds: float) -> np.ndarray | None:
+def repair(view: Obstacles, p: np.ndarray, q: np.ndarray, k: int, s: float, ds: float) -> np.ndarray | None:
     """(22): Wpi' = Wp + (Wpi − Wp)·(|Wp − Wq| − ds) / |Wp − Wpi|.
 
     Returns the repaired candidate, or ``None`` when the obstacle is closer than ``ds`` so no
@@ -111,7 +111,7 @@ def repair(world: World, p: np.ndarray, q: np.ndarray, k: int, s: float, ds: flo
     length = float(np.hypot(*(q - p)))
     if length == 0.0:
         return None
-    dq = neighbourhood_distance(world, p, q, k, s)
+    dq = neighbourhood_distance(view, p, q, k, s)
     if not np.isfinite(dq):
         return q.copy()
     scale = (dq - ds) / length

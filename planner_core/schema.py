@@ -427,6 +427,25 @@ class PlannerSettings(_Frozen):
     visibility_margin: PositiveLength = Field(
         0.5, description='"visibility": inflation of the static obstacles around which the path is planned (at least 2 x hard_margin is used). Ours.'
     )
+    knowledge: Literal["sensors", "map"] = Field(
+        "sensors",
+        description=(
+            'What the planner knows of the static obstacles (spec section 9): "sensors" (default, the '
+            "paper's unknown environment): the parts within sensing_range of a position the robot has "
+            'occupied, remembered, the rest assumed free; moving obstacles only while within sensing_range. '
+            '"map": every static obstacle from iteration 0, every moving obstacle\'s current position. '
+            "Moving obstacles' later positions are always the planner's own estimate."
+        ),
+    )
+    aim: Literal["target", "intercept"] = Field(
+        "target",
+        description=(
+            'Where the chaser heads (spec section 9): "target" (default, the paper) the target\'s observed '
+            'position; "intercept" the earliest point where it can meet the target, predicted from the '
+            "target's observed positions (constant velocity) and measured with the planner's own distance "
+            "estimate (geodesic around the known obstacles). The target ignores it."
+        ),
+    )
 
     @model_validator(mode="after")
     def _consistent(self) -> PlannerSettings:
@@ -501,6 +520,15 @@ class Scenario(_Frozen):
     @model_validator(mode="after")
     def _geometry(self) -> Scenario:
         errors = list(_geometry_errors(self))
+        # A robot that moves further in one iteration than it can sense could drive into an
+        # obstacle it has not seen yet: under "sensors" its range must exceed its step.
+        for who, robot, ps in (("planner", self.chaser, self.planner), ("target_planner", self.target, self.target_planner)):
+            if ps.knowledge == "sensors" and ps.sensing_range <= robot.step + 2.0 * ps.hard_margin:
+                errors.append((
+                    f"{who}.sensing_range",
+                    f"sensing_range ({ps.sensing_range}) must exceed the robot's step + 2 x hard_margin "
+                    f"({robot.step + 2.0 * ps.hard_margin}) under knowledge \"sensors\"",
+                ))
         if errors:
             raise ScenarioError(errors)
         return self

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from planner_core.world import World
+from planner_core.geometry import Obstacles
 
 _ARC_POINTS = 4  # polygon edges per cone arc (see _cones)
 
@@ -80,11 +80,11 @@ class SensorReading:
     vg: np.ndarray  # (n,) bool gap vector
 
 
-def sense(world: World, p: np.ndarray, k: int, n: int, sr: float) -> SensorReading:
+def sense(view: Obstacles, p: np.ndarray, k: int, n: int, sr: float) -> SensorReading:
     """Read the n range sensors at p against static and (iteration k) dynamic obstacles."""
     p = np.asarray(p, dtype=float)
     ranges = np.full(n, float(sr))
-    near = world.nearby(p, k, sr)
+    near = view.nearby(p, k, sr)
     if near:
         cones = _cones(p, n, sr)
         obs = np.asarray(near, dtype=object)

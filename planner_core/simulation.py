@@ -2,9 +2,17 @@
 
 Each robot is driven by the planner its settings name (:mod:`planner_core.planners`; by
 default the paper's PSO–BA + LS + ODA of :mod:`planner_core.method`). Whatever proposes a move,
-it is emitted only if :func:`~planner_core.repair.valid_moves` holds, so no emitted move
-collides. The target's goal is its own fixed goal; the chaser's goal is the
-target's position at the start of the iteration (both robots decide on the same observation).
+it is emitted only if :func:`~planner_core.repair.valid_moves` holds on what the planner knows.
+
+The loop owns the truth (:class:`~planner_core.world.World`); planners never see it. Each robot
+has an :class:`~planner_core.observer.Observer` that, every iteration, gives its planner's
+:class:`~planner_core.observation.View` only what spec §9 allows (its own positions, the
+target's observed positions for the chaser, the static obstacles per ``planner.knowledge``, the
+moving obstacles where they are now). The first observation is of iteration 0, so a planner
+has two observations of every moving obstacle it sees from the start when it first moves. The
+target's goal is its own fixed goal; the chaser's goal is the target's position at the start
+of the iteration (both robots decide on the same state of the world). Every move is executed
+as emitted and checked against the truth by the metrics: a collision is counted, never hidden.
 """
 
 from __future__ import annotations
@@ -18,6 +26,7 @@ import numpy as np
 
 from planner_core.errors import Cancelled
 from planner_core.metrics import robot_metrics
+from planner_core.observer import Observer
 from planner_core.planners import make_planner, warm_up
 from planner_core.schema import Result, Scenario, parse_scenario
 from planner_core.world import World
@@ -62,7 +71,12 @@ def run(
     cp = np.asarray(sc.chaser.start, dtype=float)
     tgoal = np.asarray(sc.target.goal, dtype=float)
     target = make_planner(sc.target_planner, sc.target.step, tp, tgoal, t_rng)
-    chaser = make_planner(sc.planner, sc.chaser.step, cp, tp, c_rng)
+    chaser = make_planner(sc.planner, sc.chaser.step, cp, tp, c_rng, chaser=True,
+                          capture_radius=float(sc.capture_radius))
+    t_obs = Observer(world, sc.target_planner.knowledge, sc.target_planner.sensing_range)
+    c_obs = Observer(world, sc.planner.knowledge, sc.planner.sensing_range, chaser=True)
+    t_obs.observe(0, tp)
+    c_obs.observe(0, cp, tp)
     t_path, c_path = [tp], [cp]
     t_modes: list[str] = []
     c_modes: list[str] = []
@@ -75,8 +89,8 @@ def run(
         if should_stop is not None and should_stop():
             raise Cancelled(f"run cancelled before iteration {k + 1}")
         k += 1
-        tq, tm = target.plan(world, tp, tgoal, k)
-        cq, cm = chaser.plan(world, cp, tp, k)
+        tq, tm = target.plan(t_obs.observe(k, tp), tp, tgoal, k)
+        cq, cm = chaser.plan(c_obs.observe(k, cp, tp), cp, tp, k)
         if tq is None or cq is None:
             who = "target" if tq is None else "chaser"
             outcome = "failed"

@@ -123,6 +123,7 @@ def test_visibility_is_near_optimal_on_a_static_target() -> None:
 
 
 def test_visibility_replans_only_when_needed() -> None:
+    from planner_core.observer import Observer
     from planner_core.planners import make_planner
     from planner_core.world import World
 
@@ -134,7 +135,9 @@ def test_visibility_replans_only_when_needed() -> None:
     p = np.asarray(sc.chaser.start, dtype=float)
     goal = np.asarray(sc.target.goal, dtype=float)
     pl = make_planner(sc.planner, sc.chaser.step, p, goal, np.random.default_rng(0))
+    eyes = Observer(w, "map", sc.planner.sensing_range, chaser=True)
+    eyes.observe(0, p, goal)
     for k in range(1, 30):
-        p, mode = pl.plan(w, p, goal, k)
+        p, mode = pl.plan(eyes.observe(k, p, goal), p, goal, k)
         assert mode == "visibility"
     assert pl.searches == 1  # a static goal: the first path is followed, not searched again
