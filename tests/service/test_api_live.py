@@ -129,6 +129,8 @@ def test_list_newest_first_paginated_and_delete(server) -> None:
         ({"max_iterations": 10**6}, "max_iterations"),
         ({"static_obstacles": [{"type": "polygon", "points": [[1, 1], [2, 2]]}]}, "static_obstacles[0].points"),
         ({"planner": {"algorithm": "magic"}}, "planner.algorithm"),
+        ({"planner": {"knowledge": "oracle"}}, "planner.knowledge"),
+        ({"planner": {"aim": "ahead"}}, "planner.aim"),
         ({"typo": 1}, "typo"),
         ({"room": {"xmin": 0, "ymin": 0, "xmax": 1e7, "ymax": 40}}, "room.xmax"),  # coordinate limit
         ({"chaser": {"start": [8, float("nan")], "step": 1.5}}, "chaser.start[1]"),

@@ -1,0 +1,343 @@
+"""Spec §9: what a planner may know. Each rule is checked by changing what a robot could not
+have observed and asserting that nothing it decided changes (and, so the tests have teeth,
+that the change does matter once it can be observed, or under ``"map"``).
+
+Distances are measured here with plain shapely on the scenario's shapes, independently of
+the observation layer.
+"""
+
+from __future__ import annotations
+
+import ast
+import copy
+import gc
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+
+from planner_core import scenarios
+from planner_core.errors import ScenarioError
+from planner_core.generators import generate
+from planner_core.observation import View, estimate_velocity
+from planner_core.planners import PLANNERS
+from planner_core.schema import parse_scenario
+from planner_core.simulation import run
+from planner_core.world import Room, World, reflect_step
+
+REPO = Path(__file__).resolve().parents[2]
+ALGORITHMS = sorted(PLANNERS)
+
+
+def _doc(base: str | dict, algorithm: str, knowledge: str = "sensors", aim: str = "target") -> dict:
+    d = copy.deepcopy(scenarios.get(base) if isinstance(base, str) else base)
+    d["planner"] = {**d.get("planner", {}), "algorithm": algorithm, "knowledge": knowledge, "aim": aim}
+    d["target_planner"] = {**d.get("target_planner", {}), "knowledge": knowledge}
+    return d
+
+
+def _paths(doc: dict) -> tuple[np.ndarray, np.ndarray, list[str], list[str]]:
+    r = run(parse_scenario(doc))
+    return (np.asarray(r.trajectories["target"]), np.asarray(r.trajectories["chaser"]),
+            list(r.modes["target"]), list(r.modes["chaser"]))
+
+
+def _dist(points: np.ndarray, geom: object) -> np.ndarray:
+    return shapely.distance(shapely.points(points), geom)
+
+
+def _circle(c: np.ndarray, r: float) -> dict:
+    return {"type": "circle", "center": [float(c[0]), float(c[1])], "radius": r}
+
+
+def _far_spot(doc: dict, paths: list[np.ndarray], radius: float, clear: float) -> np.ndarray:
+    """A point whose circle of ``radius`` stays over ``clear`` from every position in ``paths``
+    and from the scenario's obstacles and robots' starts and goal."""
+    room = doc["room"]
+    pts = np.concatenate(paths)
+    others = shapely.union_all([parse_scenario(doc).static_obstacles[i].polygon()
+                                for i in range(len(doc["static_obstacles"]))] or [shapely.Point()])
+    for x in np.linspace(room["xmin"] + radius + 1, room["xmax"] - radius - 1, 25):
+        for y in np.linspace(room["ymin"] + radius + 1, room["ymax"] - radius - 1, 25):
+            g = shapely.Point(x, y).buffer(radius)
+            if _dist(pts, g).min() > clear and (others.is_empty or g.distance(others) > 1.0):
+                return np.array([x, y])
+    raise AssertionError("no far spot in this scenario")
+
+
+# ------------------------------------------------------------------ far obstacles change nothing
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_far_static_and_moving_obstacles_change_nothing_under_sensors(algorithm: str) -> None:
+    doc = _doc("paper", algorithm)
+    base = _paths(doc)
+    sr = doc["planner"].get("sensing_range", 10.0)
+    spot = _far_spot(doc, [base[0], base[1]], 4.0, sr + 1.0)
+    far = copy.deepcopy(doc)
+    far["static_obstacles"].append(_circle(spot, 4.0))
+    assert _same(_paths(far), base)
+    # A moving obstacle that stays out of range of both robots all along (checked on its true
+    # motion: a slow one, circling nowhere near the chase).
+    moving = copy.deepcopy(doc)
+    moving["dynamic_obstacles"].append({"shape": _circle(spot, 2.0), "speed": 0.2, "heading_deg": 45.0})
+    w = World.from_scenario(parse_scenario(moving))
+    n = len(base[1])
+    offs = w.offsets_until(n)[-1]
+    shape = w.dynamic[-1]
+    for k in range(n):
+        g = shapely.transform(shape, lambda c, o=offs[k]: c + o)
+        assert min(g.distance(shapely.Point(base[0][k])), g.distance(shapely.Point(base[1][k]))) > sr + 0.5
+    assert _same(_paths(moving), base)
+
+
+def _same(a: tuple, b: tuple) -> bool:
+    """Bit-for-bit equal trajectories and modes."""
+    return all(np.array_equal(x, y) for x, y in zip(a[:2], b[:2], strict=True)) and a[2:] == b[2:]
+
+
+# ------------------------------------------------------------------ obstacles on the later path
+
+
+def _first_sensed(paths: list[np.ndarray], geom: object, sr: float) -> int:
+    """The first position index from which some robot has ``geom`` within range."""
+    firsts = []
+    for p in paths:
+        near = np.nonzero(_dist(p, geom) <= sr)[0]
+        firsts.append(int(near[0]) if near.size else len(p))
+    return min(firsts)
+
+
+def _later_path_case(algorithm: str, knowledge: str) -> tuple[tuple, tuple, int]:
+    doc = _doc(generate("open", 1, 11)[0], algorithm, knowledge)
+    doc["max_iterations"] = 400
+    # A static target: the chaser's route is then planned to one fixed point from the start.
+    doc["target"]["goal"] = doc["target"]["start"]
+    base = _paths(doc)
+    chaser = base[1]
+    m = int(0.7 * (len(chaser) - 1))
+    c = chaser[m]
+    blocked = copy.deepcopy(doc)
+    blocked["static_obstacles"].append(_circle(c, 1.5))
+    g = parse_scenario(blocked).static_obstacles[-1].polygon()
+    sr = doc["planner"].get("sensing_range", 10.0)
+    k = _first_sensed([base[0], base[1]], g, sr)
+    assert 5 < k < m, (k, m)
+    return base, _paths(blocked), k
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_an_obstacle_on_the_later_path_changes_nothing_before_it_is_sensed(algorithm: str) -> None:
+    base, blocked, k = _later_path_case(algorithm, "sensors")
+    # Positions 0..k were decided from positions 0..k-1, all out of range of the obstacle.
+    for a, b in zip(base[:2], blocked[:2], strict=True):
+        assert np.array_equal(a[: k + 1], b[: k + 1])
+    assert base[2][:k] == blocked[2][:k] and base[3][:k] == blocked[3][:k]
+    # ... and the obstacle does matter once sensed (the chaser's path is different).
+    assert not np.array_equal(base[1], blocked[1])
+
+
+def test_under_map_visibility_detours_before_sensing() -> None:
+    base, blocked, k = _later_path_case("visibility", "map")
+    # The whole map is known from iteration 0: the path changes before the obstacle is in range.
+    assert not np.array_equal(base[1][: k + 1], blocked[1][: k + 1])
+
+
+def test_a_moving_obstacle_changes_nothing_before_it_is_sensed() -> None:
+    doc = _doc(generate("open", 1, 11)[0], "visibility")
+    doc["max_iterations"] = 400
+    base = _paths(doc)
+    chaser = base[1]
+    m = int(0.7 * (len(chaser) - 1))
+    c = chaser[m]
+    sr = 10.0
+    # Coming in from 30 units away at 0.5 per iteration, to cross the chaser's path at m.
+    room = doc["room"]
+    for heading in range(0, 360, 15):
+        h = math.radians(heading)
+        v = 0.5 * np.array([math.cos(h), math.sin(h)])
+        start = c - v * m
+        if room["xmin"] + 3 < start[0] < room["xmax"] - 3 and room["ymin"] + 3 < start[1] < room["ymax"] - 3:
+            if min(_dist(base[0][:1], shapely.Point(start)).min(), _dist(chaser[:1], shapely.Point(start)).min()) > sr + 3:
+                break
+    else:
+        raise AssertionError("no approach heading")
+    moving = copy.deepcopy(doc)
+    moving["dynamic_obstacles"].append({"shape": _circle(start, 1.5), "speed": 0.5, "heading_deg": float(heading)})
+    w = World.from_scenario(parse_scenario(moving))
+    offs = w.offsets_until(len(chaser))[-1]
+    shape = w.dynamic[-1]
+    # At iteration j the robots at positions j-1 observe the obstacle where it is at j.
+    first = len(chaser)
+    for j in range(1, len(chaser)):
+        g = shapely.transform(shape, lambda xy, o=offs[j]: xy + o)
+        if min(g.distance(shapely.Point(base[0][j - 1])), g.distance(shapely.Point(chaser[j - 1]))) <= sr:
+            first = j
+            break
+    assert 5 < first < len(chaser)
+    got = _paths(moving)
+    for a, b in zip(base[:2], got[:2], strict=True):
+        assert np.array_equal(a[:first], b[:first])
+
+
+# ------------------------------------------------------------------ structure
+
+
+ALLOWED_WORLD_IMPORTERS = {"world", "observer", "simulation", "metrics"}  # the truth's own side
+
+
+def test_no_planner_module_imports_the_world() -> None:
+    offenders = []
+    for path in sorted((REPO / "planner_core").glob("*.py")):
+        if path.stem in ALLOWED_WORLD_IMPORTERS:
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names = {a.name for a in node.names}
+                if node.module == "planner_core.world" or (node.module == "planner_core" and "world" in names):
+                    offenders.append(path.name)
+            elif isinstance(node, ast.Import) and any(a.name == "planner_core.world" for a in node.names):
+                offenders.append(path.name)
+    assert offenders == []
+
+
+def _reaches_world(root: object, depth: int = 4) -> bool:
+    """Whether a World instance is reachable from ``root`` through object references."""
+    seen: set[int] = set()
+    frontier = [root]
+    for _ in range(depth):
+        nxt = []
+        for o in frontier:
+            for r in gc.get_referents(o):
+                if isinstance(r, World):
+                    return True
+                if id(r) in seen or isinstance(r, (type, type(gc))) or callable(r) and not hasattr(r, "__dict__"):
+                    continue
+                seen.add(id(r))
+                nxt.append(r)
+        frontier = nxt
+    return False
+
+
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_planners_receive_a_view_that_cannot_reach_the_world(algorithm: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    import planner_core.simulation as sim
+
+    received: list[object] = []
+    planners: list[object] = []
+    real = sim.make_planner
+
+    def spy(*args, **kwargs):  # type: ignore[no-untyped-def]
+        pl = real(*args, **kwargs)
+        planners.append(pl)
+        inner = pl.plan
+
+        def plan(view, p, goal, k):  # type: ignore[no-untyped-def]
+            received.append(view)
+            return inner(view, p, goal, k)
+
+        pl.plan = plan  # type: ignore[method-assign]
+        return pl
+
+    monkeypatch.setattr(sim, "make_planner", spy)
+    doc = _doc("crowd", algorithm, aim="intercept")
+    doc["max_iterations"] = 40
+    run(parse_scenario(doc))
+    assert received and all(isinstance(v, View) and not isinstance(v, World) for v in received)
+    assert not any(_reaches_world(v) for v in {id(v): v for v in received}.values())
+    assert not any(_reaches_world(pl.__dict__) for pl in planners)
+
+
+# ------------------------------------------------------------------ what a view holds
+
+
+def test_sensors_knowledge_never_exceeds_the_sensed_discs() -> None:
+    """Every static piece a view knows lies within sensing range of a visited position."""
+    import planner_core.observer as obs_mod
+
+    doc = _doc("paper", "visibility")
+    sc = parse_scenario(doc)
+    w = World.from_scenario(sc)
+    eyes = obs_mod.Observer(w, "sensors", sc.planner.sensing_range)
+    path = _paths(doc)[1]
+    for k, p in enumerate(path[:80]):
+        view = eyes.observe(k, p)
+        allowed = shapely.union_all(shapely.buffer(shapely.points(path[: k + 1]), sc.planner.sensing_range, quad_segs=64))
+        for g in view.static_geometries():
+            assert shapely.difference(g, allowed).area < 1e-9
+        # ... and it knows all of every obstacle within range now, but for the disc's rim
+        # (an inscribed 64-gon): compare with the truth in 0.998 of the range.
+        inner = shapely.Point(p).buffer(0.998 * sc.planner.sensing_range)
+        truth = shapely.union_all([shapely.intersection(s, inner) for s in w.static])
+        known = shapely.union_all(view.static_geometries() or [shapely.Point()])
+        assert shapely.difference(truth, known).area < 1e-6
+
+
+def test_moving_obstacles_out_of_range_are_not_in_the_view() -> None:
+    import planner_core.observer as obs_mod
+
+    doc = _doc("crowd", "pso-ba")
+    sc = parse_scenario(doc)
+    w = World.from_scenario(sc)
+    sr = sc.planner.sensing_range
+    eyes = obs_mod.Observer(w, "sensors", sr)
+    p = np.asarray(sc.chaser.start, dtype=float)
+    for k in range(30):
+        view = eyes.observe(k, p)
+        truth_near = [j for j in range(w.n_dynamic)
+                      if shapely.transform(w.dynamic[j], lambda c, o=w.offset(k)[j]: c + o).distance(shapely.Point(p)) <= sr]
+        assert view.n_dynamic == len(truth_near)
+    every = obs_mod.Observer(w, "map", sr)
+    assert every.observe(0, p).n_dynamic == w.n_dynamic
+
+
+def test_velocity_estimate_follows_a_bounce() -> None:
+    room = Room(0.0, 0.0, 10.0, 10.0)
+    lo, hi = np.array([0.0, 4.0]), np.array([1.0, 5.0])  # a unit box at x in [0, 1]
+    o = np.array([[7.5, 0.0]])
+    v = np.array([[0.8, 0.3]])
+    seen = []
+    for k in range(8):
+        seen.append((k, o[0].copy()))
+        est = estimate_velocity(seen, lo, hi, room)
+        o_next, v_next = reflect_step(o, v, lo[None], hi[None], room)
+        if len(seen) >= 2:
+            # the estimate's prediction is where the obstacle really goes next
+            pred, _ = reflect_step(o, est[None, :], lo[None], hi[None], room)
+            assert np.allclose(pred, o_next, atol=1e-9), k
+        o, v = o_next, v_next
+
+
+# ------------------------------------------------------------------ aim and bad input
+
+
+def test_paper_with_intercept_captures_within_90_iterations() -> None:
+    d = scenarios.get("paper")
+    d["planner"] = {"aim": "intercept"}
+    r = run(parse_scenario(d))
+    assert r.outcome == "captured" and r.capture_iteration is not None and r.capture_iteration <= 90
+    assert r.metrics.chaser.collisions == 0 and r.metrics.target.collisions == 0
+    assert r.scenario.planner.aim == "intercept" and r.scenario.planner.knowledge == "sensors"
+
+
+@pytest.mark.parametrize(("field", "value"), [("knowledge", "oracle"), ("aim", "ahead"), ("knowledge", 3)])
+def test_unknown_knowledge_or_aim_is_rejected_naming_the_field(field: str, value: object) -> None:
+    for who in ("planner", "target_planner"):
+        d = scenarios.get("paper")
+        d[who] = {field: value}
+        with pytest.raises(ScenarioError) as e:
+            parse_scenario(d)
+        assert e.value.field == f"{who}.{field}"
+
+
+def test_sensing_range_must_exceed_the_step_under_sensors() -> None:
+    d = scenarios.get("paper")
+    d["planner"] = {"sensing_range": 1.5, "wall_distance": 1.0}
+    with pytest.raises(ScenarioError) as e:
+        parse_scenario(d)
+    assert e.value.field == "planner.sensing_range"
+    d["planner"]["knowledge"] = "map"  # with the map the range only drives ODA
+    parse_scenario(d)
