@@ -50,8 +50,10 @@ import numpy as np
 PLANNER_NAMES: tuple[str, ...] = ("pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility")
 SUITES: tuple[str, ...] = ("paper", "random", "movingai", "barn", "scaling")
 DEFAULT_COUNT = {"paper": 10, "random": 20, "movingai": 3, "barn": 5, "scaling": 3}
-ROW_KEYS = ("suite", "planner", "runs", "success_rate", "collisions", "median_capture_ratio",
+ROW_KEYS = ("suite", "planner", "knowledge", "aim", "runs", "success_rate", "collisions", "median_capture_ratio",
             "median_path_ratio", "median_wall_s", "median_iteration_ms")
+KNOWLEDGE: tuple[str, ...] = ("sensors", "map")  # planner.knowledge (spec §9); the first is the default
+AIMS: tuple[str, ...] = ("target", "intercept")  # planner.aim (spec §9); the first is the default
 EPS = 1e-9
 
 #: Moving AI: maps bigger than this many cells get problems with optimal length up to
@@ -97,11 +99,36 @@ class Case:
         return len(self.doc.get("static_obstacles") or []) + len(self.doc.get("dynamic_obstacles") or [])
 
 
+def variant(planner: str, knowledge: str = KNOWLEDGE[0], aim: str = AIMS[0]) -> str:
+    """A run's planner label: the algorithm, qualified by knowledge and aim when not the defaults
+    (``"visibility:map:intercept"``); tasks carry it as one string."""
+    if knowledge == KNOWLEDGE[0] and aim == AIMS[0]:
+        return planner
+    return f"{planner}:{knowledge}:{aim}"
+
+
+def parse_variant(label: str) -> tuple[str, str, str]:
+    """(algorithm, knowledge, aim) of a planner label of :func:`variant`."""
+    parts = label.split(":")
+    if len(parts) == 3:
+        return parts[0], parts[1], parts[2]
+    return label, KNOWLEDGE[0], AIMS[0]
+
+
 def with_planner(doc: dict[str, Any], planner: str) -> dict[str, Any]:
-    """The case's document with the chaser's ``planner.algorithm`` set."""
+    """The case's document with the chaser's ``planner.algorithm`` (and, for a qualified label,
+    ``planner.knowledge`` and ``planner.aim``) set. The target's planner is left as the case
+    has it, so every planner and knowledge value chases the same target."""
+    algorithm, knowledge, aim = parse_variant(planner)
     out = json.loads(json.dumps(doc))
-    out["planner"] = {**(out.get("planner") or {}), "algorithm": planner}
+    out["planner"] = {**(out.get("planner") or {}), "algorithm": algorithm, "knowledge": knowledge, "aim": aim}
     return out
+
+
+def variants(planners: Sequence[str], knowledge: Sequence[str] = KNOWLEDGE[:1],
+             aims: Sequence[str] = AIMS[:1]) -> list[str]:
+    """Every planner under every knowledge value and aim, as planner labels."""
+    return [variant(p, kn, a) for p in planners for kn in knowledge for a in aims]
 
 
 def paper_cases(count: int, seed: int) -> list[Case]:
@@ -494,11 +521,15 @@ def score(case: Case, planner: str, result: dict[str, Any]) -> dict[str, Any]:
         if reference and math.isfinite(reference) and reference > 0:
             path_ratio = (length + float(np.hypot(*(path[-1] - goal)))) / reference
     wall = float(result.get("elapsed_s") or 0.0)
+    algorithm, knowledge, aim = parse_variant(planner)
+    used = sc.get("planner") or {}
     return {
         "suite": case.suite,
         "case": case.name,
         "group": case.group,
-        "planner": planner,
+        "planner": algorithm,
+        "knowledge": used.get("knowledge", knowledge),
+        "aim": used.get("aim", aim),
         "obstacles": case.obstacles,
         "static_obstacles": len(sc.get("static_obstacles") or []),
         "dynamic_obstacles": len(sc.get("dynamic_obstacles") or []),
@@ -626,7 +657,9 @@ def run_remote(cases: Sequence[Case], planners: Sequence[str], server: str, *, t
 
     def fail(t: int, message: str) -> None:
         i, p = tasks[t]
-        records[t] = {"suite": cases[i].suite, "case": cases[i].name, "group": cases[i].group, "planner": p,
+        algorithm, knowledge, aim = parse_variant(p)
+        records[t] = {"suite": cases[i].suite, "case": cases[i].name, "group": cases[i].group, "planner": algorithm,
+                      "knowledge": knowledge, "aim": aim,
                       "obstacles": cases[i].obstacles, "outcome": "failed", "error": message, "iterations": 0,
                       "capture_iteration": None, "lower_bound": None, "capture_ratio": None, "collisions": 0,
                       "target_collisions": 0, "success": False, "path_ratio": None, "smoothness_deg": None,
@@ -695,22 +728,33 @@ def _median(values: Iterable[float | None]) -> float | None:
 
 
 def aggregate(records: Sequence[dict[str, Any]], planners: Sequence[str] | None = None) -> list[dict[str, Any]]:
-    """Spec §7 rows: one per (suite, planner); the scaling suite one per (axis, value, planner)."""
+    """Spec §7 rows: one per (suite, planner, knowledge, aim); the scaling suite one per (axis,
+    value, planner, knowledge, aim)."""
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in records:
-        key: tuple[Any, ...] = (r["suite"], r["planner"])
+        label = variant(r["planner"], r.get("knowledge", KNOWLEDGE[0]), r.get("aim", AIMS[0]))
+        key: tuple[Any, ...] = (r["suite"], label)
         if r["suite"] == "scaling" and "x_axis" in r:
-            key = (r["suite"], r["planner"], r["x_axis"], r["x_value"])
+            key = (r["suite"], label, r["x_axis"], r["x_value"])
         groups.setdefault(key, []).append(r)
     order = {p: i for i, p in enumerate(planners or PLANNER_NAMES)}
+
+    def rank(label: str) -> tuple[int, int, int, str]:
+        algorithm, knowledge, aim = parse_variant(label)
+        return (order.get(label, order.get(algorithm, 99)), KNOWLEDGE.index(knowledge) if knowledge in KNOWLEDGE else 9,
+                AIMS.index(aim) if aim in AIMS else 9, label)
+
     rows = []
     for key in sorted(groups, key=lambda k: (k[0], str(k[2]) if len(k) > 2 else "", k[3] if len(k) > 2 else 0,
-                                             order.get(k[1], 99), k[1])):
+                                             rank(k[1]))):
         rs = groups[key]
         n = len(rs)
+        algorithm, knowledge, aim = parse_variant(key[1])
         row: dict[str, Any] = {
             "suite": key[0],
-            "planner": key[1],
+            "planner": algorithm,
+            "knowledge": knowledge,
+            "aim": aim,
             "runs": n,
             "success_rate": sum(bool(r["success"]) for r in rs) / n,
             "collisions": int(sum(r["collisions"] for r in rs)),
@@ -746,6 +790,8 @@ def _fmt(v: Any, digits: int = 3) -> str:
 
 TABLE_COLUMNS = (
     ("planner", "planner", None),
+    ("knowledge", "knowledge", None),
+    ("aim", "aim", None),
     ("runs", "runs", None),
     ("success", "success_rate", 2),
     ("coll.", "collisions", None),

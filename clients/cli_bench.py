@@ -37,6 +37,8 @@ def bench(
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Local processes (ignored with --server).")] = 1,
     repeat: Annotated[int, typer.Option("--repeat", help="Local runs: time each run this many times, keep the fastest (the results are identical).")] = 1,
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Write report.md, rows.json, runs.json and plots here.")] = None,
+    knowledge: Annotated[Optional[str], typer.Option("--knowledge", help="Comma-separated planner.knowledge values, each planner run under each: sensors,map (default: sensors).")] = None,
+    aim: Annotated[Optional[str], typer.Option("--aim", help="Comma-separated planner.aim values, each planner run under each: target,intercept (default: target).")] = None,
     data: Annotated[Optional[Path], typer.Option("--data", help="Benchmark data folder with movingai/ and barn/ (default: $PATHCHASE_BENCH_DATA or ../shared/benchmarks).")] = None,
 ) -> None:
     """Run a suite with several planners side by side; print a table (or --json rows)."""
@@ -46,6 +48,15 @@ def bench(
     unknown = [p for p in names if p not in B.PLANNER_NAMES]
     if unknown or not names:
         _fail(f"--planners: unknown planner {unknown[0] if unknown else '(none)'!r}; expected some of {','.join(B.PLANNER_NAMES)}")
+    values: dict[str, list[str]] = {}
+    for option, given, allowed in (("--knowledge", knowledge, B.KNOWLEDGE), ("--aim", aim, B.AIMS)):
+        vals = [v.strip() for v in (given or allowed[0]).split(",") if v.strip()]
+        bad = [v for v in vals if v not in allowed]
+        if bad or not vals:
+            _fail(f"{option}: unknown value {bad[0] if bad else '(none)'!r}; expected some of {','.join(allowed)}")
+        values[option] = list(dict.fromkeys(vals))
+    base_names = names
+    names = B.variants(base_names, values["--knowledge"], values["--aim"])
     if jobs < 1:
         _fail("--jobs: must be at least 1")
     if repeat < 1:
