@@ -23,6 +23,7 @@ from planner_core.observation import View
 __all__ = ["Aimed", "KnownDistance", "intercept_point", "predict_track"]
 
 _MAX_GEODESICS = 24  # geodesic queries per meeting-point search before settling for the target
+_BOUNDED_SKIP = 8  # iterations of slack a bounded geodesic search allows
 
 
 class _Planner(Protocol):
@@ -55,7 +56,9 @@ class KnownDistance:
     def geodesic(self, view: View) -> Geodesic:
         if self._geo is None or view.static_version != self._version:
             r = view.room
-            self._geo = Geodesic(view.static_geometries(), r.bounds)
+            # Circles' 64-gons as circumscribed 16-gons: a slightly longer estimate, a much
+            # smaller graph.
+            self._geo = Geodesic(view.static_geometries(), r.bounds, reduce_to=16)
             self._version = view.static_version
         return self._geo
 
@@ -64,10 +67,11 @@ class KnownDistance:
             return True
         return bool(view.segment_clearance(p[None, :], q[None, :], view.k, 1e-9, dynamic=False)[0] > 0.0)
 
-    def __call__(self, view: View, p: np.ndarray, q: np.ndarray) -> float:
+    def __call__(self, view: View, p: np.ndarray, q: np.ndarray, bound: float = math.inf) -> float:
+        """Distance p → q (``inf`` when unreachable or, with ``bound``, longer than it)."""
         if self.straight_clear(view, p, q):
             return float(np.hypot(*(q - p)))
-        return self.geodesic(view).distance(p, q)
+        return self.geodesic(view).distance(p, q, bound=bound)
 
 
 def intercept_point(view: View, p: np.ndarray, step: float, radius: float, distance: KnownDistance) -> np.ndarray:
@@ -88,15 +92,18 @@ def intercept_point(view: View, p: np.ndarray, step: float, radius: float, dista
     if not ok.size:
         return now.copy()  # the target outruns the chaser on this prediction: follow it
     i = int(ok[0])
+    skip = _BOUNDED_SKIP * (step + speed)
     for _ in range(_MAX_GEODESICS):
         if i > horizon:
             break
-        d = distance(view, p, pts[i])
+        # A search bounded a few iterations' worth past what is needed: cheaper, and enough
+        # to know how far ahead the next candidate is.
+        d = distance(view, p, pts[i], bound=reach[i] + skip)
         gap = d - reach[i]
         if gap <= 0.0:
             return pts[i].copy()
         # The gap shrinks by at most step + speed per iteration: no earlier meeting is skipped.
-        i += max(1, math.ceil(gap / (step + speed))) if math.isfinite(gap) else 1
+        i += max(1, math.ceil(gap / (step + speed))) if math.isfinite(gap) else _BOUNDED_SKIP
     return now.copy()
 
 

@@ -113,7 +113,7 @@ class StaticIndex:
     enough to be worth a rebuild.
     """
 
-    _TAIL = 32  # entries tested directly before the tree is rebuilt
+    _TAIL = 8  # entries tested directly before the tree is rebuilt
 
     def __init__(self, geoms: Sequence[object] = (), owners: Sequence[int] | None = None) -> None:
         self._geoms: list[object] = list(geoms)

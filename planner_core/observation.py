@@ -44,6 +44,7 @@ from planner_core.geometry import Obstacles, Room, StaticIndex, reflect_step
 __all__ = ["DynamicSighting", "Observation", "View", "estimate_velocity"]
 
 KNOWLEDGE = ("sensors", "map")
+_MERGE_MAX = 256  # remembered pieces up to which memory and scan share one tree
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,7 @@ class Observation:
     position: np.ndarray
     target: np.ndarray | None = None
     remember: Sequence[tuple[int, object]] = ()  # static pieces (view id, geometry) to keep
+    whole: frozenset[int] = frozenset()  # view ids now known whole: earlier pieces superseded
     scan: Sequence[tuple[int, object]] = ()  # exact pieces in range now (replaces the last scan)
     dynamic: Sequence[DynamicSighting] = ()
 
@@ -113,6 +115,7 @@ class View(Obstacles):
         self.k = -1
         self._memory = StaticIndex()
         self._scan = StaticIndex()
+        self._merged: StaticIndex | None = None
         self._n_static = 0
         self.static_version = 0  # increments whenever the remembered static obstacles change
         self._positions: list[np.ndarray] = []
@@ -134,6 +137,11 @@ class View(Obstacles):
         self._positions.append(np.asarray(obs.position, dtype=float).copy())
         if obs.target is not None:
             self._target.append(np.asarray(obs.target, dtype=float).copy())
+        if obs.whole and len(self._memory):
+            # Pieces of an obstacle now known whole add nothing but work: drop them.
+            keep = ~np.isin(self._memory.owners, list(obs.whole))
+            if not keep.all():
+                self._memory = StaticIndex(list(self._memory.geoms[keep]), list(self._memory.owners[keep]))
         if obs.remember:
             self._memory.append([g for _, g in obs.remember], [i for i, _ in obs.remember])
             self._n_static = max(self._n_static, 1 + max(i for i, _ in obs.remember))
@@ -141,6 +149,7 @@ class View(Obstacles):
         self._scan = StaticIndex([g for _, g in obs.scan], [i for i, _ in obs.scan])
         if obs.scan:
             self._n_static = max(self._n_static, 1 + max(i for i, _ in obs.scan))
+        self._merged = None
         self._see_dynamic(obs.dynamic)
 
     def _see_dynamic(self, sightings: Sequence[DynamicSighting]) -> None:
@@ -189,7 +198,15 @@ class View(Obstacles):
         return self._n_static
 
     def _static_indexes(self) -> Sequence[StaticIndex]:
-        return (self._memory, self._scan)
+        # One tree over memory and scan, built on the first query after an observation: a
+        # move asks a few dozen queries, each then one tree query. A large memory keeps its
+        # own tree (rebuilding it every iteration would cost more than a second query).
+        if len(self._memory) > _MERGE_MAX or not len(self._scan):
+            return (self._memory, self._scan)
+        if self._merged is None:
+            self._merged = StaticIndex([*self._memory.geoms, *self._scan.geoms],
+                                       [*self._memory.owners, *self._scan.owners])
+        return (self._merged,)
 
     def static_geometries(self) -> list[object]:
         """Every known static piece (remembered and in the current scan), for global planners."""

@@ -47,8 +47,7 @@ class Observer:
         self.view = View(world.room, knowledge, self.sr)
         self._static_id: dict[int, int] = {}  # true index -> view id
         self._whole: set[int] = set()  # true indices known whole
-        self._cells_known: dict[int, set[tuple[int, int]]] = {}
-        self._cells_of: dict[int, set[tuple[int, int]]] = {}  # cells that meet the obstacle
+        self._cells_of: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # cells meeting an obstacle, known
         self._dyn_id: dict[int, int] = {}
         self._frame: dict[int, np.ndarray] = {}  # true offset at the first sighting
         self._cell = self.sr / 2.0
@@ -63,71 +62,70 @@ class Observer:
             v = self._static_id[i] = len(self._static_id)
         return v
 
-    def _cells(self, i: int) -> set[tuple[int, int]]:
-        """The grid cells that meet static obstacle i (computed once)."""
+    def _cells(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """The lower-left corners (n, 2) of the grid cells that meet static obstacle i, and
+        which of them are known (computed once, updated in place)."""
         got = self._cells_of.get(i)
         if got is None:
             g = self.world.static[i]
             x0, y0, x1, y1 = shapely.bounds(g)
-            c = self._cell
-            ix = np.arange(math.floor((x0 - self._origin[0]) / c), math.floor((x1 - self._origin[0]) / c) + 1)
-            iy = np.arange(math.floor((y0 - self._origin[1]) / c), math.floor((y1 - self._origin[1]) / c) + 1)
+            c, o = self._cell, self._origin
+            ix = np.arange(math.floor((x0 - o[0]) / c), math.floor((x1 - o[0]) / c) + 1)
+            iy = np.arange(math.floor((y0 - o[1]) / c), math.floor((y1 - o[1]) / c) + 1)
             gx, gy = np.meshgrid(ix, iy, indexing="ij")
-            gx, gy = gx.ravel(), gy.ravel()
-            boxes = shapely.box(self._origin[0] + gx * c, self._origin[1] + gy * c,
-                                self._origin[0] + (gx + 1) * c, self._origin[1] + (gy + 1) * c)
+            corners = np.stack([o[0] + gx.ravel() * c, o[1] + gy.ravel() * c], axis=1)
+            boxes = shapely.box(corners[:, 0], corners[:, 1], corners[:, 0] + c, corners[:, 1] + c)
             meet = shapely.intersects(g, boxes) & ~shapely.touches(g, boxes)
-            got = self._cells_of[i] = {(int(a), int(b)) for a, b in zip(gx[meet], gy[meet], strict=True)}
+            got = self._cells_of[i] = (corners[meet], np.zeros(int(meet.sum()), dtype=bool))
         return got
 
-    def _static(self, p: np.ndarray, first: bool) -> tuple[list[tuple[int, object]], list[tuple[int, object]]]:
+    def _static(self, p: np.ndarray, first: bool) -> tuple[list[tuple[int, object]], list[tuple[int, object]], frozenset[int]]:
         w = self.world
         if self.knowledge == "map":
             if not first:
-                return [], []
-            return [(self._vid(i), w.static[i]) for i in range(w.n_static)], []
+                return [], [], frozenset()
+            return [(self._vid(i), w.static[i]) for i in range(w.n_static)], [], frozenset()
         remember: list[tuple[int, object]] = []
         scan: list[tuple[int, object]] = []
-        idx, whole = w.sense_static(p, self._r_in)
-        near, _ = w.sense_static(p, self.sr)
-        partial_near = [int(i) for i in near if int(i) not in self._whole]
-        whole_of = {int(i): bool(h) for i, h in zip(idx, whole, strict=True)}
+        done: set[int] = set()
+        near, whole = w.sense_static(p, self.sr)
         disc = None
         c = self._cell
-        for i in partial_near:
+        for i, in_range in zip((int(x) for x in near), whole, strict=True):
+            if i in self._whole:
+                continue
             vid = self._vid(i)
             g = w.static[i]
-            if whole_of.get(i, False):
+            # Wholly within the inscribed disc (its bounding box's farthest corner is): known whole.
+            if in_range and self._box_inside(shapely.bounds(g), p):
                 self._whole.add(i)
                 remember.append((vid, g))
+                done.add(vid)
                 continue
             if disc is None:
                 disc = shapely.buffer(shapely.points(p), self.sr, quad_segs=_DISC_SEGMENTS)
-            scan.extend((vid, part) for part in _polygons(shapely.intersection(g, disc)))
+            piece = _polygons(shapely.intersection(g, disc))
             # Remember the cells of this obstacle wholly within range.
-            cells = self._cells(i)
-            known = self._cells_known.setdefault(i, set())
-            todo = [cc for cc in cells - known if self._cell_inside(cc, p)]
-            if todo:
-                a = np.asarray(todo, dtype=float)
-                boxes = shapely.box(self._origin[0] + a[:, 0] * c, self._origin[1] + a[:, 1] * c,
-                                    self._origin[0] + (a[:, 0] + 1) * c, self._origin[1] + (a[:, 1] + 1) * c)
-                known.update(todo)
-                if known >= cells:
+            corners, known = self._cells(i)
+            far = np.maximum(np.abs(corners - p), np.abs(corners + c - p))
+            new = ~known & (np.hypot(far[:, 0], far[:, 1]) <= self._r_in)
+            if new.any():
+                known |= new
+                if known.all():
                     self._whole.add(i)
                     remember.append((vid, g))
-                    scan = [s for s in scan if s[0] != vid]
-                else:
-                    for t in shapely.intersection(g, boxes):
-                        remember.extend((vid, part) for part in _polygons(t))
-        return remember, scan
+                    done.add(vid)
+                    continue
+                a = corners[new]
+                boxes = shapely.box(a[:, 0], a[:, 1], a[:, 0] + c, a[:, 1] + c)
+                for t in shapely.intersection(g, boxes):
+                    remember.extend((vid, part) for part in _polygons(t))
+            scan.extend((vid, part) for part in piece)
+        return remember, scan, frozenset(done)
 
-    def _cell_inside(self, cell: tuple[int, int], p: np.ndarray) -> bool:
-        c = self._cell
-        x0 = self._origin[0] + cell[0] * c
-        y0 = self._origin[1] + cell[1] * c
-        dx = max(abs(x0 - p[0]), abs(x0 + c - p[0]))
-        dy = max(abs(y0 - p[1]), abs(y0 + c - p[1]))
+    def _box_inside(self, b: np.ndarray, p: np.ndarray) -> bool:
+        dx = max(abs(b[0] - p[0]), abs(b[2] - p[0]))
+        dy = max(abs(b[1] - p[1]), abs(b[3] - p[1]))
         return math.hypot(dx, dy) <= self._r_in
 
     # ------------------------------------------------------------------ dynamic
@@ -157,9 +155,9 @@ class Observer:
     def observe(self, k: int, position: np.ndarray, target: np.ndarray | None = None) -> View:
         """Build and hand over the observation of iteration k; returns the robot's view."""
         p = np.asarray(position, dtype=float)
-        remember, scan = self._static(p, first=self.view.k < 0)
+        remember, scan, whole = self._static(p, first=self.view.k < 0)
         self.view.observe(Observation(
             k=k, position=p, target=target if self.chaser else None,
-            remember=remember, scan=scan, dynamic=self._dynamic(p, k),
+            remember=remember, whole=whole, scan=scan, dynamic=self._dynamic(p, k),
         ))
         return self.view

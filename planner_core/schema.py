@@ -434,7 +434,7 @@ class PlannerSettings(_Frozen):
             "paper's unknown environment): the parts within sensing_range of a position the robot has "
             'occupied, remembered, the rest assumed free; moving obstacles only while within sensing_range. '
             '"map": every static obstacle from iteration 0, every moving obstacle\'s current position. '
-            "Moving obstacles' later positions are always the planner's own estimate."
+            "Moving obstacles' later positions are always the planner's own estimate. Ours (spec section 9)."
         ),
     )
     aim: Literal["target", "intercept"] = Field(
@@ -443,7 +443,7 @@ class PlannerSettings(_Frozen):
             'Where the chaser heads (spec section 9): "target" (default, the paper) the target\'s observed '
             'position; "intercept" the earliest point where it can meet the target, predicted from the '
             "target's observed positions (constant velocity) and measured with the planner's own distance "
-            "estimate (geodesic around the known obstacles). The target ignores it."
+            "estimate (geodesic around the known obstacles). The target ignores it. Ours (spec section 9)."
         ),
     )
 

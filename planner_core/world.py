@@ -107,9 +107,10 @@ class World(Obstacles):
 
     # ------------------------------------------------------------------ what a robot senses
     def sense_static(self, p: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
-        """The static obstacles within ``radius`` of p: (indices, and whether each lies wholly
-        within ``radius``: its bounding box's farthest corner is)."""
-        pt = shapely.points(np.asarray(p, dtype=float))
+        """The static obstacles within ``radius`` of p (sorted indices), and whether each one's
+        bounding box lies within ``radius`` of p (a cheap test that it is wholly in range)."""
+        p = np.asarray(p, dtype=float)
+        pt = shapely.points(p)
         idx = self.tree.query(pt, predicate="dwithin", distance=radius) if self.tree is not None else np.zeros(0, dtype=int)
         idx = np.sort(np.asarray(idx, dtype=np.int64))
         if not idx.size:
