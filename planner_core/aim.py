@@ -58,7 +58,7 @@ class KnownDistance:
             r = view.room
             # Circles' 64-gons as circumscribed 16-gons: a slightly longer estimate, a much
             # smaller graph.
-            self._geo = Geodesic(view.static_geometries(), r.bounds, reduce_to=16)
+            self._geo = Geodesic(view.known_obstacles(), r.bounds, reduce_to=16)
             self._version = view.static_version
         return self._geo
 

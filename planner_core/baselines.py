@@ -374,8 +374,12 @@ class VisibilityPlanner:
                  rng: np.random.Generator) -> None:
         self.step = float(step)
         self.cfg = oda_config(settings)
-        self.margins = (max(float(settings.visibility_margin), 2.0 * self.cfg.hard_margin), 2.0 * self.cfg.hard_margin)
+        # Plan around the obstacles inflated by visibility_margin; where that finds no path
+        # (the robot or the goal is closer to an obstacle than that, e.g. after a part of a
+        # wall was sensed right beside it) by 2 x hard_margin, then around the bare obstacles.
+        self.margins = (max(float(settings.visibility_margin), 2.0 * self.cfg.hard_margin), 2.0 * self.cfg.hard_margin, 0.0)
         self._version = -1  # the view's static_version the graphs were built on
+        self._built_k = -1  # the iteration whose view the graphs were built on
         self._graphs: dict[float, Geodesic] = {}
         self._path: np.ndarray | None = None  # the last plan, from the position it put us at
         self._goal: np.ndarray | None = None
@@ -385,19 +389,43 @@ class VisibilityPlanner:
     def _graph(self, view: View, margin: float) -> Geodesic:
         g = self._graphs.get(margin)
         if g is None:
+            self._built_k = view.k
             r = view.room
-            g = Geodesic(view.static_geometries(), (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin, reduce_to=16)
+            g = Geodesic(view.known_obstacles(), (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin, reduce_to=16)
             self._graphs[margin] = g
         return g
+
+    def _forget(self) -> None:
+        self._graphs = {}
+        self._path = self._goal = None
+        self._len = math.inf
+
+    def _stale(self, view: View, path: np.ndarray) -> bool:
+        """Whether ``path`` runs closer than the wanted clearance to a static obstacle the view
+        knows now but the graph was built without (a part only just sensed)."""
+        if self._built_k == view.k or len(path) < 2:
+            return False
+        want = 0.5 * self.margins[0]
+        c = view.segment_clearance(path[:-1], path[1:], view.k, want, dynamic=False)
+        return bool(np.any(c < 0.9 * want))
 
     def _plan_path(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
         if view.static_version != self._version:
             # The robot learnt static obstacles (always, under "sensors", as it explores):
             # plan on what it knows now, the unknown assumed free. The last path is no
             # shortcut any more.
-            self._version, self._graphs = view.static_version, {}
-            self._path = self._goal = None
-            self._len = math.inf
+            self._version = view.static_version
+            self._forget()
+        path = self._search(view, p, goal)
+        if path is not None and self._stale(view, path):
+            # The graph predates the current scan, which shows an obstacle on the way: plan
+            # again on everything known now (else the robot would step back and forth at the
+            # rim of its sensing range).
+            self._forget()
+            path = self._search(view, p, goal)
+        return path
+
+    def _search(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
         if (self._path is not None and self._goal is not None and np.array_equal(goal, self._goal)
                 and np.array_equal(p, self._path[0])):
             return self._path

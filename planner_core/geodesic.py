@@ -136,7 +136,11 @@ class Geodesic:
         united = shapely.union_all(np.asarray(polys, dtype=object)) if polys else shapely.Polygon()
         if self.room is not None and not united.is_empty:
             united = shapely.intersection(united, shapely.box(*self.room))
-        united = shapely.simplify(united, 0.0)  # drop collinear vertices
+        # Drop collinear and nearly coincident vertices (a union of many clipped pieces leaves
+        # vertices a rounding error apart, whose tangent tests then fail both ways and cut
+        # the graph); 1e-9 of the coordinates' scale moves no vertex measurably.
+        scale = max(1.0, float(np.abs(shapely.get_coordinates(united)).max())) if not united.is_empty else 1.0
+        united = shapely.simplify(united, 1e-9 * scale)
         self.united = united
         pieces = [g for g in getattr(united, "geoms", [united]) if isinstance(g, Polygon) and not g.is_empty]
         self.pieces = pieces

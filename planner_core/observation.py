@@ -14,13 +14,11 @@ What a view knows:
   - ``"map"``: every static obstacle, whole, from iteration 0;
   - ``"sensors"``: exactly the parts of static obstacles within ``sensing_range`` of where the
     robot is now (its current scan: each obstacle clipped to an inscribed 64-gon of the range
-    disc, so nothing beyond the range), and, remembered from then on, every obstacle that was
-    once wholly within range, and of larger ones the parts lying in square cells of side
-    ``sensing_range / 2`` (a fixed grid from the room's corner) that were once wholly within
-    range. So the memory is a subset of what §9 allows (the slivers of a disc that fill no
-    whole cell are forgotten once out of range), never more. No line-of-sight occlusion is
-    modelled: a sensor sees through obstacles within its range (the paper's range sensors
-    are modelled the same way);
+    disc, so nothing beyond the range), and, remembered from then on, those clipped pieces
+    (per obstacle, from positions at least ``sensing_range / 16`` apart: the slivers between
+    two such discs are not kept) and every obstacle once wholly within range, whole. So the
+    memory is a subset of what §9 allows, never more, and it only grows. No line-of-sight
+    occlusion is modelled: a sensor sees through obstacles within its range;
 * dynamic obstacles: their shapes and positions at the current iteration, all of them under
   ``"map"``, those within ``sensing_range`` under ``"sensors"``. A shape is given as it was
   when the robot first saw it, with translations relative to that sighting, so nothing
@@ -116,6 +114,9 @@ class View(Obstacles):
         self._memory = StaticIndex()
         self._scan = StaticIndex()
         self._merged: StaticIndex | None = None
+        self._known: dict[int, list[object]] = {}  # owner -> its remembered pieces united
+        self._dirty: set[int] = set()
+        self._known_version = -1
         self._n_static = 0
         self.static_version = 0  # increments whenever the remembered static obstacles change
         self._positions: list[np.ndarray] = []
@@ -143,6 +144,7 @@ class View(Obstacles):
             if not keep.all():
                 self._memory = StaticIndex(list(self._memory.geoms[keep]), list(self._memory.owners[keep]))
         if obs.remember:
+            self._dirty |= {i for i, _ in obs.remember}
             self._memory.append([g for _, g in obs.remember], [i for i, _ in obs.remember])
             self._n_static = max(self._n_static, 1 + max(i for i, _ in obs.remember))
             self.static_version += 1
@@ -212,9 +214,23 @@ class View(Obstacles):
         """Every known static piece (remembered and in the current scan), for global planners."""
         return [*self._memory.geoms, *self._scan.geoms]
 
-    def remembered_geometries(self) -> list[object]:
-        """The remembered static pieces only (they change only with ``static_version``)."""
-        return list(self._memory.geoms)
+    def known_obstacles(self, *, scan: bool = True) -> list[object]:
+        """The known static obstacles as polygons (each obstacle's remembered pieces united,
+        then, with ``scan``, the current scan's pieces), for planners that build a map. The
+        remembered part changes only with ``static_version``."""
+        if self._known_version != self.static_version:
+            owners = self._memory.owners
+            geoms = self._memory.geoms
+            dirty = set(np.unique(owners).tolist()) - set(self._known)
+            dirty |= self._dirty
+            for oid in dirty:
+                parts = geoms[owners == oid]
+                united = parts[0] if len(parts) == 1 else shapely.union_all(parts)
+                self._known[oid] = [q for q in shapely.get_parts(united) if isinstance(q, Polygon) and q.area > 0.0]
+            self._dirty = set()
+            self._known_version = self.static_version
+        out = [q for i in sorted(self._known) for q in self._known[i]]
+        return out + list(self._scan.geoms) if scan else out
 
     def offset(self, k: int) -> np.ndarray:
         """Translations of the visible moving obstacles at iteration k: observed now, estimated

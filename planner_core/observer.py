@@ -8,8 +8,9 @@ the :class:`~planner_core.observation.Observation` of one robot, which is all it
 * ``"map"``: every static obstacle whole at the first observation; every moving obstacle,
   every iteration;
 * ``"sensors"``: static obstacles within ``sensing_range`` of the robot's position: exactly
-  (clipped to the range disc) in the current scan, and remembered whole once wholly within
-  range, or cell by cell (cells of side ``sensing_range / 2`` wholly within range); moving
+  (clipped to the range disc) in the current scan; remembered from then on as those clipped
+  pieces (from positions at least ``sensing_range / 16`` apart, per obstacle), and whole once
+  every cell of side ``sensing_range / 2`` it meets has been wholly within range; moving
   obstacles only while within ``sensing_range``.
 
 Obstacles get view ids in the order the robot discovers them (ties in scenario order), so an
@@ -29,6 +30,7 @@ from planner_core.world import World
 __all__ = ["Observer"]
 
 _DISC_SEGMENTS = 16  # quarter-circle segments of the range disc (an inscribed 64-gon)
+_MEMORY_SPACING = 1.0 / 16.0  # remembered scans of one obstacle: from positions this x range apart
 
 
 def _polygons(g: object) -> list[object]:
@@ -48,6 +50,8 @@ class Observer:
         self._static_id: dict[int, int] = {}  # true index -> view id
         self._whole: set[int] = set()  # true indices known whole
         self._cells_of: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # cells meeting an obstacle, known
+        self._centres: dict[int, list[tuple[float, float]]] = {}  # where its remembered scans were taken
+        self._spacing = _MEMORY_SPACING * self.sr
         self._dyn_id: dict[int, int] = {}
         self._frame: dict[int, np.ndarray] = {}  # true offset at the first sighting
         self._cell = self.sr / 2.0
@@ -105,22 +109,23 @@ class Observer:
             if disc is None:
                 disc = shapely.buffer(shapely.points(p), self.sr, quad_segs=_DISC_SEGMENTS)
             piece = _polygons(shapely.intersection(g, disc))
-            # Remember the cells of this obstacle wholly within range.
+            # Known whole once every grid cell it meets has been wholly within range.
             corners, known = self._cells(i)
             far = np.maximum(np.abs(corners - p), np.abs(corners + c - p))
-            new = ~known & (np.hypot(far[:, 0], far[:, 1]) <= self._r_in)
-            if new.any():
-                known |= new
-                if known.all():
-                    self._whole.add(i)
-                    remember.append((vid, g))
-                    done.add(vid)
-                    continue
-                a = corners[new]
-                boxes = shapely.box(a[:, 0], a[:, 1], a[:, 0] + c, a[:, 1] + c)
-                for t in shapely.intersection(g, boxes):
-                    remember.extend((vid, part) for part in _polygons(t))
+            known |= np.hypot(far[:, 0], far[:, 1]) <= self._r_in
+            if known.all():
+                self._whole.add(i)
+                remember.append((vid, g))
+                done.add(vid)
+                continue
             scan.extend((vid, part) for part in piece)
+            # Remember what is in range now, unless a scan of this obstacle from (nearly) here
+            # is remembered already: knowledge only grows, in pieces from positions at least
+            # _MEMORY_SPACING x sensing_range apart.
+            centres = self._centres.setdefault(i, [])
+            if piece and all(math.hypot(p[0] - q[0], p[1] - q[1]) >= self._spacing for q in centres[-64:]):
+                centres.append((float(p[0]), float(p[1])))
+                remember.extend((vid, part) for part in piece)
         return remember, scan, frozenset(done)
 
     def _box_inside(self, b: np.ndarray, p: np.ndarray) -> bool:
