@@ -345,6 +345,22 @@ class PlannerSettings(_Frozen):
             'obstacles, replanned every iteration).'
         ),
     )
+    knowledge: Literal["sensors", "map"] = Field(
+        "sensors",
+        description=(
+            'What the planner may know of the static obstacles (spec section 9): "sensors" (default, '
+            'the paper\'s unknown environment: only what has been within sensing_range) or "map" '
+            '(every static obstacle from iteration 0). Paper\'s value ("sensors").'
+        ),
+    )
+    aim: Literal["target", "intercept"] = Field(
+        "target",
+        description=(
+            'Where the chaser heads (spec section 9): "target" (the paper: the target\'s observed '
+            'position) or "intercept" (the earliest predicted meeting point). The target ignores it. '
+            'Paper\'s value ("target").'
+        ),
+    )
     # fitness (1)–(6)
     w1: _Unit = Field(0.5, description="Weight of the distance objective f1 in (4); w1 + w2 = 1 (5). Ours (paper leaves it open).")
     w2: _Unit = Field(0.5, description="Weight of the angle objective f2 in (4); w1 + w2 = 1 (5). Ours (paper leaves it open).")

@@ -117,7 +117,7 @@ def test_defaults_filled_in() -> None:
 def test_planner_defaults() -> None:
     p = PlannerSettings()
     expected = dict(
-        algorithm="pso-ba", w1=0.5, w2=0.5, e=0.001, distance_floor=0.3, pso_particles=5,
+        algorithm="pso-ba", knowledge="sensors", aim="target", w1=0.5, w2=0.5, e=0.001, distance_floor=0.3, pso_particles=5,
         pso_iterations=5, pso_c1=2.0, pso_c2=2.0, pso_inertia=1.0, alpha_min=0.1, alpha_max=0.99,
         gamma_min=0.1, gamma_max=2.0, ba_bats=10, ba_iterations=10, f_min=0.0, f_max=2.0,
         loudness=1.0, pulse_rate=0.5, ba_sigma=0.1, step_completion=True, ds=0.5, ls_scale=1.0, n_sensors=12,
