@@ -7,7 +7,8 @@ chases the same target). Runs go to ``--jobs N`` local processes or, with ``--se
 the service's workers (``POST /v1/jobs``, poll ``GET /v1/jobs/{id}``, ``GET …/result``): the
 chase is deterministic, so both give the same numbers apart from the times.
 
-Every result is scored here, independently of the planner's own metrics:
+Every result is scored by :mod:`planner_core.scoring` (the same code scores the service's sweeps),
+independently of the planner's own metrics:
 
 * **collisions** are recounted with this module's own geometry (:func:`recount`): circles
   exact, polygons and rectangles with shapely, dynamic obstacles placed by the result's
@@ -36,10 +37,8 @@ from __future__ import annotations
 import json
 import math
 import os
-import statistics
 import sys
 import time
-from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -52,7 +51,6 @@ SUITES: tuple[str, ...] = ("paper", "random", "movingai", "barn", "scaling")
 DEFAULT_COUNT = {"paper": 10, "random": 20, "movingai": 3, "barn": 5, "scaling": 3}
 ROW_KEYS = ("suite", "planner", "runs", "success_rate", "collisions", "median_capture_ratio",
             "median_path_ratio", "median_wall_s", "median_iteration_ms")
-EPS = 1e-9
 
 #: Moving AI: maps bigger than this many cells get problems with optimal length up to
 #: BIG_MAP_MAX_OPTIMAL only (a window around start and goal is the room).
@@ -318,211 +316,31 @@ def build_suite(suite: str, count: int | None = None, seed: int = 0, data: str |
     return movingai_cases(n, seed, folder) if suite == "movingai" else barn_cases(n, seed, folder)
 
 
-# ============================================================================ independent recount
-
-
-def _circle_dist(pts: np.ndarray, center: np.ndarray, r: float) -> np.ndarray:
-    return np.hypot(pts[:, 0] - center[0], pts[:, 1] - center[1]) - r
-
-
-def _circle_seg_dist(a: np.ndarray, b: np.ndarray, center: np.ndarray, r: float) -> np.ndarray:
-    d = b - a
-    dd = np.einsum("ij,ij->i", d, d)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = np.where(dd > 0, np.einsum("ij,ij->i", center - a, d) / np.where(dd > 0, dd, 1.0), 0.0)
-    t = np.clip(t, 0.0, 1.0)
-    q = a + t[:, None] * d
-    return np.hypot(q[:, 0] - center[0], q[:, 1] - center[1]) - r
-
-
-def _poly_of(shape: dict[str, Any]) -> Any:
-    import shapely
-
-    if shape["type"] == "rectangle":
-        return shapely.box(*shape["min"], *shape["max"])
-    return shapely.Polygon(shape["points"])
+# ============================================================================ scoring one run
+#
+# The scoring itself (recount, the §8 lower bound, the ratios, the aggregation) lives in
+# planner_core.scoring: the service's sweeps compute the same rows from the same code.
 
 
 def recount(result: dict[str, Any], robot: str = "chaser") -> tuple[int, float | None]:
-    """(iterations with a collision, minimum clearance) of ``robot``, by this module's geometry.
+    """(iterations with a collision, minimum clearance) of ``robot``: :func:`planner_core.scoring.recount`."""
+    from planner_core.scoring import recount as _recount
 
-    A collision at iteration k (spec §1): the position outside the room, or inside or on an
-    obstacle (dynamic ones translated by the result's offsets at k), or (k ≥ 1) the segment of
-    iteration k meeting a static obstacle or a dynamic one where it is at the end of k. Circles
-    are exact discs; distances within 1e-9 count as touching.
-    """
-    import shapely
-
-    sc = result["scenario"]
-    path = np.asarray(result["trajectories"][robot], dtype=float).reshape(-1, 2)
-    n = len(path)
-    room = sc["room"]
-    hit = ~((path[:, 0] >= room["xmin"]) & (path[:, 0] <= room["xmax"])
-            & (path[:, 1] >= room["ymin"]) & (path[:, 1] <= room["ymax"]))
-    clear = np.full(n, np.inf)
-    a, b = path[:-1], path[1:]
-    statics = sc.get("static_obstacles") or []
-    circles = [s for s in statics if s["type"] == "circle"]
-    polys = [_poly_of(s) for s in statics if s["type"] != "circle"]
-    if circles:
-        cen = np.array([c["center"] for c in circles], dtype=float)
-        rad = np.array([c["radius"] for c in circles], dtype=float)
-        for j in range(len(circles)):
-            dp = _circle_dist(path, cen[j], rad[j])
-            clear = np.minimum(clear, dp)
-            if n > 1:
-                hit[1:] |= _circle_seg_dist(a, b, cen[j], rad[j]) <= EPS
-    if polys:
-        geoms = np.asarray(polys, dtype=object)
-        tree = shapely.STRtree(geoms)
-        pts = shapely.points(path)
-        _, dist = tree.query_nearest(pts, return_distance=True, all_matches=False)
-        clear = np.minimum(clear, dist)
-        if n > 1:
-            moving = np.any(a != b, axis=1)
-            segs = np.empty(len(a), dtype=object)
-            if moving.any():
-                segs[moving] = shapely.linestrings(np.stack([a[moving], b[moving]], axis=1))
-            if (~moving).any():
-                segs[~moving] = shapely.points(b[~moving])
-            qi, _ = tree.query(segs, predicate="dwithin", distance=EPS)
-            hit[1 + np.unique(qi)] = True
-    hit |= clear <= EPS
-    offsets = result.get("dynamic_obstacle_offsets") or []
-    for j, dyn in enumerate(sc.get("dynamic_obstacles") or []):
-        off = np.asarray(offsets[j], dtype=float).reshape(-1, 2)[:n]
-        local = path - off
-        shape = dyn["shape"]
-        if shape["type"] == "circle":
-            cen, r = np.asarray(shape["center"], dtype=float), float(shape["radius"])
-            dp = _circle_dist(local, cen, r)
-            ds = _circle_seg_dist(a - off[1:], local[1:], cen, r) if n > 1 else np.zeros(0)
-        else:
-            g = _poly_of(shape)
-            shapely.prepare(g)
-            dp = shapely.distance(shapely.points(local), g)
-            if n > 1:
-                aa, bb = a - off[1:], local[1:]
-                moving = np.any(aa != bb, axis=1)
-                segs = np.empty(len(aa), dtype=object)
-                if moving.any():
-                    segs[moving] = shapely.linestrings(np.stack([aa[moving], bb[moving]], axis=1))
-                if (~moving).any():
-                    segs[~moving] = shapely.points(bb[~moving])
-                ds = shapely.distance(segs, g)
-            else:
-                ds = np.zeros(0)
-        clear = np.minimum(clear, dp)
-        hit |= dp <= EPS
-        if n > 1:
-            hit[1:] |= ds <= EPS
-    m = float(clear.min()) if n and np.isfinite(clear).any() else None
-    return int(hit.sum()), (None if m is None else max(m, 0.0))
+    return _recount(result, robot)
 
 
-# ============================================================================ scoring one run
-
-
-def _geodesic_for(doc: dict[str, Any]) -> Any:
-    from planner_core.geodesic import Geodesic
-    from planner_core.schema import parse_scenario
-
-    sc = parse_scenario(doc)
-    r = sc.room
-    return Geodesic([s.polygon() for s in sc.static_obstacles], (r.xmin, r.ymin, r.xmax, r.ymax))
-
-
-_GEO_CACHE: dict[str, tuple[Any, dict[tuple[float, float], float]]] = {}
-
-
-def _static_distance(case_key: str, doc: dict[str, Any], a: Sequence[float], b: Sequence[float]) -> float:
-    """Geodesic a → b in the case's world, cached per process (every planner of a case asks)."""
-    if case_key not in _GEO_CACHE:
-        if len(_GEO_CACHE) > 8:
-            _GEO_CACHE.clear()
-        _GEO_CACHE[case_key] = (_geodesic_for(doc), {})
-    geo, memo = _GEO_CACHE[case_key]
-    key = (float(a[0]), float(a[1]), float(b[0]), float(b[1]))
-    if key not in memo:
-        memo[key] = geo.distance(a, b)
-    return memo[key]
-
-
-def lower_bound(case: Case, result: dict[str, Any]) -> int | None:
-    """Spec §8 on the run's target trajectory (the static-target case reuses one geodesic)."""
-    from planner_core.geodesic import hindsight_lower_bound
-
-    sc = result["scenario"]
-    step, radius = float(sc["chaser"]["step"]), float(sc["capture_radius"])
-    start = sc["chaser"]["start"]
-    traj = np.asarray(result["trajectories"]["target"], dtype=float)
-    key = f"{case.suite}/{case.name}"
-    if np.all(traj == traj[0]):
-        d = _static_distance(key, case.doc, start, traj[0])
-        if not math.isfinite(d):
-            return None
-        k = max(0, math.ceil((d - radius - 1e-9) / step))
-        return k if k < len(traj) else None
-    if key not in _GEO_CACHE:
-        _static_distance(key, case.doc, start, start)
-    return hindsight_lower_bound(_GEO_CACHE[key][0], start, traj, step, radius)
+def case_fields(case: Case, planner: str) -> dict[str, Any]:
+    """What a record says about its case (the rest comes from the result)."""
+    return {"suite": case.suite, "case": case.name, "group": case.group, "planner": planner,
+            **{f"x_{k}": v for k, v in case.extra.items() if isinstance(v, (int, float, str))}}
 
 
 def score(case: Case, planner: str, result: dict[str, Any]) -> dict[str, Any]:
     """One run's record (the per-run JSON of ``--out``)."""
-    sc = result["scenario"]
-    outcome = result["outcome"]
-    iterations = int(result["iterations"])
-    collisions, clearance = recount(result, "chaser")
-    t_collisions, _ = recount(result, "target")
-    captured = outcome == "captured"
-    success = captured and collisions == 0 and t_collisions == 0
-    cap = result.get("capture_iteration")
-    lb = lower_bound(case, result) if captured else None
-    ratio = None
-    if captured and lb is not None:
-        ratio = 1.0 if lb == 0 else cap / lb
-    path = np.asarray(result["trajectories"]["chaser"], dtype=float)
-    length = float(np.hypot(*np.diff(path, axis=0).T).sum()) if len(path) > 1 else 0.0
-    path_ratio = None
-    reference, kind = case.reference, case.reference_kind
-    if case.static_target and success:
-        goal = np.asarray(sc["target"]["goal"], dtype=float)
-        if reference is None:
-            reference = _static_distance(f"{case.suite}/{case.name}", case.doc, sc["chaser"]["start"], goal)
-            kind = "geodesic"
-        if reference and math.isfinite(reference) and reference > 0:
-            path_ratio = (length + float(np.hypot(*(path[-1] - goal)))) / reference
-    wall = float(result.get("elapsed_s") or 0.0)
-    return {
-        "suite": case.suite,
-        "case": case.name,
-        "group": case.group,
-        "planner": planner,
-        "obstacles": case.obstacles,
-        "static_obstacles": len(sc.get("static_obstacles") or []),
-        "dynamic_obstacles": len(sc.get("dynamic_obstacles") or []),
-        "outcome": outcome,
-        "error": result.get("error"),
-        "iterations": iterations,
-        "capture_iteration": cap,
-        "lower_bound": lb,
-        "capture_ratio": ratio,
-        "collisions": collisions,
-        "target_collisions": t_collisions,
-        "planner_collisions": int(result["metrics"]["chaser"]["collisions"]),
-        "success": success,
-        "path_length": length,
-        "reference_length": reference,
-        "reference_kind": kind,
-        "path_ratio": path_ratio,
-        "smoothness_deg": float(result["metrics"]["chaser"]["smoothness_deg"]),
-        "min_clearance": clearance,
-        "wall_s": wall,
-        "iteration_ms": 1000.0 * wall / max(iterations, 1),
-        "modes": dict(Counter(result.get("modes", {}).get("chaser", []))),
-        **{f"x_{k}": v for k, v in case.extra.items() if isinstance(v, (int, float, str))},
-    }
+    from planner_core.scoring import score_result
+
+    rec = score_result(result, reference=case.reference, reference_kind=case.reference_kind)
+    return {**case_fields(case, planner), **rec, "planner": planner, "obstacles": case.obstacles}
 
 
 # ============================================================================ running
@@ -689,13 +507,10 @@ def _message(r: Any) -> str:
 # ============================================================================ rows
 
 
-def _median(values: Iterable[float | None]) -> float | None:
-    v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
-    return statistics.median(v) if v else None
-
-
 def aggregate(records: Sequence[dict[str, Any]], planners: Sequence[str] | None = None) -> list[dict[str, Any]]:
     """Spec §7 rows: one per (suite, planner); the scaling suite one per (axis, value, planner)."""
+    from planner_core.scoring import median, summarise
+
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in records:
         key: tuple[Any, ...] = (r["suite"], r["planner"])
@@ -707,29 +522,10 @@ def aggregate(records: Sequence[dict[str, Any]], planners: Sequence[str] | None 
     for key in sorted(groups, key=lambda k: (k[0], str(k[2]) if len(k) > 2 else "", k[3] if len(k) > 2 else 0,
                                              order.get(k[1], 99), k[1])):
         rs = groups[key]
-        n = len(rs)
-        row: dict[str, Any] = {
-            "suite": key[0],
-            "planner": key[1],
-            "runs": n,
-            "success_rate": sum(bool(r["success"]) for r in rs) / n,
-            "collisions": int(sum(r["collisions"] for r in rs)),
-            "median_capture_ratio": _median(r["capture_ratio"] for r in rs),
-            "median_path_ratio": _median(r["path_ratio"] for r in rs),
-            "median_wall_s": _median(r["wall_s"] for r in rs),
-            "median_iteration_ms": _median(r["iteration_ms"] for r in rs),
-            "median_loop_ms": _median(r.get("loop_ms") for r in rs),
-            "captured": sum(r["outcome"] == "captured" for r in rs),
-            "timeouts": sum(r["outcome"] == "timeout" for r in rs),
-            "failed": sum(r["outcome"] == "failed" for r in rs),
-            "target_collisions": int(sum(r.get("target_collisions") or 0 for r in rs)),
-            "median_smoothness_deg": _median(r["smoothness_deg"] for r in rs),
-            "min_clearance": min((r["min_clearance"] for r in rs if r["min_clearance"] is not None), default=None),
-            "median_obstacles": _median(r["obstacles"] for r in rs),
-        }
+        row: dict[str, Any] = {"suite": key[0], "planner": key[1], **summarise(rs)}
         if len(key) > 2:
             row["axis"], row["value"] = key[2], key[3]
-            row["median_iterations"] = _median(r["iterations"] for r in rs)
+            row["median_iterations"] = median(r["iterations"] for r in rs)
         rows.append(row)
     return rows
 
