@@ -91,7 +91,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     from service.middleware import BodySizeLimit, FastJobGet
     from service.openapi import install_openapi
-    from service.routers import health, jobs, scenarios, viewer
+    from service.routers import health, jobs, scenarios, sweeps, viewer
     from service.security import require_token
 
     settings = settings or get_settings()
@@ -112,6 +112,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     guard = [Depends(require_token)]
     app.include_router(jobs.router, prefix="/v1", dependencies=guard)
     app.include_router(scenarios.router, prefix="/v1", dependencies=guard)
+    app.include_router(sweeps.router, prefix="/v1", dependencies=guard)
     app.include_router(health.router)
     app.include_router(viewer.router)  # GET / and /viewer/*: the page (no token: it asks for one)
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)

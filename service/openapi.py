@@ -16,10 +16,11 @@ def install_openapi(app: FastAPI) -> None:
         if app.openapi_schema:
             return app.openapi_schema
         from planner_core.schema import Result, Scenario
+        from service.sweeps import SweepSpec
 
         schema = get_openapi(title=app.title, version=app.version, summary=app.summary, routes=app.routes)
         components = schema.setdefault("components", {}).setdefault("schemas", {})
-        for model, mode in ((Scenario, "validation"), (Result, "serialization")):
+        for model, mode in ((Scenario, "validation"), (Result, "serialization"), (SweepSpec, "validation")):
             doc = model.model_json_schema(ref_template="#/components/schemas/{model}", mode=mode)
             for name, sub in doc.pop("$defs", {}).items():
                 components.setdefault(name, sub)

@@ -126,6 +126,11 @@ def _last_failure(job: Job) -> str:
 def reconcile(conn: redis.Redis, queue: Queue, settings: Settings, job_id: str, reason: str | None = None) -> JobRecord | None:
     """Bring the record in line with RQ's view of the job after a failure outside the task
     (a killed work-horse, a lost worker, a stopped job)."""
+    if job_id.startswith("sweep-"):  # a sweep's batch: its runs get rows, there is no job record
+        from service.sweep_queue import reconcile_batch
+
+        reconcile_batch(conn, job_id, reason)
+        return None
     rec = store.get_sync(conn, job_id)
     if rec is None or rec.terminal:
         return rec

@@ -94,6 +94,11 @@ def run_worker(url: str, *, settings: Settings | None = None, burst: bool = Fals
 
     warm_up()  # JIT once here; every forked work-horse inherits the compiled code
     import planner_core.simulation  # noqa: F401  (imported once, before the forks)
+    from planner_core.baselines import warm_up as warm_baselines
+
+    warm_baselines()  # the baselines' kernels too: a sweep batch of apf runs would load them per fork
+    import service.sweep_tasks  # noqa: F401  (and what a sweep batch needs: scoring, geodesics)
+    import planner_core.scoring, planner_core.geodesic  # noqa: F401,E401
     import gc
 
     get_settings()  # read once; the work-horses inherit it
