@@ -255,7 +255,8 @@ def parse_spec(data: Any) -> SweepSpec:
     try:
         return SweepSpec.model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
+        # of a union's alternatives, the one that got furthest into the input is the one meant
+        err = max(exc.errors(), key=lambda e: len(e["loc"]))
         raise SweepError(_pydantic_field(err["loc"]), err["msg"]) from None
 
 
