@@ -4,8 +4,8 @@ Spec §4 (the command), §7 (the rows) and §8 (the hindsight lower bound). One 
 scenario document; one *run* is a case with ``planner.algorithm`` set to one planner (only the
 chaser's planner changes; the target keeps the paper's method, so within a case every planner
 chases the same target). Runs go to ``--jobs N`` local processes or, with ``--server URL``, to
-the service's workers (``POST /v1/jobs``, poll ``GET /v1/jobs/{id}``, ``GET …/result``): the
-chase is deterministic, so both give the same numbers apart from the times.
+the service's workers as ONE sweep (``POST /v1/sweeps``, spec §10; the service scores the runs
+with the same code): the chase is deterministic, so both give the same numbers apart from the times.
 
 Every result is scored by :mod:`planner_core.scoring` (the same code scores the service's sweeps),
 independently of the planner's own metrics:
@@ -420,80 +420,100 @@ def run_local(cases: Sequence[Case], planners: Sequence[str], jobs: int = 1,
     return records  # type: ignore[return-value]
 
 
-def run_remote(cases: Sequence[Case], planners: Sequence[str], server: str, *, token: str | None = None,
-               window: int = 16, poll_s: float = 0.25, transport: Any = None, timeout_s: float = 3600.0,
-               on_done: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
-    """Every (case, planner) through the service (spec §5), at most ``window`` jobs in flight.
+def remote_record(case: Case, planner: str, row: dict[str, Any]) -> dict[str, Any]:
+    """A sweep's run row (scored by the service with :mod:`planner_core.scoring`) as a bench record.
+    A case's own reference optimum (Moving AI, BARN) is known here only: its path ratio is
+    computed here from the row's path length and final distance, as :func:`score` does."""
+    from planner_core.scoring import path_ratio
 
-    Submits ``POST /v1/jobs``, polls ``GET /v1/jobs/{id}`` and fetches ``GET /v1/jobs/{id}/result``
-    when it has ``succeeded``; a 429 (queue full) is retried later. A job that ends ``failed`` or
-    ``cancelled`` is recorded as a failed run with the job's error. Scoring happens here.
-    """
+    rec = {**case_fields(case, planner), **row, "planner": planner, "obstacles": case.obstacles,
+           "wall_s": row.get("elapsed_s"), "iteration_ms": row.get("iteration_ms")}
+    for key in ("index", "scenario", "seed", "elapsed_s"):
+        rec.pop(key, None)
+    if case.reference is not None:
+        rec["reference_length"], rec["reference_kind"] = case.reference, case.reference_kind
+        rec["path_ratio"] = (path_ratio(row["path_length"], row["final_distance"], case.reference)
+                             if row.get("static_target") and row.get("success") else None)
+    return rec
+
+
+def _failed_record(case: Case, planner: str, message: str) -> dict[str, Any]:
+    return {**case_fields(case, planner), "obstacles": case.obstacles, "outcome": "failed", "error": message,
+            "iterations": 0, "capture_iteration": None, "lower_bound": None, "capture_ratio": None, "collisions": 0,
+            "target_collisions": 0, "success": False, "path_ratio": None, "smoothness_deg": None, "min_clearance": None,
+            "wall_s": None, "iteration_ms": None, "modes": {}, "knowledge": None, "aim": None}
+
+
+def run_remote(cases: Sequence[Case], planners: Sequence[str], server: str, *, token: str | None = None,
+               poll_s: float = 0.25, transport: Any = None, timeout_s: float = 3600.0,
+               on_done: Callable[[dict[str, Any]], None] | None = None,
+               on_progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """Every (case, planner) through the service as ONE sweep (spec §10): the cases as scenario
+    documents, the planners as its ``planners`` axis, so run ``i * len(planners) + j`` is case
+    ``i`` with planner ``j`` (the order of :func:`tasks_of`). Polls ``GET /v1/sweeps/{id}``
+    (``on_progress(finished, total)``), then reads the run rows, which the service scored with
+    the same code as :func:`score`. A run that ended without a result is a failed record."""
     import httpx
 
     headers = {"Authorization": f"Bearer {token}"} if token else {}
     tasks = tasks_of(cases, planners)
-    records: list[dict[str, Any] | None] = [None] * len(tasks)
-    pending = list(range(len(tasks)))[::-1]
-    flying: dict[str, int] = {}
+    spec = {"name": f"bench {cases[0].suite if cases else ''}".strip(), "scenarios": [c.doc for c in cases],
+            "planners": list(planners)}
     deadline = time.monotonic() + timeout_s
     try:
-        client = httpx.Client(base_url=server.rstrip("/"), headers=headers, timeout=30.0, transport=transport)
+        client = httpx.Client(base_url=server.rstrip("/"), headers=headers, timeout=60.0, transport=transport)
     except (httpx.InvalidURL, ValueError) as exc:
         raise BenchError(f"--server: {exc}") from None
-
-    def fail(t: int, message: str) -> None:
-        i, p = tasks[t]
-        records[t] = {"suite": cases[i].suite, "case": cases[i].name, "group": cases[i].group, "planner": p,
-                      "obstacles": cases[i].obstacles, "outcome": "failed", "error": message, "iterations": 0,
-                      "capture_iteration": None, "lower_bound": None, "capture_ratio": None, "collisions": 0,
-                      "target_collisions": 0, "success": False, "path_ratio": None, "smoothness_deg": None,
-                      "min_clearance": None, "wall_s": None, "iteration_ms": None, "modes": {}}
-
     try:
         with client:
-            while pending or flying:
+            while True:
+                r = client.post("/v1/sweeps", json=spec)
+                if r.status_code != 429:
+                    break
                 if time.monotonic() > deadline:
-                    raise ServerError(f"{server}: jobs still unfinished after {timeout_s:.0f} s")
-                while pending and len(flying) < window:
-                    t = pending[-1]
-                    i, p = tasks[t]
-                    r = client.post("/v1/jobs", json=with_planner(cases[i].doc, p))
-                    if r.status_code == 429:
-                        break
-                    if r.status_code in (401, 403):
-                        raise ServerError(f"{server}: refused ({r.status_code}): {_message(r)}")
-                    if r.status_code == 422:
-                        raise BenchError(f"{cases[i].name}: the server rejected the scenario: {_message(r)}")
-                    if r.status_code != 202:
-                        raise ServerError(f"{server}: POST /v1/jobs answered {r.status_code}: {_message(r)}")
-                    flying[r.json()["id"]] = t
-                    pending.pop()
-                done = []
-                for job_id, t in list(flying.items()):
-                    r = client.get(f"/v1/jobs/{job_id}")
-                    if r.status_code != 200:
-                        raise ServerError(f"{server}: GET /v1/jobs/{job_id} answered {r.status_code}: {_message(r)}")
-                    status = r.json().get("status")
-                    if status == "succeeded":
-                        rr = client.get(f"/v1/jobs/{job_id}/result")
-                        if rr.status_code != 200:
-                            raise ServerError(f"{server}: GET /v1/jobs/{job_id}/result answered {rr.status_code}")
-                        i, p = tasks[t]
-                        records[t] = score(cases[i], p, rr.json())
-                        done.append(job_id)
-                    elif status in ("failed", "cancelled"):
-                        fail(t, f"job {status}: {r.json().get('error')}")
-                        done.append(job_id)
-                for job_id in done:
-                    t = flying.pop(job_id)
-                    if on_done:
-                        on_done(records[t])  # type: ignore[arg-type]
-                if flying and not done:
-                    time.sleep(poll_s)
+                    raise ServerError(f"{server}: the queue stayed full")
+                time.sleep(float(r.headers.get("retry-after") or 1))
+            if r.status_code in (401, 403):
+                raise ServerError(f"{server}: refused ({r.status_code}): {_message(r)}")
+            if r.status_code == 422:
+                raise BenchError(f"the server rejected the suite: {_message(r)}")
+            if r.status_code != 202:
+                raise ServerError(f"{server}: POST /v1/sweeps answered {r.status_code}: {_message(r)}")
+            sid = r.json()["id"]
+            seen = -1
+            while True:
+                r = client.get(f"/v1/sweeps/{sid}")
+                if r.status_code != 200:
+                    raise ServerError(f"{server}: GET /v1/sweeps/{sid} answered {r.status_code}: {_message(r)}")
+                rec = r.json()
+                finished = int(rec["progress"]["done"]) + int(rec["progress"]["failed"])
+                if on_progress is not None and finished != seen:
+                    on_progress(finished, len(tasks))
+                seen = finished
+                if rec["status"] in ("succeeded", "failed", "cancelled"):
+                    break
+                if time.monotonic() > deadline:
+                    raise ServerError(f"{server}: sweep {sid} still unfinished after {timeout_s:.0f} s")
+                time.sleep(poll_s)
+            r = client.get(f"/v1/sweeps/{sid}/runs")
+            if r.status_code != 200:
+                raise ServerError(f"{server}: GET /v1/sweeps/{sid}/runs answered {r.status_code}: {_message(r)}")
+            rows = {int(row["index"]): row for row in r.json()}
     except httpx.HTTPError as exc:
         raise ServerError(f"{server}: {type(exc).__name__}: {exc}") from None
-    return records  # type: ignore[return-value]
+    records: list[dict[str, Any]] = []
+    for t, (i, p) in enumerate(tasks):
+        row = rows.get(t)
+        if row is None:
+            rec_t = _failed_record(cases[i], p, f"sweep {sid} {rec['status']}: {rec.get('error') or 'run not done'}")
+        elif row.get("error"):
+            rec_t = _failed_record(cases[i], p, str(row["error"]))
+        else:
+            rec_t = remote_record(cases[i], p, row)
+        records.append(rec_t)
+        if on_done:
+            on_done(rec_t)
+    return records
 
 
 def _message(r: Any) -> str:

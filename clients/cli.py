@@ -13,8 +13,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any, NoReturn, Optional
 
@@ -23,10 +21,7 @@ import typer
 if TYPE_CHECKING:
     from planner_core.schema import Result, Scenario
 
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_BAD_INPUT = 2
-EXIT_UNREACHABLE = 3
+from clients.cli_common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, EXIT_UNREACHABLE, fail, iteration_bar, read_text
 
 app = typer.Typer(
     name="pathchase",
@@ -37,23 +32,9 @@ app = typer.Typer(
 )
 
 
-def _fail(message: str, code: int = EXIT_BAD_INPUT) -> NoReturn:
-    """One line on stderr, then exit: scripts parse it, users read it."""
-    sys.stderr.write(f"error: {' '.join(message.split())}\n")
-    sys.stderr.flush()
-    raise typer.Exit(code)
-
-
-def _read_text(file: str) -> str:
-    if file == "-":
-        try:
-            return sys.stdin.read()
-        except (OSError, UnicodeDecodeError) as exc:
-            _fail(f"-: cannot read stdin: {exc}")
-    try:
-        return Path(file).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        _fail(f"{file}: cannot read: {getattr(exc, 'strerror', None) or exc}")
+# the names the local commands use (kept: scripts and notebooks may have imported them)
+_fail = fail
+_read_text = read_text
 
 
 def _load_scenario(file: Optional[str], name: Optional[str], seed: Optional[int]) -> Scenario:
@@ -79,24 +60,6 @@ def _run_with_progress(scenario: Scenario) -> Result:
         return simulate(scenario)
     with iteration_bar(scenario.name, scenario.max_iterations) as advance:
         return simulate(scenario, callback=lambda p: advance(p.iteration, p.max_iterations))
-
-
-@contextmanager
-def iteration_bar(label: str, total: int) -> Iterator[Callable[[int, int | None], None]]:
-    """A rich progress bar of iterations on stderr (transient); yields ``advance(done, total)``."""
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=Console(stderr=True),
-        transient=True,
-    ) as bar:
-        task = bar.add_task(label, total=total)
-        yield lambda done, new_total=None: bar.update(task, completed=done, total=new_total or total)
 
 
 def _summary(result: Result) -> None:
@@ -211,14 +174,12 @@ def main() -> None:
     app()
 
 
-from clients import cli_render  # noqa: E402,F401  (registers render)
-from clients import cli_remote  # noqa: E402,F401  (registers submit/status/result/cancel/delete/jobs)
-from clients import cli_bench  # noqa: E402,F401  (registers bench)
-from clients import cli_server  # noqa: E402,F401  (registers serve/worker)
+# Every other command lives in its own module with its own Typer app, merged here (one place;
+# none of those modules imports this one).
+from clients import cli_bench, cli_remote, cli_render, cli_server, cli_sweep  # noqa: E402
+
+for _commands in (cli_render.app, cli_remote.app, cli_bench.app, cli_sweep.app, cli_server.app):
+    app.add_typer(_commands)
 
 if __name__ == "__main__":
-    # Under ``python -m clients.cli`` this file runs as ``__main__``; the commands registered
-    # themselves on the imported ``clients.cli`` module's app, so run that one.
-    from clients.cli import main as _main
-
-    _main()
+    main()

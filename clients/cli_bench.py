@@ -1,4 +1,4 @@
-"""``pathchase bench`` (spec §4): registered on :data:`clients.cli.app` when ``clients.cli`` is imported."""
+"""``pathchase bench`` (spec §4): its own Typer app, merged into the ``pathchase`` app by :mod:`clients.cli`."""
 
 from __future__ import annotations
 
@@ -15,13 +15,10 @@ from typing import Annotated, Any, Optional
 import typer
 
 
-from clients import cli as _cli  # noqa: E402  (the app these commands register on)
+from clients.cli_common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, EXIT_UNREACHABLE, fail, iteration_bar, read_text
 
-app: typer.Typer = _cli.app
-_fail = _cli._fail
-EXIT_OK: int = _cli.EXIT_OK
-EXIT_BAD_INPUT: int = _cli.EXIT_BAD_INPUT
-EXIT_UNREACHABLE: int = _cli.EXIT_UNREACHABLE
+app = typer.Typer()  # merged into the pathchase app by clients.cli
+_fail = fail
 
 
 @app.command()
@@ -77,8 +74,12 @@ def bench(
 
     try:
         if server:
+            def on_progress(finished: int, total: int) -> None:
+                if progress is not None:
+                    progress.update(task, completed=finished)
+
             records = B.run_remote(cases, names, server, token=token or os.environ.get("PATHCHASE_API_TOKEN"),
-                                   on_done=on_done)
+                                   on_progress=on_progress)
         else:
             records = B.run_local(cases, names, jobs=jobs, on_done=on_done, repeat=repeat)
     except B.BenchError as exc:

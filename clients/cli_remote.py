@@ -1,6 +1,5 @@
 """The client side of the service (spec §4): ``pathchase submit``, ``status``, ``result``,
-``cancel``, ``delete`` and ``jobs``, registered on :data:`clients.cli.app` when ``clients.cli`` is
-imported.
+``cancel``, ``delete`` and ``jobs``, merged into the ``pathchase`` app by :mod:`clients.cli`.
 
 They talk to a server through :class:`clients.client.PathchaseClient` and never import the
 numerics (``planner_core``): the server validates the scenario. Every command takes ``--server``
@@ -33,15 +32,11 @@ if TYPE_CHECKING:
     from clients.models import Job
 
 
-from clients import cli as _cli  # noqa: E402  (the app these commands register on)
+from clients.cli_common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, EXIT_UNREACHABLE, fail, iteration_bar, read_text
 
-app: typer.Typer = _cli.app
-_fail = _cli._fail
-_read_text = _cli._read_text
-EXIT_OK: int = _cli.EXIT_OK
-EXIT_FAILED: int = _cli.EXIT_FAILED
-EXIT_BAD_INPUT: int = _cli.EXIT_BAD_INPUT
-EXIT_UNREACHABLE: int = _cli.EXIT_UNREACHABLE
+app = typer.Typer()  # merged into the pathchase app by clients.cli
+_fail = fail
+_read_text = read_text
 
 POLL_INTERVAL_S = 0.25
 
@@ -130,7 +125,7 @@ def _wait(pc: PathchaseClient, job: Job, label: str) -> dict[str, Any]:
     """The result document; a rich progress bar of iterations on stderr when it is a terminal."""
     if not sys.stderr.isatty():
         return pc.wait(job.id, poll_interval=POLL_INTERVAL_S)
-    with _cli.iteration_bar(label, job.progress.max_iterations) as advance:
+    with iteration_bar(label, job.progress.max_iterations) as advance:
         return pc.wait(job.id, on_progress=lambda event: advance(event.iteration, event.max_iterations))
 
 

@@ -16,13 +16,11 @@ from typing import Annotated, Any, Optional
 import typer
 
 
-from clients import cli as _cli  # noqa: E402  (the app these commands register on)
+from clients.cli_common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, EXIT_UNREACHABLE, fail, iteration_bar, read_text
 
-app: typer.Typer = _cli.app
-_fail = _cli._fail
-_read_text = _cli._read_text
-EXIT_BAD_INPUT: int = _cli.EXIT_BAD_INPUT
-EXIT_FAILED: int = _cli.EXIT_FAILED
+app = typer.Typer()  # merged into the pathchase app by clients.cli
+_fail = fail
+_read_text = read_text
 
 
 def _reject_constant(name: str) -> Any:

@@ -1,4 +1,5 @@
-"""``pathchase serve`` and ``pathchase worker`` (spec §4), registered on ``clients.cli.app``.
+"""``pathchase serve`` and ``pathchase worker`` (spec §4), merged into the ``pathchase`` app by
+:mod:`clients.cli`.
 
 ``service`` (FastAPI, RQ, the numerics) is imported inside the commands only, so the rest of
 the CLI stays light.
@@ -12,7 +13,10 @@ from typing import Annotated, Optional
 
 import typer
 
-from clients.cli import EXIT_BAD_INPUT, EXIT_FAILED, _fail, app
+from clients.cli_common import EXIT_BAD_INPUT, EXIT_FAILED
+from clients.cli_common import fail as _fail
+
+app = typer.Typer()  # merged into the pathchase app by clients.cli
 
 
 @app.command()

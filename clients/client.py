@@ -49,7 +49,8 @@ from urllib.parse import quote, urlsplit
 import httpx
 
 from clients import errors as E
-from clients.models import EndEvent, Event, FieldError, Health, Job, JobPage, ProgressEvent, ScenarioInfo
+from clients.models import (EndEvent, Event, FieldError, Health, Job, JobPage, ProgressEvent, ScenarioInfo, Sweep,
+                            SweepPage, SweepRow, SweepRun)
 
 __all__ = ["PathchaseClient", "AsyncPathchaseClient", "DEFAULT_URL"]
 
@@ -120,6 +121,22 @@ def _scenario_body(scenario: ScenarioLike) -> bytes:
         )
     # NaN / Infinity are sent as such: the server answers 422 naming the field.
     return json.dumps(doc).encode("utf-8")
+
+
+def _sweep_body(spec: Any) -> bytes:
+    """A sweep spec (a dict, JSON text or a path to a JSON file) as the request body."""
+    if isinstance(spec, (bytes, bytearray)):
+        return bytes(spec)
+    if isinstance(spec, str):
+        return spec.encode("utf-8")
+    if isinstance(spec, os.PathLike):
+        return Path(spec).read_bytes()
+    if isinstance(spec, Mapping):
+        return json.dumps(dict(spec)).encode("utf-8")
+    raise TypeError(f"submit_sweep() takes a sweep dict, JSON text or a path, not {type(spec).__name__}")
+
+
+SweepProgressCallback = Callable[[Sweep], Any]
 
 
 def _job_id(job: Union[str, Job, Any]) -> str:
@@ -645,6 +662,78 @@ class PathchaseClient(_Base):
         except E.PathchaseClientError:
             return None
 
+    # -- sweeps (spec §10) -------------------------------------------------------------------
+
+    def submit_sweep(self, spec: Any) -> Sweep:
+        """``POST /v1/sweeps``: queue an experiment (a dict, JSON text or a path to a JSON file);
+        returns the sweep record (status ``queued``, ``runs``). A 422 is an
+        :class:`~clients.errors.InvalidRequestError` naming the field (e.g. ``grid["planner.w9"]``)."""
+        call = _Call("POST", "/v1/sweeps", content=_sweep_body(spec), idempotent=False)
+        return self._model(Sweep, call, self._request(call))
+
+    def sweep(self, sweep_id: Union[str, Sweep]) -> Sweep:
+        """``GET /v1/sweeps/{id}``: status and progress (done, failed, total)."""
+        call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}")
+        return self._model(Sweep, call, self._request(call))
+
+    def sweeps_page(self, *, offset: int = 0, limit: int = 50) -> SweepPage:
+        call = _Call("GET", "/v1/sweeps", params={"offset": offset, "limit": limit})
+        return self._model(SweepPage, call, self._request(call))
+
+    def wait_sweep(self, sweep_id: Union[str, Sweep], *, on_progress: Optional[SweepProgressCallback] = None,
+                   timeout: Optional[float] = None, poll_interval: float = DEFAULT_POLL_INTERVAL_S) -> Sweep:
+        """Poll until the sweep is terminal and return its final record (check ``status``:
+        ``succeeded``, ``failed`` when some run ended without a result, ``cancelled``; the rows
+        of what ran are there in every case). ``on_progress(sweep)`` is called whenever the
+        progress changes. :class:`~clients.errors.WaitTimeoutError` after ``timeout`` seconds."""
+        ident = _job_id(sweep_id)
+        deadline = None if timeout is None else time.monotonic() + max(0.0, timeout)
+        last: Any = None
+        while True:
+            rec = self.sweep(ident)
+            state = (rec.progress.done, rec.progress.failed, rec.status)
+            if on_progress is not None and state != last:
+                on_progress(rec)
+            last = state
+            if rec.terminal:
+                return rec
+            if deadline is not None and time.monotonic() >= deadline:
+                raise E.WaitTimeoutError(f"sweep {ident} did not finish in time (it is {rec.status})")
+            _sleep(poll_interval if deadline is None else min(poll_interval, max(0.0, deadline - time.monotonic())))
+
+    def sweep_rows(self, sweep_id: Union[str, Sweep]) -> list[SweepRow]:
+        """``GET /v1/sweeps/{id}/rows``: the bench rows per group, with means and 95 % intervals."""
+        call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}/rows")
+        return self._models(SweepRow, call, self._request(call))
+
+    def sweep_runs(self, sweep_id: Union[str, Sweep]) -> list[SweepRun]:
+        """``GET /v1/sweeps/{id}/runs``: one row per finished run, by index."""
+        call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}/runs")
+        return self._models(SweepRun, call, self._request(call))
+
+    def sweep_runs_csv(self, sweep_id: Union[str, Sweep]) -> str:
+        """The run rows as CSV (``Accept: text/csv``): a header, then one line per run."""
+        call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}/runs", accept="text/csv")
+        return self._request(call).text
+
+    def sweep_result(self, sweep_id: Union[str, Sweep], index: int) -> dict[str, Any]:
+        """``GET /v1/sweeps/{id}/runs/{index}/result``: that run's full result document
+        (recomputed by the server: as long as the run took)."""
+        call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}/runs/{int(index)}/result")
+        doc = self._json(call, self._request(call))
+        if not isinstance(doc, dict):
+            raise E.ProtocolError(f"GET {call.path}: expected a result document (a JSON object)", body=doc)
+        return doc
+
+    def cancel_sweep(self, sweep_id: Union[str, Sweep]) -> Sweep:
+        """``POST /v1/sweeps/{id}/cancel``: queued batches are dropped, running ones stop."""
+        call = _Call("POST", f"/v1/sweeps/{_job_id(sweep_id)}/cancel")
+        return self._model(Sweep, call, self._request(call))
+
+    def delete_sweep(self, sweep_id: Union[str, Sweep]) -> None:
+        """``DELETE /v1/sweeps/{id}``: remove a finished sweep and its rows."""
+        self._request(_Call("DELETE", f"/v1/sweeps/{_job_id(sweep_id)}"))
+
     # -- the rest ---------------------------------------------------------------------------
 
     def scenarios(self) -> list[ScenarioInfo]:
@@ -892,6 +981,67 @@ class AsyncPathchaseClient(_Base):
             return await self.get(job_id)
         except E.PathchaseClientError:
             return None
+
+    # -- sweeps (spec §10) -------------------------------------------------------------------
+
+    async def submit_sweep(self, spec: Any) -> Sweep:
+        """See :meth:`PathchaseClient.submit_sweep`."""
+        call = _Call("POST", "/v1/sweeps", content=_sweep_body(spec), idempotent=False)
+        return self._model(Sweep, call, await self._request(call))
+
+    async def sweep(self, sweep_id: Union[str, Sweep]) -> Sweep:
+        call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}")
+        return self._model(Sweep, call, await self._request(call))
+
+    async def sweeps_page(self, *, offset: int = 0, limit: int = 50) -> SweepPage:
+        call = _Call("GET", "/v1/sweeps", params={"offset": offset, "limit": limit})
+        return self._model(SweepPage, call, await self._request(call))
+
+    async def wait_sweep(self, sweep_id: Union[str, Sweep], *, on_progress: Optional[SweepProgressCallback] = None,
+                         timeout: Optional[float] = None, poll_interval: float = DEFAULT_POLL_INTERVAL_S) -> Sweep:
+        """See :meth:`PathchaseClient.wait_sweep`; ``on_progress`` may be a coroutine function."""
+        ident = _job_id(sweep_id)
+        deadline = None if timeout is None else time.monotonic() + max(0.0, timeout)
+        last: Any = None
+        while True:
+            rec = await self.sweep(ident)
+            state = (rec.progress.done, rec.progress.failed, rec.status)
+            if on_progress is not None and state != last:
+                out = on_progress(rec)
+                if inspect.isawaitable(out):
+                    await out
+            last = state
+            if rec.terminal:
+                return rec
+            if deadline is not None and time.monotonic() >= deadline:
+                raise E.WaitTimeoutError(f"sweep {ident} did not finish in time (it is {rec.status})")
+            await _async_sleep(poll_interval if deadline is None else min(poll_interval, max(0.0, deadline - time.monotonic())))
+
+    async def sweep_rows(self, sweep_id: Union[str, Sweep]) -> list[SweepRow]:
+        call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}/rows")
+        return self._models(SweepRow, call, await self._request(call))
+
+    async def sweep_runs(self, sweep_id: Union[str, Sweep]) -> list[SweepRun]:
+        call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}/runs")
+        return self._models(SweepRun, call, await self._request(call))
+
+    async def sweep_runs_csv(self, sweep_id: Union[str, Sweep]) -> str:
+        call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}/runs", accept="text/csv")
+        return (await self._request(call)).text
+
+    async def sweep_result(self, sweep_id: Union[str, Sweep], index: int) -> dict[str, Any]:
+        call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}/runs/{int(index)}/result")
+        doc = self._json(call, await self._request(call))
+        if not isinstance(doc, dict):
+            raise E.ProtocolError(f"GET {call.path}: expected a result document (a JSON object)", body=doc)
+        return doc
+
+    async def cancel_sweep(self, sweep_id: Union[str, Sweep]) -> Sweep:
+        call = _Call("POST", f"/v1/sweeps/{_job_id(sweep_id)}/cancel")
+        return self._model(Sweep, call, await self._request(call))
+
+    async def delete_sweep(self, sweep_id: Union[str, Sweep]) -> None:
+        await self._request(_Call("DELETE", f"/v1/sweeps/{_job_id(sweep_id)}"))
 
     async def scenarios(self) -> list[ScenarioInfo]:
         call = _Call("GET", "/v1/scenarios")

@@ -28,6 +28,11 @@ __all__ = [
     "ProgressEvent",
     "EndEvent",
     "Event",
+    "Sweep",
+    "SweepPage",
+    "SweepProgress",
+    "SweepRow",
+    "SweepRun",
 ]
 
 STATUSES: tuple[str, ...] = ("queued", "running", "succeeded", "failed", "cancelled")
@@ -132,3 +137,80 @@ class EndEvent(_Model):
 
 
 Event = Union[ProgressEvent, EndEvent]
+
+
+# --------------------------------------------------------------------------------------------
+# Sweeps (spec §10)
+
+
+class SweepProgress(_Model):
+    """Runs finished with a result (``done``), without one (``failed``), and in all (``total``)."""
+
+    done: int = 0
+    failed: int = 0
+    total: int = 0
+
+    @property
+    def fraction(self) -> Optional[float]:
+        return (self.done + self.failed) / self.total if self.total else None
+
+
+class Sweep(_Model):
+    """A sweep record (``GET /v1/sweeps/{id}``): ``status`` is one of :data:`STATUSES`."""
+
+    id: str
+    status: str
+    runs: int = 0
+    name: Optional[str] = None
+    batches: Optional[int] = None
+    progress: SweepProgress = Field(default_factory=SweepProgress)
+    created_at: Optional[datetime] = None
+    started_at: Optional[datetime] = None
+    finished_at: Optional[datetime] = None
+    error: Optional[str] = None
+    group_keys: list[str] = Field(default_factory=list)
+
+    @property
+    def terminal(self) -> bool:
+        return self.status in TERMINAL_STATUSES
+
+
+class SweepPage(_Model):
+    sweeps: list[Sweep] = Field(default_factory=list)
+    total: Optional[int] = None
+    offset: int = 0
+    limit: Optional[int] = None
+    next_offset: Optional[int] = None
+
+
+class SweepRow(_Model):
+    """A bench row (spec §7) of one group of a sweep, with ``group`` and the means and 95 %
+    intervals of the ratios (``mean_capture_ratio``, ``capture_ratio_ci95``, …; extra fields
+    are attributes too)."""
+
+    suite: Optional[str] = None
+    planner: Optional[str] = None
+    group: dict[str, Any] = Field(default_factory=dict)
+    runs: int = 0
+    success_rate: Optional[float] = None
+    collisions: Optional[int] = None
+    median_capture_ratio: Optional[float] = None
+    median_path_ratio: Optional[float] = None
+    mean_capture_ratio: Optional[float] = None
+    capture_ratio_ci95: Optional[list[float]] = None
+
+
+class SweepRun(_Model):
+    """One run of a sweep (``GET /v1/sweeps/{id}/runs``)."""
+
+    index: int
+    scenario: Optional[str] = None
+    seed: Optional[int] = None
+    group: dict[str, Any] = Field(default_factory=dict)
+    outcome: Optional[str] = None
+    capture_iteration: Optional[int] = None
+    lower_bound: Optional[int] = None
+    capture_ratio: Optional[float] = None
+    path_length: Optional[float] = None
+    collisions: Optional[int] = None
+    elapsed_s: Optional[float] = None

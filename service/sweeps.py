@@ -466,7 +466,7 @@ RUN_FIELDS: tuple[str, ...] = (
 )
 SCORE_FIELDS: tuple[str, ...] = (
     "planner", "knowledge", "aim", "iterations", "success", "target_collisions", "planner_collisions", "path_ratio",
-    "final_distance", "static_target", "smoothness_deg", "min_clearance", "obstacles", "static_obstacles",
+    "final_distance", "reference_length", "reference_kind", "static_target", "smoothness_deg", "min_clearance", "obstacles", "static_obstacles",
     "dynamic_obstacles", "iteration_ms", "modes", "error",
 )
 

@@ -141,63 +141,12 @@ def test_static_target_path_ratio_against_the_geodesic() -> None:
 
 
 # ----------------------------------------------------------------- server path (fake transport)
+#
+# The real server path (one sweep, the same rows as local) is tested against a live server in
+# tests/service/test_sweeps_live.py; here only the mapping of a sweep's answers to records.
 
 
-class FakeService:
-    """Spec §5 endpoints, running each job with the library when it is first polled."""
-
-    def __init__(self) -> None:
-        self.jobs: dict[str, dict[str, Any]] = {}
-        self.refused_once = False
-        self.polls = 0
-
-    def __call__(self, request: httpx.Request) -> httpx.Response:
-        from planner_core.simulation import run
-
-        path = request.url.path
-        if request.method == "POST" and path == "/v1/jobs":
-            if not self.refused_once:
-                self.refused_once = True
-                return httpx.Response(429, json={"detail": "queue full"})
-            assert request.headers.get("authorization") == "Bearer s3cret"
-            job_id = f"{len(self.jobs):032x}"
-            self.jobs[job_id] = {"doc": json.loads(request.content), "status": "queued"}
-            return httpx.Response(202, json={"id": job_id, "status": "queued"}, headers={"Location": f"/v1/jobs/{job_id}"})
-        parts = path.strip("/").split("/")
-        job = self.jobs.get(parts[2]) if len(parts) >= 3 else None
-        if job is None:
-            return httpx.Response(404, json={"detail": "no job"})
-        if request.method == "GET" and len(parts) == 3:
-            self.polls += 1
-            if job["status"] == "queued":
-                job["status"] = "running"
-            elif job["status"] == "running":
-                job["result"] = run(job["doc"]).model_dump(mode="json")
-                job["status"] = "succeeded"
-            return httpx.Response(200, json={"id": parts[2], "status": job["status"]})
-        if request.method == "GET" and parts[3:] == ["result"]:
-            if job["status"] != "succeeded":
-                return httpx.Response(409, json={"detail": "not yet"})
-            return httpx.Response(200, json=job["result"])
-        return httpx.Response(405)
-
-
-STABLE = ("suite", "case", "planner", "outcome", "iterations", "capture_iteration", "lower_bound", "capture_ratio",
-          "collisions", "success", "path_length", "path_ratio", "smoothness_deg", "min_clearance", "modes")
-
-
-def test_server_path_gives_the_local_numbers() -> None:
-    cases = B.build_suite("paper", 2, 3)
-    fake = FakeService()
-    remote = B.run_remote(cases, ["pso-ba", "apf"], "http://bench.test", token="s3cret",
-                          transport=httpx.MockTransport(fake), poll_s=0.0, window=3)
-    local = B.run_local(cases, ["pso-ba", "apf"], jobs=1)
-    assert fake.refused_once and len(fake.jobs) == 4
-    assert [{k: r[k] for k in STABLE} for r in remote] == [{k: r[k] for k in STABLE} for r in local]
-    check_rows(B.aggregate(remote))
-
-
-def test_server_unreachable_and_failed_jobs() -> None:
+def test_server_unreachable_and_failed_runs() -> None:
     cases = B.build_suite("paper", 1, 0)
 
     def down(request: httpx.Request) -> httpx.Response:
@@ -206,13 +155,24 @@ def test_server_unreachable_and_failed_jobs() -> None:
     with pytest.raises(B.ServerError):
         B.run_remote(cases, ["pso-ba"], "http://bench.test", transport=httpx.MockTransport(down))
 
-    def failing(request: httpx.Request) -> httpx.Response:
-        if request.method == "POST":
-            return httpx.Response(202, json={"id": "0" * 32, "status": "queued"})
-        return httpx.Response(200, json={"id": "0" * 32, "status": "failed", "error": "worker died"})
+    posted: list[dict[str, Any]] = []
 
-    (rec,) = B.run_remote(cases, ["pso-ba"], "http://bench.test", transport=httpx.MockTransport(failing), poll_s=0.0)
-    assert rec["outcome"] == "failed" and "worker died" in rec["error"] and not rec["success"]
+    def failing(request: httpx.Request) -> httpx.Response:
+        sid = "0" * 32
+        if request.method == "POST":
+            posted.append(json.loads(request.content))
+            return httpx.Response(202, json={"id": sid, "status": "queued", "runs": 2})
+        if request.url.path.endswith("/runs"):
+            return httpx.Response(200, json=[{"index": 1, "scenario": "paper-s0", "seed": 0, "group": {}, "outcome": "failed",
+                                              "error": "batch 0 failed after its last attempt: worker died"}])
+        return httpx.Response(200, json={"id": sid, "status": "failed", "progress": {"done": 0, "failed": 1, "total": 2}})
+
+    recs = B.run_remote(cases, ["pso-ba", "apf"], "http://bench.test", transport=httpx.MockTransport(failing), poll_s=0.0)
+    # one sweep: the cases as documents, the planners as its axis
+    assert len(posted) == 1 and posted[0]["planners"] == ["pso-ba", "apf"] and posted[0]["scenarios"] == [cases[0].doc]
+    assert [r["planner"] for r in recs] == ["pso-ba", "apf"]
+    assert recs[0]["outcome"] == "failed" and "sweep" in recs[0]["error"] and not recs[0]["success"]
+    assert recs[1]["outcome"] == "failed" and "worker died" in recs[1]["error"]
 
 
 # ----------------------------------------------------------------- the command
