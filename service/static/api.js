@@ -83,6 +83,9 @@ export class Api {
   result(id) { return this.request("GET", `v1/jobs/${id}/result`); }
   cancel(id) { return this.request("POST", `v1/jobs/${id}/cancel`); }
   remove(id) { return this.request("DELETE", `v1/jobs/${id}`); }
+  sweeps(limit = 50, offset = 0) { return this.request("GET", `v1/sweeps?limit=${limit}&offset=${offset}`); }
+  sweep(id) { return this.request("GET", `v1/sweeps/${id}`); }
+  sweepRows(id) { return this.request("GET", `v1/sweeps/${id}/rows`); }
   async openapi() {
     const res = await fetch(this.url("openapi.json"), { headers: { Accept: "application/json" } });
     if (!res.ok) throw new ApiError(res.status, [], "no OpenAPI document");

@@ -3,6 +3,7 @@
 import { Api, ApiError, errorText } from "./api.js";
 import { Composer } from "./compose.js";
 import { JobsList } from "./jobs.js";
+import { SweepsList } from "./sweeps.js";
 import { COLOURS, Scene, modeLabel } from "./scene.js";
 import { Track, drawable } from "./track.js";
 
@@ -478,8 +479,10 @@ function buildLegend() {
 
 // ---------------------------------------------------------------- tabs, token, layout
 
+const TABS = ["compose", "jobs", "sweeps"];
+
 function selectTab(name, focus = false) {
-  for (const n of ["compose", "jobs"]) {
+  for (const n of TABS) {
     const on = n === name;
     const tab = $(`tab-${n}`);
     tab.setAttribute("aria-selected", String(on));
@@ -488,11 +491,13 @@ function selectTab(name, focus = false) {
     if (on && focus) tab.focus();
   }
   if (name === "jobs") jobs.refresh();
+  if (name === "sweeps") sweeps.refresh();
 }
-for (const n of ["compose", "jobs"]) {
+for (const n of TABS) {
   $(`tab-${n}`).addEventListener("click", () => selectTab(n));
   $(`tab-${n}`).addEventListener("keydown", (e) => {
-    if (e.key === "ArrowRight" || e.key === "ArrowLeft") { e.preventDefault(); selectTab(n === "compose" ? "jobs" : "compose", true); }
+    const step = e.key === "ArrowRight" ? 1 : e.key === "ArrowLeft" ? -1 : 0;
+    if (step) { e.preventDefault(); selectTab(TABS[(TABS.indexOf(n) + step + TABS.length) % TABS.length], true); }
   });
 }
 
@@ -534,6 +539,7 @@ const composer = new Composer(api, document, {
   onError: reportError,
 });
 const jobs = new JobsList(api, document, { onOpen: (id) => openJob(id), onError: reportError });
+const sweeps = new SweepsList(api, document, { onError: reportError });
 
 let started = false;
 async function start() {
@@ -541,6 +547,7 @@ async function start() {
     await composer.loadBuiltins("paper");
   } catch (err) { reportError(err); return; }
   jobs.start();
+  sweeps.start();
   if (!started) {
     started = true;
     const id = new URLSearchParams(location.search).get("job");

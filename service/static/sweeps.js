@@ -134,7 +134,7 @@ export class SweepsList {
   table(keys) {
     const head = this.root.querySelector("#sweep-rows-head");
     const cols = [...keys, "runs", "success", "capture ratio (95 % CI)", "path ratio (95 % CI)"];
-    head.replaceChildren(el("tr", {}), );
+    head.replaceChildren(el("tr", {}));
     head.firstChild.append(...cols.map((c) => el("th", { scope: "col" }, c)));
     const ci = (m, c) => (m === null || m === undefined ? "–" : `${fmt(m)}${c ? ` [${fmt(c[0])}, ${fmt(c[1])}]` : ""}`);
     const trs = this.rows.map((r) => {
