@@ -1,76 +1,86 @@
 """The FastAPI application: ``create_app(settings=None)``.
 
 Nothing happens at import time. The lifespan opens the Redis clients (asyncio for the request
-path, blocking for RQ calls, which run in the thread pool), pre-imports the numerics in a
-thread, and runs the dead-worker reaper (:func:`service.queue.reap`) in a background thread.
+path, blocking for RQ calls, which run in the thread pool; both bounded, blocking pools of
+``redis_pool_size``), the readiness probe's own connection and the SSE poller, pre-imports the
+numerics in a thread, and runs two background threads: the dead-worker reaper
+(:func:`service.queue.reap`) and the retention sweep (:func:`service.queue.sweep_expired`).
 CPU work (scenario validation, RQ calls) never runs in the event loop.
+
+The routers get these resources through :mod:`service.deps`; they never import this module.
 """
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import gc
 import logging
 import threading
-from collections.abc import AsyncIterator
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import AsyncIterator, Callable
 
-from fastapi import FastAPI
+from fastapi import Depends, FastAPI
 from starlette.concurrency import run_in_threadpool
 
 from service import errors, logs
+from service.deps import Services
 from service.settings import Settings, get_settings
 
 log = logging.getLogger("pathchase.api")
 
-
-@dataclass
-class Services:
-    """Per-app resources, opened by the lifespan (``app.state.services``)."""
-
-    settings: Settings
-    aredis: Any = None  # redis.asyncio.Redis
-    redis: Any = None  # redis.Redis (RQ, thread pool)
-    queue: Any = None  # rq.Queue
-    stop: threading.Event = field(default_factory=threading.Event)
-    reaper: threading.Thread | None = None
+# The retention sweep looks this often (one ZRANGEBYSCORE when there is nothing to remove), so
+# a job is gone within about a second of its retention.
+SWEEP_S = 1.0
 
 
-def _reaper_loop(svc: Services) -> None:
-    from service import queue as q
-
-    while not svc.stop.wait(svc.settings.reaper_interval_s):
+def _loop(svc: Services, name: str, every: float, work: Callable[[], object]) -> None:
+    failures = 0
+    while not svc.stop.wait(every):
         try:
-            q.reap(svc.redis, svc.queue, svc.settings)
-        except Exception:  # Redis away for a moment: try again next round
-            log.warning("reaper round failed", exc_info=True)
+            work()
+            failures = 0
+        except Exception:  # Redis away for a moment: try again next round (logged once a minute)
+            failures += 1
+            if failures == 1 or failures % max(1, int(60 / every)) == 0:
+                log.warning("%s round failed", name, exc_info=True)
+
+
+def _start_thread(svc: Services, name: str, every: float, work: Callable[[], object]) -> None:
+    thread = threading.Thread(target=_loop, args=(svc, name, every, work), name=f"pathchase-{name}", daemon=True)
+    thread.start()
+    svc.threads.append(thread)
 
 
 @contextlib.asynccontextmanager
 async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-    import redis.asyncio as aioredis
-
     from service import queue as q
+    from service.events import EventHub
+    from service.probe import Probe
 
     svc: Services = app.state.services
     settings = svc.settings
-    svc.aredis = aioredis.Redis.from_url(settings.queue_url, health_check_interval=30)
-    svc.redis = q.connect(settings.queue_url)
+    svc.aredis = q.connect_api_async(settings.queue_url, settings)
+    svc.redis = q.connect_api(settings.queue_url, settings)
     svc.queue = q.make_queue(svc.redis, settings)
+    svc.probe = Probe(q.connect_api_async(settings.queue_url, settings, max_connections=1))
+    svc.hub = EventHub(svc.aredis, settings.sse_poll_s)
+    svc.hub.start()
     # the numerics (shapely, numpy) that validation needs: imported once, off the loop
     await run_in_threadpool(__import__, "planner_core.schema")
     gc.freeze()  # start-up objects out of the collector's way: shorter GC pauses on the request path
-    svc.reaper = threading.Thread(target=_reaper_loop, args=(svc,), name="pathchase-reaper", daemon=True)
-    svc.reaper.start()
+    conn, queue = svc.redis, svc.queue
+    _start_thread(svc, "reaper", settings.reaper_interval_s, lambda: q.reap(conn, queue, settings))
+    if settings.retention_s > 0:
+        _start_thread(svc, "retention", min(SWEEP_S, settings.reaper_interval_s),
+                      lambda: q.sweep_expired(conn, settings))
     log.info("service up on queue %s", _safe_url(settings.queue_url))
     try:
         yield
     finally:
         svc.stop.set()
-        with contextlib.suppress(Exception):
-            await svc.aredis.aclose()
+        await svc.hub.close()
+        for client in (svc.aredis, svc.probe.conn):
+            with contextlib.suppress(Exception):
+                await client.aclose()
         with contextlib.suppress(Exception):
             svc.redis.close()
 
@@ -87,9 +97,7 @@ def _safe_url(url: str) -> str:
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The service's ASGI app. ``settings`` default to ``PATHCHASE_*`` from the environment."""
-    from fastapi import Depends
-
-    from service.middleware import BodySizeLimit, FastJobGet
+    from service.middleware import BodySizeLimit, FastJobGet, HeaderSizeLimit, JsonBodiesOnly
     from service.openapi import install_openapi
     from service.routers import health, jobs, scenarios, viewer
     from service.security import require_token
@@ -108,15 +116,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         return settings
 
     app.dependency_overrides[get_settings] = _settings
-    errors.install(app)
+    errors.install(app, retry_after_s=settings.retry_after_s)
     guard = [Depends(require_token)]
     app.include_router(jobs.router, prefix="/v1", dependencies=guard)
     app.include_router(scenarios.router, prefix="/v1", dependencies=guard)
     app.include_router(health.router)
     app.include_router(viewer.router)  # GET / and /viewer/*: the page (no token: it asks for one)
+    # Starlette runs the middleware added last first: header size, then the JSON-only rule for
+    # /v1 bodies, the fast GET path, the body size.
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     token = settings.api_token.get_secret_value() if settings.api_token else None
-    app.add_middleware(FastJobGet, token=token)
+    app.add_middleware(FastJobGet, token=token, retry_after_s=settings.retry_after_s)
+    app.add_middleware(JsonBodiesOnly, allowed_origins=settings.cors_origins)
     if settings.cors_origins:
         from fastapi.middleware.cors import CORSMiddleware
 
@@ -124,13 +135,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST", "DELETE"],
             allow_headers=["Authorization", "Content-Type", "Last-Event-ID"],
         )
+    app.add_middleware(HeaderSizeLimit, max_bytes=settings.max_header_bytes)
     install_openapi(app)
     return app
-
-
-def services(app: FastAPI) -> Services:
-    return app.state.services
-
-
-async def sleep(seconds: float) -> None:
-    await asyncio.sleep(seconds)

@@ -3,6 +3,10 @@
 ``field`` is the dotted path of the offending input (``target.start``,
 ``static_obstacles[2].radius``, ``limit``) for a 422, and ``null`` otherwise. The shape keeps
 FastAPI's ``detail`` key, so generic FastAPI clients still find the message.
+
+A Redis error anywhere (Redis down or restarting, the request pool exhausted for longer than
+``redis_pool_timeout_s``) is 503 with ``Retry-After``: the request was not served and may be
+sent again. It is never a 500, which would say the service is broken.
 """
 
 from __future__ import annotations
@@ -13,6 +17,8 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from redis.exceptions import ConnectionError as RedisConnectionError
+from redis.exceptions import RedisError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from service.models import error_body
@@ -42,7 +48,14 @@ def _loc(loc: tuple[Any, ...]) -> str:
     return out or "request"
 
 
-def install(app: FastAPI) -> None:
+def unavailable_message(exc: BaseException) -> str:
+    """The message of a 503 for this Redis error."""
+    if isinstance(exc, RedisConnectionError) and "No connection available" in str(exc):
+        return "the service is busy (no Redis connection free in time); retry later"
+    return f"the queue (Redis) is unavailable ({type(exc).__name__}); retry later"
+
+
+def install(app: FastAPI, retry_after_s: int = 5) -> None:
     @app.exception_handler(ApiError)
     async def _api_error(request: Request, exc: ApiError) -> JSONResponse:
         body = {"detail": exc.items} if exc.items is not None else error_body(exc.message, exc.field)
@@ -57,6 +70,11 @@ def install(app: FastAPI) -> None:
     async def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
         items = [{"field": _loc(tuple(e.get("loc", ()))), "message": str(e.get("msg", "invalid"))} for e in exc.errors()]
         return JSONResponse({"detail": items or error_body("invalid request")["detail"]}, status_code=422)
+
+    @app.exception_handler(RedisError)
+    async def _redis_error(request: Request, exc: RedisError) -> JSONResponse:
+        log.warning("503 on %s %s: %s: %s", request.method, request.url.path, type(exc).__name__, exc)
+        return error_response(503, unavailable_message(exc), headers={"Retry-After": str(retry_after_s)})
 
     @app.exception_handler(Exception)
     async def _internal(request: Request, exc: Exception) -> JSONResponse:

@@ -3,19 +3,22 @@ same numbers for the whole fleet (workers record into Redis, see :mod:`service.s
 
 * ``pathchase_jobs{status}``: jobs stored, by status
 * ``pathchase_queue_depth``: jobs waiting in the queue
-* ``pathchase_workers``: RQ workers registered on the queue (whose registration has not expired)
+* ``pathchase_workers``: RQ workers on the queue whose last heartbeat (every 5 s) is at most
+  ``WORKER_STALE_S`` (15 s) old: a killed worker stops counting within that
 * ``pathchase_job_duration_seconds``: histogram, start of the last attempt to the terminal state
 * ``pathchase_queue_wait_seconds``: histogram, acceptance to the first start
 """
 
 from __future__ import annotations
 
+from datetime import datetime, timezone
 from typing import Any
 
 from prometheus_client import CollectorRegistry, generate_latest
 from prometheus_client.core import GaugeMetricFamily, HistogramMetricFamily
 from prometheus_client.exposition import CONTENT_TYPE_LATEST
 
+from service import queue as q
 from service import store
 from service.models import STATUSES
 
@@ -26,14 +29,31 @@ async def gather(aredis: Any, queue_key: str) -> dict[str, Any]:
     async with aredis.pipeline(transaction=False) as pipe:
         pipe.hgetall(store.K_COUNTS)
         pipe.llen(queue_key)
-        pipe.smembers("rq:workers:pathchase")
+        pipe.smembers(q.QUEUE_WORKERS_KEY)
         pipe.hgetall(store.k_hist(store.HIST_JOB))
         pipe.hgetall(store.k_hist(store.HIST_WAIT))
         counts, depth, members, job_h, wait_h = await pipe.execute()
     workers = 0
-    if members:  # registered and not expired (RQ leaves a dead worker's entry until its key expires)
-        workers = int(await aredis.exists(*members))
+    if members:
+        # RQ keeps a dead worker's registration until its key expires (WORKER_TTL_S + 60 s):
+        # count only the workers whose heartbeat is fresh
+        async with aredis.pipeline(transaction=False) as pipe:
+            for key in members:
+                pipe.hget(key, "last_heartbeat")
+            beats = await pipe.execute()
+        now = datetime.now(timezone.utc)
+        workers = sum(1 for b in beats if b is not None and _age(b, now) <= q.WORKER_STALE_S)
     return {"counts": counts, "depth": depth, "workers": workers, "job": job_h, "wait": wait_h}
+
+
+def _age(beat: bytes, now: datetime) -> float:
+    try:
+        when = datetime.fromisoformat(beat.decode().replace("Z", "+00:00"))
+    except ValueError:
+        return float("inf")
+    if when.tzinfo is None:
+        when = when.replace(tzinfo=timezone.utc)
+    return (now - when).total_seconds()
 
 
 def _hist(name: str, doc: str, raw: dict[bytes, bytes]) -> HistogramMetricFamily:

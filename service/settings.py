@@ -24,7 +24,28 @@ class Settings(BaseSettings):
     api_token: SecretStr | None = Field(None, description="When set, /v1 requires `Authorization: Bearer <token>`.")
     max_body_bytes: int = Field(16 * 1024 * 1024, ge=1024, description="Largest request body; larger gets 413.")
     max_queued: int = Field(1000, ge=1, description="Queue depth limit: a submission beyond it gets 429.")
-    retry_after_s: int = Field(5, ge=1, description="Retry-After sent with a 429.")
+    retry_after_s: int = Field(5, ge=1, description="Retry-After sent with a 429 or a 503.")
+    redis_pool_size: int = Field(
+        64, ge=2, le=10_000,
+        description=(
+            "Redis connections of one API process, per client (the asyncio one of the request path "
+            "and the blocking one of the RQ calls): a bounded, blocking pool."
+        ),
+    )
+    redis_pool_timeout_s: float = Field(
+        2.0, gt=0, le=60,
+        description="How long a request waits for a pooled Redis connection before it gets 503 (Retry-After).",
+    )
+    retention_s: int = Field(
+        7 * 24 * 3600, ge=0,
+        description=(
+            "A finished job (record, scenario, events, result, RQ keys) is removed this long after it "
+            "finished; 0 keeps every job until DELETE."
+        ),
+    )
+    max_header_bytes: int = Field(
+        16 * 1024, ge=1024, description="Largest total size of a request's headers; larger gets 431."
+    )
     job_timeout_s: int = Field(
         24 * 3600, ge=10, description="Hard limit of one attempt (RQ job_timeout); longer than any allowed chase."
     )
@@ -44,7 +65,7 @@ class Settings(BaseSettings):
     sse_poll_s: float = Field(0.1, gt=0, description="How often an SSE stream looks for new events.")
     log_level: str = Field("INFO", description="Logging level of the service and its workers.")
     fault_injection: bool = Field(
-        False, description="Test only: workers honour the scenario names __crash__ / __sleep__ (see service.tasks)."
+        False, description="Test only: workers honour the scenario names __crash__ / __crash_once__ / __slow__ / __hang__ (see service.tasks)."
     )
 
     @field_validator("api_token", mode="before")

@@ -1,12 +1,12 @@
-"""``/healthz`` (liveness), ``/readyz`` (Redis answers) and ``/metrics`` (Prometheus)."""
+"""``/healthz`` (liveness), ``/readyz`` (Redis reachable) and ``/metrics`` (Prometheus)."""
 
 from __future__ import annotations
 
-import asyncio
 from typing import Any
 
-from fastapi import APIRouter, Request, Response
+from fastapi import APIRouter, Response
 
+from service.deps import ServicesDep
 from service.models import Health
 
 router = APIRouter(tags=["health"])
@@ -18,22 +18,22 @@ async def healthz() -> Any:
 
 
 @router.get("/readyz", response_model=Health, responses={503: {"model": Health}},
-            summary="200 when the queue (Redis) answers, else 503")
-async def readyz(request: Request) -> Any:
-    svc = request.app.state.services
-    try:
-        ok = bool(await asyncio.wait_for(svc.aredis.ping(), timeout=2.0))
-    except Exception as exc:  # any failure to reach Redis means not ready
-        return Response(Health(status="unavailable", redis=False, detail=type(exc).__name__).model_dump_json(),
-                        status_code=503, media_type="application/json")
-    return {"status": "ok" if ok else "unavailable", "redis": ok}
+            summary="200 when the queue (Redis) is reachable, else 503")
+async def readyz(svc: ServicesDep) -> Any:
+    # The probe's own connection: a request pool busy under load is no reason to be taken out
+    # of a load balancer; an unreachable Redis is.
+    assert svc.probe is not None  # opened by the lifespan
+    ok, why = await svc.probe.check()
+    if not ok:
+        return Response(Health(status="unavailable", redis=False, detail=why).model_dump_json(),
+                        status_code=503, media_type="application/json", headers={"Retry-After": "1"})
+    return {"status": "ok", "redis": True}
 
 
 @router.get("/metrics", response_class=Response, summary="Prometheus text format",
-            responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}}}})
-async def metrics(request: Request) -> Response:
+            responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}}}, 503: {}})
+async def metrics(svc: ServicesDep) -> Response:
     from service.metrics import CONTENT_TYPE, gather, render
 
-    svc = request.app.state.services
-    data = await gather(svc.aredis, svc.queue.key)
+    data = await gather(svc.aredis, svc.rq_queue.key)
     return Response(render(data), media_type=CONTENT_TYPE)

@@ -21,6 +21,9 @@ from functools import lru_cache
 from importlib import resources
 
 from fastapi import APIRouter, Request, Response
+from fastapi.responses import JSONResponse
+
+from service.models import error_body
 
 router = APIRouter(include_in_schema=False)
 
@@ -63,7 +66,8 @@ def files() -> dict[str, StaticFile]:
 def _answer(request: Request, name: str) -> Response:
     f = files().get(name)
     if f is None:
-        return Response(b"not found\n", status_code=404, media_type="text/plain")
+        # the API's one error shape, here too
+        return JSONResponse(error_body(f"no viewer file {name!r}"), status_code=404)
     headers = {
         "ETag": f.etag,
         "Cache-Control": "no-cache",  # revalidate: a new release is picked up at once
