@@ -14,22 +14,34 @@ Failure handling, in RQ's terms:
   by every API process every ``reaper_interval_s``, one at a time through a lock) expires such
   executions in RQ's StartedJobRegistry after ``dead_worker_s`` and lets RQ retry or fail them;
 * :func:`recover_after_restart` does the same at once for the embedded server, whose Redis
-  belongs to it alone: after a restart no previous execution can still be running.
+  belongs to it alone: after a restart no previous execution can still be running;
+* a worker rides out a Redis outage: its connection (:func:`connect`) retries every command
+  with backoff for about a minute, and a longer outage ends one ``work()`` round, after which
+  :mod:`service.worker` hands its job back (:func:`abandon`) and starts again.
+
+Limits and retention: :func:`submit` checks the queue depth and writes the job in one Lua
+script (atomic: concurrent submissions cannot all pass the check); :func:`sweep_expired`
+removes finished jobs older than ``PATHCHASE_RETENTION_S`` (``store.purge`` and RQ's keys).
 """
 
 from __future__ import annotations
 
 import logging
 import socket
+import time
 import uuid
+from collections.abc import Callable
 from datetime import datetime, timezone
 from typing import Any
 
 import redis
+from redis.backoff import ExponentialWithJitterBackoff, NoBackoff
+from redis.retry import Retry as RedisRetry
 from rq import Queue, Retry
 from rq.exceptions import InvalidJobOperation, NoSuchJobError
 from rq.job import Job, JobStatus
 from rq.serializers import JSONSerializer
+from rq.worker_registration import REDIS_WORKER_KEYS, WORKERS_BY_QUEUE_KEY
 
 from service import store
 from service.models import JobProgress, JobRecord, utcnow
@@ -43,15 +55,59 @@ TASK = "service.tasks.run_job"
 # maintenance (RQ's own registry cleanup) runs every MAINTENANCE_S.
 JOB_MONITORING_S = 5
 MAINTENANCE_S = 10
-WORKER_TTL_S = 35
+# RQ's idle worker sends its heartbeat every WORKER_TTL_S - 15 s (its dequeue timeout): 5 s, the
+# same as a busy one. A worker whose last heartbeat is older than WORKER_STALE_S is dead to
+# the metrics (its registration itself lingers until RQ's key TTL, WORKER_TTL_S + 60 s).
+WORKER_TTL_S = 20
+WORKER_STALE_S = 3 * JOB_MONITORING_S
+# The RQ keys of worker registrations (all workers; the workers of our queue): RQ's names.
+WORKERS_KEY = REDIS_WORKER_KEYS
+QUEUE_WORKERS_KEY = WORKERS_BY_QUEUE_KEY % QUEUE_NAME
+# A worker's connection retries a command for about this long (backoff 50 ms doubling to 1 s)
+# before the error reaches RQ: a Redis restart is a pause, not a crash.
+WORKER_RETRIES = 70
 # A queued record whose RQ job is missing (a crash between the two writes cannot happen, they
 # are one transaction, but a restored backup can) is re-enqueued after this long.
 ORPHAN_GRACE_S = 30.0
 
 
+_RETRYABLE = (redis.ConnectionError, redis.TimeoutError, TimeoutError, ConnectionError, OSError)
+
+
 def connect(url: str, **kwargs: Any) -> redis.Redis:
-    """A blocking client (RQ needs raw bytes: no decode_responses)."""
+    """The blocking client of workers and tools (RQ needs raw bytes: no decode_responses). Its
+    commands are retried through an outage of about a minute: every write of ours is safe to
+    replay (see :mod:`service.store`), and so are RQ's heartbeats and registry updates."""
+    kwargs.setdefault("retry", RedisRetry(ExponentialWithJitterBackoff(base=0.05, cap=1.0), WORKER_RETRIES,
+                                          supported_errors=_RETRYABLE))
+    kwargs.setdefault("socket_connect_timeout", 5)
     return redis.Redis.from_url(url, health_check_interval=30, **kwargs)
+
+
+def connect_api(url: str, settings: Settings) -> redis.Redis:
+    """The API's blocking client (RQ calls in the thread pool): a bounded pool that makes a
+    caller wait at most ``redis_pool_timeout_s`` for a connection, and no retries, so a request
+    during an outage gets its 503 at once instead of after a minute of backoff."""
+    pool = redis.BlockingConnectionPool.from_url(
+        url, max_connections=settings.redis_pool_size, timeout=settings.redis_pool_timeout_s,
+        socket_connect_timeout=2, socket_timeout=10, health_check_interval=30,
+        retry=RedisRetry(NoBackoff(), 0),
+    )
+    return redis.Redis(connection_pool=pool)
+
+
+def connect_api_async(url: str, settings: Settings, max_connections: int | None = None) -> Any:
+    """The asyncio client of the request path (``redis.asyncio.Redis``), bounded like
+    :func:`connect_api`."""
+    import redis.asyncio as aioredis
+    from redis.asyncio.retry import Retry as AsyncRetry
+
+    pool = aioredis.BlockingConnectionPool.from_url(
+        url, max_connections=max_connections or settings.redis_pool_size, timeout=settings.redis_pool_timeout_s,
+        socket_connect_timeout=2, socket_timeout=10, health_check_interval=30,
+        retry=AsyncRetry(NoBackoff(), 0),
+    )
+    return aioredis.Redis(connection_pool=pool)
 
 
 def make_queue(conn: redis.Redis, settings: Settings) -> Queue:
@@ -77,10 +133,57 @@ def _enqueue(queue: Queue, settings: Settings, job_id: str, pipe: Any, retries: 
     )
 
 
+class QueueFull(Exception):
+    """The queue holds ``limit`` jobs or more: the submission was not stored (429)."""
+
+    def __init__(self, depth: int, limit: int) -> None:
+        super().__init__(f"queue full ({depth} jobs waiting, limit {limit}); retry later")
+        self.depth, self.limit = depth, limit
+
+
+# Check the queue's depth and, below the limit, run the queued commands: one script, so the
+# check and the writes are one atomic step (a MULTI cannot be conditional, and a WATCH on the
+# queue would make concurrent submissions retry each other in turn). ARGV: limit (-1: none),
+# the number of commands, then each command as its argument count and its arguments.
+_SUBMIT_LUA = """
+local depth = redis.call('LLEN', KEYS[1])
+local limit = tonumber(ARGV[1])
+if limit >= 0 and depth >= limit then return {0, depth} end
+local i = 3
+for _ = 1, tonumber(ARGV[2]) do
+  local argc = tonumber(ARGV[i])
+  redis.call(unpack(ARGV, i + 1, i + argc))
+  i = i + argc + 1
+end
+return {1, depth}
+"""
+
+
+def _conditional(conn: redis.Redis, queue: Queue, limit: int | None, build: Callable[[Any], None]) -> None:
+    """Run the commands that ``build(pipe)`` queues (ours and RQ's enqueue) atomically, only if
+    fewer than ``limit`` jobs wait in ``queue``; raises :class:`QueueFull` otherwise."""
+    encoder = conn.get_encoder()
+    with conn.pipeline(transaction=True) as pipe:
+        pipe.multi()
+        build(pipe)
+        stack = [args for args, _options in pipe.command_stack]
+        pipe.reset()
+    argv: list[Any] = [-1 if limit is None else int(limit), len(stack)]
+    for args in stack:
+        argv.append(len(args))
+        argv.extend(encoder.encode(a) for a in args)
+    # EVALSHA, falling back to EVAL after a Redis restart emptied the script cache
+    ok, depth = conn.register_script(_SUBMIT_LUA)(keys=[queue.key], args=argv)
+    if not ok:
+        raise QueueFull(int(depth), int(limit or 0))
+
+
 def submit(conn: redis.Redis, queue: Queue, settings: Settings, scenario_json: str, name: str, seed: int,
-           max_iterations: int) -> JobRecord:
-    """Store a validated scenario and its record and enqueue it: one MULTI transaction, so an
-    accepted job is either fully there or not at all (and on disk, with ``appendfsync always``)."""
+           max_iterations: int, *, limit: int | None = -1) -> JobRecord:
+    """Store a validated scenario and its record and enqueue it, in one atomic step (a Lua
+    script; on disk, with ``appendfsync always``, before this returns) that also checks the
+    queue limit: ``limit`` jobs waiting (default ``settings.max_queued``; ``None``: no limit)
+    raise :class:`QueueFull` and store nothing."""
     job_id = new_job_id()
     now = utcnow()
     rec = JobRecord(
@@ -88,18 +191,15 @@ def submit(conn: redis.Redis, queue: Queue, settings: Settings, scenario_json: s
         progress=JobProgress(iteration=0, max_iterations=max_iterations),
         created_at=now, max_attempts=settings.max_attempts,
     )
-    with conn.pipeline(transaction=True) as pipe:
-        pipe.multi()  # RQ adds to an explicit transaction
+
+    def build(pipe: Any) -> None:
         pipe.set(store.k_scenario(job_id), scenario_json)
         store.write_record(pipe, None, rec)
         pipe.zadd(store.K_JOBS, {job_id: now.timestamp()})
         _enqueue(queue, settings, job_id, pipe)
-        pipe.execute()
+
+    _conditional(conn, queue, settings.max_queued if limit == -1 else limit, build)
     return rec
-
-
-def queue_depth(conn: redis.Redis, queue: Queue) -> int:
-    return int(conn.llen(queue.key))
 
 
 def fetch_rq(conn: redis.Redis, job_id: str) -> Job | None:
@@ -170,7 +270,7 @@ def reconcile(conn: redis.Redis, queue: Queue, settings: Settings, job_id: str, 
     return rec
 
 
-def _cancel_mutation(message: str):
+def _cancel_mutation(message: str) -> store.Mutation:
     def cancel(r: JobRecord) -> JobRecord | None:
         if r.terminal:
             return None
@@ -215,20 +315,40 @@ def force_stop(conn: redis.Redis, job_id: str) -> JobRecord | None:
 
 
 def delete(conn: redis.Redis, job_id: str) -> None:
+    """Remove a job: our keys and indexes (:func:`service.store.purge`), then RQ's job, its
+    results and its registry entries."""
     job = fetch_rq(conn, job_id)
-    with conn.pipeline(transaction=True) as pipe:
-        rec = store.get_sync(conn, job_id)
-        pipe.delete(*store.job_keys(job_id))
-        pipe.zrem(store.K_JOBS, job_id)
-        pipe.srem(store.K_ACTIVE, job_id)
-        if rec is not None:
-            pipe.hincrby(store.K_COUNTS, rec.status, -1)
-        pipe.execute()
+    store.purge(conn, job_id)
     if job is not None:
         try:
             job.delete()
         except Exception:  # pragma: no cover - best effort: RQ's own bookkeeping
             log.exception("could not delete the RQ job", extra={"job_id": job_id})
+
+
+def sweep_expired(conn: redis.Redis, settings: Settings, *, now: float | None = None, batch: int = 500) -> int:
+    """Remove every job that finished more than ``retention_s`` ago (nothing when it is 0).
+    Returns how many were removed. Safe to run in several processes at once (purge is watched)."""
+    if settings.retention_s <= 0:
+        return 0
+    cutoff = (time.time() if now is None else now) - settings.retention_s
+    removed = 0
+    while True:
+        ids = [i.decode() for i in conn.zrangebyscore(store.K_FINISHED, "-inf", cutoff, start=0, num=batch)]
+        for job_id in ids:
+            delete(conn, job_id)
+        removed += len(ids)
+        if len(ids) < batch:
+            return removed
+
+
+def abandon(conn: redis.Redis, queue: Queue, settings: Settings, job_id: str, reason: str) -> None:
+    """A worker that lost Redis while running this job, and has stopped its work-horse, hands
+    the job back: its execution is expired now (RQ retries it, as for a dead worker) rather
+    than after ``dead_worker_s``."""
+    members = [m for m in _started_members(conn, queue) if m.decode().split(":", 1)[0] == job_id]
+    if _expire(conn, queue, members):
+        reconcile(conn, queue, settings, job_id, reason=reason)
 
 
 def _started_members(conn: redis.Redis, queue: Queue) -> list[bytes]:
@@ -295,10 +415,6 @@ def reap(conn: redis.Redis, queue: Queue, settings: Settings, *, all_dead: bool 
     finally:
         conn.delete(store.REAPER_LOCK)
     return touched
-
-
-WORKERS_KEY = "rq:workers"
-QUEUE_WORKERS_KEY = f"rq:workers:{QUEUE_NAME}"
 
 
 def forget_workers(conn: redis.Redis) -> int:

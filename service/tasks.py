@@ -9,13 +9,18 @@ The RQ job carries only the id. The task reads the scenario (JSON) from Redis, r
 
 A re-run after a lost attempt writes only the events past those already stored: the chase is
 deterministic, so they are the same, and a client streaming ``/events`` just sees it continue.
+Every write is safe to replay (:func:`service.store.event_writer`, guarded mutations): the
+worker's connection retries commands through a Redis restart (:func:`service.queue.connect`).
 
 Errors inside the run (a bug, a timeout of the attempt) end the job ``failed`` with the reason;
-they are not retried (they would fail the same way). Only a dead work-horse is retried (by RQ).
+they are not retried (they would fail the same way). Only a dead work-horse is retried (by RQ),
+and so is an attempt that lost Redis for longer than its connection retries: that error is
+not the job's, so it goes to RQ as it is.
 
 Fault injection (tests only, when ``PATHCHASE_FAULT_INJECTION=1`` is set for the workers): a
 scenario named ``__crash__`` kills its work-horse with SIGKILL at every attempt, ``__crash_once__``
-at the first attempt only, and ``__slow__`` sleeps 20 ms after every iteration.
+at the first attempt only, ``__slow__`` sleeps 20 ms after every iteration and ``__hang__`` sleeps
+until the attempt's time limit (``PATHCHASE_JOB_TIMEOUT_S``) stops it.
 """
 
 from __future__ import annotations
@@ -27,6 +32,8 @@ import signal
 import socket
 import time
 from typing import Any
+
+import redis
 
 from service import store
 from service.models import JobRecord, utcnow
@@ -76,8 +83,8 @@ def run_job(job_id: str) -> str:
     me = f"{socket.gethostname()}:{os.getpid()}"
 
     def start(r: JobRecord) -> JobRecord | None:
-        if r.terminal:
-            return None
+        if r.terminal or (r.status == "running" and r.worker == me):
+            return None  # (the second: this very start, replayed after a lost connection)
         r.status, r.started_at, r.worker = "running", utcnow(), me
         r.attempts += 1
         return r
@@ -93,7 +100,7 @@ def run_job(job_id: str) -> str:
 
     raw = conn.get(store.k_scenario(job_id))
     fault = settings.fault_injection
-    pending: list[str] = []
+    pending: list[tuple[int, str]] = []
     state = {"flushed": time.monotonic(), "polled": 0.0, "iteration": 0}
     try:
         scenario = parse_scenario(raw or b"")
@@ -101,7 +108,9 @@ def run_job(job_id: str) -> str:
             log.warning("fault injection: killing this work-horse", extra=extra)
             os.kill(os.getpid(), signal.SIGKILL)
         slow = fault and scenario.name == "__slow__"
-        already = int(conn.llen(store.k_events(job_id)))
+        if fault and scenario.name == "__hang__":
+            time.sleep(10 * settings.job_timeout_s)
+        already = int(conn.llen(store.k_events(job_id)))  # a re-run: those need not be queued again
 
         def flush(iteration: int) -> None:
             events = pending[:]
@@ -114,12 +123,13 @@ def run_job(job_id: str) -> str:
                 r.progress.iteration = iteration
                 return r
 
-            store.update_sync(conn, job_id, progress, _push(job_id, events))
+            watch, prepare, extra = store.event_writer(job_id, events)
+            store.update_sync(conn, job_id, progress, extra, watch=watch, prepare=prepare)
 
         def on_progress(p: Any) -> None:
             state["iteration"] = p.iteration
             if p.iteration > already:
-                pending.append(_event(p))
+                pending.append((p.iteration, _event(p)))
             if slow:
                 time.sleep(0.02)
             if time.monotonic() - state["flushed"] >= FLUSH_S:
@@ -134,11 +144,21 @@ def run_job(job_id: str) -> str:
 
         result = run(scenario, callback=on_progress, should_stop=should_stop)
     except Cancelled:
-        rec = store.update_sync(conn, job_id, _terminal("cancelled", "cancelled by request"), _push(job_id, pending[:]))
+        watch, prepare, push = store.event_writer(job_id, pending[:])
+        rec = store.update_sync(conn, job_id, _terminal("cancelled", "cancelled by request"), push, watch=watch,
+                                prepare=prepare)
         log.info("cancelled at iteration %d", state["iteration"], extra=extra)
         return rec.status if rec else "missing"
+    except (redis.ConnectionError, redis.TimeoutError):
+        raise  # Redis away for longer than the retries: RQ (or the reaper) re-queues the attempt
     except Exception as exc:  # a bug or the attempt's time limit: not worth a retry
-        message = " ".join(f"{type(exc).__name__}: {exc}".split())
+        from rq.timeouts import JobTimeoutException
+
+        if isinstance(exc, JobTimeoutException):
+            message = (f"the attempt ran longer than PATHCHASE_JOB_TIMEOUT_S ({settings.job_timeout_s} s) "
+                       "and was stopped; raise that setting for longer chases")
+        else:
+            message = " ".join(f"{type(exc).__name__}: {exc}".split())
         log.exception("job failed: %s", message, extra=extra)
         rec = store.update_sync(conn, job_id, _terminal("failed", message))
         return rec.status if rec else "missing"
@@ -153,24 +173,18 @@ def run_job(job_id: str) -> str:
         r.progress.iteration = result.iterations
         return r
 
+    watch, prepare, push = store.event_writer(job_id, events)
+
     def write(pipe: Any, new: JobRecord) -> None:
-        _push(job_id, events)(pipe, new)
+        push(pipe, new)
         pipe.set(store.k_result(job_id), text)
 
-    rec = store.update_sync(conn, job_id, done, write)
+    rec = store.update_sync(conn, job_id, done, write, watch=watch, prepare=prepare)
     log.info("succeeded: %s after %d iterations in %.3f s", result.outcome, result.iterations, result.elapsed_s, extra=extra)
     return rec.status if rec else "missing"
 
 
-def _push(job_id: str, events: list[str]):
-    def push(pipe: Any, new: JobRecord) -> None:
-        if events:
-            pipe.rpush(store.k_events(job_id), *events)
-
-    return push
-
-
-def _terminal(status: str, message: str | None):
+def _terminal(status: str, message: str | None) -> store.Mutation:
     def mutate(r: JobRecord) -> JobRecord | None:
         if r.terminal:
             return None

@@ -7,7 +7,12 @@ maintenance every 10 s), numba compiled once before the first fork, and two addi
 * a work-horse dies with its worker (``PR_SET_PDEATHSIG``), so killing a worker never leaves a
   job running unsupervised;
 * after RQ handles a failed attempt (a killed work-horse, a stopped job) the job record is
-  brought in line at once (:func:`service.queue.reconcile`).
+  brought in line at once (:func:`service.queue.reconcile`);
+* Redis going away is a pause: the connection retries every command for about a minute
+  (:func:`service.queue.connect`), so a restart of Redis goes unnoticed by the job running. A
+  longer outage ends RQ's ``work()`` with the error; then this worker stops its work-horse,
+  waits for Redis (backoff, forever), hands the job back (:func:`service.queue.abandon`: RQ
+  re-queues it) and starts a new round. The process never exits because of Redis.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ import logging
 import os
 import sys
 import time
-
+import redis
 from rq import Worker
 from rq.serializers import JSONSerializer
 
@@ -37,7 +42,12 @@ class PathchaseWorker(Worker):
 
     def fork_work_horse(self, job, queue):  # type: ignore[override]
         self._pathchase_parent = os.getpid()
+        self._pathchase_job_id: str | None = job.id  # known without Redis, should Redis go away
         return super().fork_work_horse(job, queue)
+
+    def monitor_work_horse(self, job, queue, execution):  # type: ignore[override]
+        super().monitor_work_horse(job, queue, execution)
+        self._pathchase_job_id = None  # handled: nothing to hand back any more
 
     def unsubscribe(self) -> None:  # type: ignore[override]
         # RQ unsubscribes first and then stops the pubsub thread; with redis-py 8.2 that thread,
@@ -73,21 +83,36 @@ class PathchaseWorker(Worker):
             log.exception("could not update the job record", extra={"job_id": job.id})
 
 
-def wait_for_redis(conn, timeout: float = 60.0) -> None:
-    import redis
-
-    deadline = time.monotonic() + timeout
+def wait_for_redis(conn: redis.Redis, timeout: float | None = 60.0) -> None:
+    """Until Redis answers (``timeout`` None: forever), with backoff from 0.1 s to 5 s."""
+    deadline = None if timeout is None else time.monotonic() + timeout
+    delay = 0.1
     while True:
         try:
             conn.ping()
             return
-        except (redis.ConnectionError, redis.TimeoutError, redis.BusyLoadingError):
-            if time.monotonic() > deadline:
+        except (redis.ConnectionError, redis.TimeoutError):  # BusyLoadingError: Redis loading its AOF
+            if deadline is not None and time.monotonic() > deadline:
                 raise
-            time.sleep(0.1)
+            time.sleep(delay)
+            delay = min(5.0, delay * 2)
+
+
+def _stop_horse(worker: PathchaseWorker) -> str | None:
+    """After ``work()`` died of a Redis error: stop the work-horse if one is still running, and
+    say which job it ran (``None``: none)."""
+    job_id: str | None = getattr(worker, "_pathchase_job_id", None)  # not from Redis: it is away
+    if worker.horse_pid:
+        try:
+            worker.kill_horse()
+            worker.wait_for_horse()
+        except Exception:  # already gone
+            pass
+    return job_id
 
 
 def run_worker(url: str, *, settings: Settings | None = None, burst: bool = False, name: str | None = None) -> None:
+    """Run a worker on the queue at ``url`` until SIGTERM (or, ``burst``, the queue is empty)."""
     settings = settings or get_settings()
     logs.setup(settings.log_level)
     from planner_core.optimiser import warm_up
@@ -101,7 +126,29 @@ def run_worker(url: str, *, settings: Settings | None = None, burst: bool = Fals
     gc.collect()
     gc.freeze()  # a work-horse's collections then skip (and do not copy-on-write) the inherited heap
     conn = q.connect(url)
-    wait_for_redis(conn)
+    wait_for_redis(conn)  # at start: a wrong URL is the user's to fix (exit 3), not to wait for
+    rounds = 0
+    while True:
+        worker = _make_worker(conn, settings, name if rounds == 0 else None)
+        rounds += 1
+        log.info("worker %s on %s", worker.name, q.QUEUE_NAME)
+        try:
+            worker.work(burst=burst, logging_level=settings.log_level.upper())
+            return
+        except (redis.ConnectionError, redis.TimeoutError) as exc:
+            job_id = _stop_horse(worker)
+            log.error("lost Redis (%s: %s): waiting for it, then going on", type(exc).__name__, exc,
+                      extra={"job_id": job_id} if job_id else None)
+            wait_for_redis(conn, timeout=None)
+            if job_id:
+                try:
+                    q.abandon(conn, q.make_queue(conn, settings), settings, job_id,
+                              reason="its worker lost Redis for longer than its retries")
+                except Exception:  # the reaper re-queues it after PATHCHASE_DEAD_WORKER_S
+                    log.exception("could not hand the job back", extra={"job_id": job_id})
+
+
+def _make_worker(conn: redis.Redis, settings: Settings, name: str | None) -> PathchaseWorker:
     worker = PathchaseWorker(
         [q.QUEUE_NAME],
         connection=conn,
@@ -113,16 +160,17 @@ def run_worker(url: str, *, settings: Settings | None = None, burst: bool = Fals
         worker_ttl=q.WORKER_TTL_S,
     )
     worker.settings = settings
-    log.info("worker %s on %s", worker.name, q.QUEUE_NAME)
-    worker.work(burst=burst, logging_level=settings.log_level.upper())
+    return worker
 
 
 def main(argv: list[str] | None = None) -> None:
+    """``python -m service.worker REDIS_URL`` (what ``pathchase serve`` spawns)."""
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1:
         sys.stderr.write("usage: python -m service.worker REDIS_URL\n")
         raise SystemExit(2)
-    die_with_parent(expected_parent=int(os.environ["PATHCHASE_PARENT_PID"])) if os.environ.get("PATHCHASE_PARENT_PID") else None
+    if os.environ.get("PATHCHASE_PARENT_PID"):
+        die_with_parent(expected_parent=int(os.environ["PATHCHASE_PARENT_PID"]))
     run_worker(argv[0])
 
 
