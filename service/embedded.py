@@ -15,7 +15,11 @@ Process care:
 * ``serve.json`` in the data dir lists the children's pids: a restart kills any that survived
   (checked against their command line), removes a stale socket, and re-queues every job that
   was running (:func:`service.queue.recover_after_restart`);
-* a worker that exits is restarted; if Redis exits, the service stops (exit 1).
+* a worker that exits is restarted, and so is Redis, on the same data dir (its AOF): the
+  workers and the API ride out the gap (their connections retry, the API answers 503 with
+  ``Retry-After`` meanwhile) and running jobs go on. Redis that keeps dying (more than
+  ``REDIS_RESTARTS`` times in ``REDIS_RESTART_WINDOW_S``) or cannot start stops the service
+  (exit 1): that is a fault for a person to look at, not to loop on.
 """
 
 from __future__ import annotations
@@ -39,6 +43,8 @@ from service.procutil import alive, cmdline, die_with_parent
 log = logging.getLogger("pathchase.serve")
 
 SOCKET_NAME = "redis.sock"
+REDIS_RESTARTS = 5
+REDIS_RESTART_WINDOW_S = 60.0
 LOCK_NAME = "serve.lock"
 STATE_NAME = "serve.json"
 
@@ -237,16 +243,36 @@ class Supervisor:
             preexec_fn=_preexec(os.getpid()), close_fds=True,
         )
 
+    def _restart_redis(self, restarts: list[float]) -> bool:
+        """Start the embedded Redis again on the same data dir; ``False``: give up (see above)."""
+        code = self.redis_proc.returncode if self.redis_proc is not None else None
+        now = time.monotonic()
+        restarts[:] = [t for t in restarts if now - t < REDIS_RESTART_WINDOW_S] + [now]
+        if len(restarts) > REDIS_RESTARTS:
+            self.failed = (f"the embedded redis exited with code {code}, {len(restarts)} times in "
+                           f"{REDIS_RESTART_WINDOW_S:.0f} s (see {self.data_dir / 'redis.log'})")
+            return False
+        log.warning("the embedded redis exited with code %s: restarting it on the same data", code)
+        try:
+            self._start_redis()
+        except ServeError as exc:
+            self.failed = f"the embedded redis exited with code {code} and could not be restarted: {exc}"
+            return False
+        self._write_state()
+        return True
+
     def _watch(self, url: str) -> None:
-        """Restart workers that exit; stop the service when Redis exits."""
-        while not self.stopping.wait(0.5):
+        """Restart workers and Redis when they exit (see the module doc)."""
+        restarts: list[float] = []
+        # 0.1 s: the API answers 503 and workers wait while Redis is down, so notice it soon
+        while not self.stopping.wait(0.1):
             if self.stopping.is_set():
                 return
-            if self.redis_proc is not None and self.redis_proc.poll() is not None:
-                self.failed = f"the embedded redis exited with code {self.redis_proc.returncode}"
-                log.error("%s: stopping", self.failed)
-                os.kill(os.getpid(), signal.SIGTERM)
-                return
+            if self.redis_proc is not None and self.redis_proc.poll() is not None and not self.stopping.is_set():
+                if not self._restart_redis(restarts):
+                    log.error("%s: stopping", self.failed)
+                    os.kill(os.getpid(), signal.SIGTERM)
+                    return
             for i, proc in enumerate(self.worker_procs):
                 if proc.poll() is not None and not self.stopping.is_set():
                     log.warning("worker %d exited with code %s: restarting it", proc.pid, proc.returncode)

@@ -1,11 +1,82 @@
-"""Request body size limit (413) as plain ASGI middleware: checks ``Content-Length`` and also
-counts the bytes of a chunked body as they arrive."""
+"""Plain ASGI middleware (cheaper than Starlette's ``BaseHTTPMiddleware``, and it sees a request
+before FastAPI parses anything):
+
+* :class:`HeaderSizeLimit`: 431 when the request's headers add up to more than
+  ``max_header_bytes`` (httptools, uvicorn's parser here, has no limit of its own);
+* :class:`JsonBodiesOnly`: a ``POST``/``PUT``/``PATCH`` under ``/v1`` with a body must say
+  ``Content-Type: application/json`` (415 otherwise), and one from a foreign ``Origin`` is 403.
+  Both close the cross-site "simple request" (a ``text/plain`` POST, or a body-less one, that a
+  web page on any site can send to a local instance without a CORS preflight);
+* :class:`BodySizeLimit`: 413, on ``Content-Length`` and on the bytes of a chunked body as they
+  arrive;
+* :class:`FastJobGet`: ``GET /v1/jobs/{id}`` without FastAPI's routing.
+"""
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 from service.models import error_body
+
+Scope = dict[str, Any]
+
+
+async def send_error(send: Any, status: int, message: str, headers: dict[str, str] | None = None) -> None:
+    """Answer ``status`` in the one error shape, from plain ASGI."""
+    body = json.dumps(error_body(message)).encode()
+    extra = [(k.lower().encode(), v.encode()) for k, v in (headers or {}).items()]
+    await send({"type": "http.response.start", "status": status,
+                "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
+                            *extra]})
+    await send({"type": "http.response.body", "body": body})
+
+
+class HeaderSizeLimit:
+    def __init__(self, app: Any, max_bytes: int) -> None:
+        self.app, self.max_bytes = app, int(max_bytes)
+
+    async def __call__(self, scope: Scope, receive: Any, send: Any) -> None:
+        if scope["type"] == "http":
+            size = sum(len(name) + len(value) + 4 for name, value in scope.get("headers", ()))
+            if size > self.max_bytes:
+                await send_error(send, 431, f"request headers larger than {self.max_bytes} bytes")
+                return
+        await self.app(scope, receive, send)
+
+
+_JSON_TYPES = (b"application/json",)
+_WITH_BODY = ("POST", "PUT", "PATCH")
+
+
+def _is_json(content_type: bytes) -> bool:
+    media = content_type.split(b";", 1)[0].strip().lower()
+    return media in _JSON_TYPES or (media.startswith(b"application/") and media.endswith(b"+json"))
+
+
+class JsonBodiesOnly:
+    def __init__(self, app: Any, allowed_origins: list[str] | None = None) -> None:
+        self.app = app
+        self.allowed = {o.rstrip("/").lower().encode() for o in (allowed_origins or [])}
+
+    async def __call__(self, scope: Scope, receive: Any, send: Any) -> None:
+        if scope["type"] != "http" or scope["method"] not in _WITH_BODY or not scope["path"].startswith("/v1/"):
+            await self.app(scope, receive, send)
+            return
+        headers = dict(scope.get("headers", ()))
+        # The browser's own word on where the request comes from (Fetch Metadata): unlike a
+        # comparison of Origin with Host, it stays right behind a proxy that rewrites Host.
+        site = headers.get(b"sec-fetch-site", b"").lower()
+        origin = headers.get(b"origin", b"").rstrip(b"/").lower()
+        if site in (b"cross-site", b"same-site") and origin not in self.allowed and b"*" not in self.allowed:
+            await send_error(send, 403, "cross-origin request refused: the origin is not in PATHCHASE_CORS_ORIGINS")
+            return
+        content_type = headers.get(b"content-type")
+        has_body = headers.get(b"content-length", b"0").strip() not in (b"0", b"") or b"transfer-encoding" in headers
+        if (content_type is not None and not _is_json(content_type)) or (content_type is None and has_body):
+            await send_error(send, 415, "request body must be JSON: send Content-Type: application/json")
+            return
+        await self.app(scope, receive, send)
 
 
 class _TooLarge(Exception):
@@ -17,12 +88,7 @@ class BodySizeLimit:
         self.app, self.max_bytes = app, int(max_bytes)
 
     async def _reject(self, send: Any) -> None:
-        import json
-
-        body = json.dumps(error_body(f"request body larger than {self.max_bytes} bytes")).encode()
-        await send({"type": "http.response.start", "status": 413,
-                    "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]})
-        await send({"type": "http.response.body", "body": body})
+        await send_error(send, 413, f"request body larger than {self.max_bytes} bytes")
 
     async def __call__(self, scope: Any, receive: Any, send: Any) -> None:
         if scope["type"] != "http":
@@ -67,10 +133,11 @@ class FastJobGet:
     endpoint that pollers hit most. Same answer, same auth and error shape as the routed
     endpoint (which still defines it in the OpenAPI document and serves anything else)."""
 
-    def __init__(self, app: Any, token: str | None) -> None:
+    def __init__(self, app: Any, token: str | None, retry_after_s: int = 5) -> None:
         import re
 
         self.app = app
+        self.retry_after = str(retry_after_s)
         self.token = token.encode() if token else None
         self.pattern = re.compile(r"^/v1/jobs/([0-9a-f]{32})$")
 
@@ -98,9 +165,16 @@ class FastJobGet:
         if services is None or services.aredis is None:
             await self.app(scope, receive, send)
             return
-        from service import store
+        from redis.exceptions import RedisError
 
-        raw = await services.aredis.get(store.k_job(m.group(1)))
+        from service import store
+        from service.errors import unavailable_message
+
+        try:
+            raw = await store.get_raw_async(services.aredis, m.group(1))
+        except RedisError as exc:  # the routed endpoint's rule: 503, never 500
+            await send_error(send, 503, unavailable_message(exc), {"Retry-After": self.retry_after})
+            return
         if raw is None:
             await self.app(scope, receive, send)  # 404 in the one error shape
             return

@@ -45,7 +45,7 @@ def test_body_size_limit_413(redis_url) -> None:
             for _ in range(10):
                 yield b" " * 1000
 
-        assert c.post("/v1/jobs", content=chunks()).status_code == 413  # no Content-Length
+        assert c.post("/v1/jobs", content=chunks(), headers={"content-type": "application/json"}).status_code == 413  # no Content-Length
         assert c.post("/v1/jobs", json=TINY).status_code == 202
 
 
