@@ -98,3 +98,75 @@ def test_unknown_ids_404_shape(redis_url, path) -> None:
     with client(redis_url) as c:
         r = c.get(path)
         assert r.status_code == 404 and r.json()["detail"][0]["field"] is None
+
+
+def test_post_bodies_must_be_json_415(redis_url) -> None:
+    body = json.dumps(TINY)
+    with client(redis_url) as c:
+        for ctype in ("text/plain", "application/x-www-form-urlencoded", "multipart/form-data; boundary=x"):
+            r = c.post("/v1/jobs", content=body, headers={"content-type": ctype})
+            assert r.status_code == 415 and "application/json" in r.json()["detail"][0]["message"], (ctype, r.text)
+        assert c.post("/v1/jobs", content=body.encode(), headers={"content-type": ""}).status_code == 415
+        assert c.get("/v1/jobs").json()["total"] == 0  # none of them was stored
+        ok = c.post("/v1/jobs", content=body, headers={"content-type": "application/json; charset=utf-8"})
+        assert ok.status_code == 202
+        # a body-less POST (cancel) needs no Content-Type
+        assert c.post(f"/v1/jobs/{ok.json()['id']}/cancel").json()["status"] == "cancelled"
+
+
+def test_cross_site_posts_refused(redis_url) -> None:
+    cross = {"Origin": "http://evil.test", "Sec-Fetch-Site": "cross-site"}
+    with client(redis_url) as c:
+        r = c.post("/v1/jobs", json=TINY, headers=cross)
+        assert r.status_code == 403 and "PATHCHASE_CORS_ORIGINS" in r.json()["detail"][0]["message"]
+        job = c.post("/v1/jobs", json=TINY, headers={"Sec-Fetch-Site": "same-origin"}).json()
+        assert c.post(f"/v1/jobs/{job['id']}/cancel", headers=cross).status_code == 403
+        assert c.get(f"/v1/jobs/{job['id']}").json()["status"] == "queued"
+    with client(redis_url, cors_origins=["http://evil.test"]) as c:  # an origin the operator allowed
+        assert c.post("/v1/jobs", json=TINY, headers=cross).status_code == 202
+
+
+def test_oversized_headers_431(redis_url) -> None:
+    with client(redis_url, max_header_bytes=8192) as c:
+        r = c.get("/v1/jobs", headers={"X-Big": "a" * 200_000})
+        assert r.status_code == 431 and r.json()["detail"][0]["message"].startswith("request headers larger")
+        assert c.get("/v1/jobs", headers={"X-Small": "a" * 1000}).status_code == 200
+
+
+def test_viewer_404_in_the_error_shape(redis_url) -> None:
+    with client(redis_url) as c:
+        r = c.get("/viewer/nope.js")
+        assert r.status_code == 404 and r.json()["detail"][0]["message"].startswith("no viewer file")
+
+
+@pytest.mark.parametrize("value", ["1000000000000000000000000000000", "-1", "abc", "1e3", "5"])
+def test_bad_last_event_id_400(redis_url, value) -> None:
+    with client(redis_url) as c:  # no worker: a queued job with 0 events stored
+        job = c.post("/v1/jobs", json=TINY).json()
+        r = c.get(f"/v1/jobs/{job['id']}/events", headers={"Last-Event-ID": value})
+        assert r.status_code == 400 and r.json()["detail"][0]["field"] == "Last-Event-ID", r.text
+
+
+def test_busy_pool_is_503_not_500_and_readyz_stays_ready(redis_url) -> None:
+    with client(redis_url, redis_pool_size=2, redis_pool_timeout_s=0.2, retry_after_s=4) as c:
+        pool = c.app.state.services.aredis.connection_pool
+        held = [c.portal.call(pool.get_connection) for _ in range(2)]  # every pooled connection taken
+        try:
+            for path in ("/v1/jobs", "/v1/jobs/" + "0" * 32, "/metrics"):
+                r = c.get(path)
+                assert r.status_code == 503 and r.headers["retry-after"] == "4", (path, r.status_code, r.text)
+                assert "busy" in r.json()["detail"][0]["message"]
+            assert c.get("/readyz").status_code == 200  # Redis is reachable: the pool is only busy
+        finally:
+            for conn in held:
+                c.portal.call(pool.release, conn)
+        assert c.get("/v1/jobs").status_code == 200
+
+
+def test_redis_down_is_503_with_retry_after() -> None:
+    with TestClient(create_app(Settings(queue_url="redis://127.0.0.1:1/0", retry_after_s=6))) as c:
+        for method, path in (("GET", "/v1/jobs"), ("GET", "/v1/jobs/" + "0" * 32), ("POST", "/v1/jobs"),
+                             ("GET", "/v1/jobs/" + "0" * 32 + "/events"), ("GET", "/metrics")):
+            r = c.request(method, path, json=TINY if method == "POST" else None)
+            assert r.status_code == 503 and r.headers["retry-after"] == "6", (path, r.status_code, r.text)
+            assert "unavailable" in r.json()["detail"][0]["message"]
