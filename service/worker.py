@@ -22,7 +22,10 @@ import os
 import sys
 import time
 import redis
-from rq import Worker
+from rq import Queue, Worker
+from rq.executions import Execution
+from rq.job import Job
+from rq.registry import StartedJobRegistry
 from rq.serializers import JSONSerializer
 
 from service import logs, queue as q
@@ -35,21 +38,21 @@ log = logging.getLogger("pathchase.worker")
 class PathchaseWorker(Worker):
     settings: Settings
 
-    def main_work_horse(self, job, queue):  # type: ignore[override]
+    def main_work_horse(self, job: Job, queue: Queue) -> None:
         # In the forked work-horse: die with the worker (the flag is not inherited by fork).
         die_with_parent(expected_parent=self._pathchase_parent)
-        return super().main_work_horse(job, queue)
+        super().main_work_horse(job, queue)
 
-    def fork_work_horse(self, job, queue):  # type: ignore[override]
+    def fork_work_horse(self, job: Job, queue: Queue) -> None:
         self._pathchase_parent = os.getpid()
         self._pathchase_job_id: str | None = job.id  # known without Redis, should Redis go away
-        return super().fork_work_horse(job, queue)
+        super().fork_work_horse(job, queue)
 
-    def monitor_work_horse(self, job, queue, execution):  # type: ignore[override]
+    def monitor_work_horse(self, job: Job, queue: Queue, execution: Execution) -> None:
         super().monitor_work_horse(job, queue, execution)
         self._pathchase_job_id = None  # handled: nothing to hand back any more
 
-    def unsubscribe(self) -> None:  # type: ignore[override]
+    def unsubscribe(self) -> None:
         # RQ unsubscribes first and then stops the pubsub thread; with redis-py 8.2 that thread,
         # no longer subscribed, waits up to 60 s for a subscription and stop() joins it without a
         # timeout: a worker then takes a minute to exit. Stop the thread first, then unsubscribe
@@ -71,7 +74,8 @@ class PathchaseWorker(Worker):
         except Exception:  # pragma: no cover
             pass
 
-    def handle_job_failure(self, job, queue, started_job_registry=None, exc_string="", execution=None):  # type: ignore[override]
+    def handle_job_failure(self, job: Job, queue: Queue, started_job_registry: StartedJobRegistry | None = None,
+                           exc_string: str = "", execution: Execution | None = None) -> None:
         super().handle_job_failure(job, queue, started_job_registry=started_job_registry,
                                    exc_string=exc_string, execution=execution)
         if getattr(self, "is_horse", False):
