@@ -181,10 +181,18 @@ async def _soak(srv: Serve, jobs: int, window: int, seeds: int) -> dict[str, Any
     mismatches = 0
     done = 0
     t0 = time.monotonic()
-    async with httpx.AsyncClient(base_url=srv.url, timeout=60) as c:
+    # keep-alive expiry shorter than the server's (15 s): no reuse of a connection being closed
+    limits = httpx.Limits(max_connections=window + 8, keepalive_expiry=2.0)
+    async with httpx.AsyncClient(base_url=srv.url, timeout=60, limits=limits) as c:
         sem = asyncio.Semaphore(window)
 
         async def one(n: int) -> None:
+            try:
+                await _one(n)
+            except httpx.TransportError as exc:  # counted as an error, never hidden
+                counts[f"transport {type(exc).__name__}"] += 1
+
+        async def _one(n: int) -> None:
             nonlocal done, mismatches
             async with sem:
                 resp = await c.post("/v1/jobs", json=dict(SHORT, seed=n % seeds))

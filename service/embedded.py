@@ -314,7 +314,11 @@ class Supervisor:
             sys.stderr.write(f"pathchase serve: http://{self.host}:{self.port} ({where}, {self.workers} worker(s))\n")
             sys.stderr.flush()
             config = uvicorn.Config(app, host=self.host, port=self.port, log_level="warning", access_log=False,
-                                    lifespan="on", timeout_graceful_shutdown=5)
+                                    lifespan="on", timeout_graceful_shutdown=5,
+                                    # longer than a client's keep-alive expiry (httpx: 5 s): with
+                                    # equal times a client may reuse a connection just as the
+                                    # server closes it, and a POST lost that way cannot be retried
+                                    timeout_keep_alive=15)
             stopping = self.stopping
 
             class _Server(uvicorn.Server):
