@@ -335,10 +335,16 @@ def sweep_expired(conn: redis.Redis, settings: Settings, *, now: float | None = 
     removed = 0
     while True:
         ids = [i.decode() for i in conn.zrangebyscore(store.K_FINISHED, "-inf", cutoff, start=0, num=batch)]
+        gone = 0
         for job_id in ids:
+            # RQ's own bookkeeping of the attempt may still be under way in the work-horse (our
+            # record is written first): deleting now would let it re-create RQ keys. Next round.
+            if conn.hget(Job.key_for(job_id), "status") == b"started":
+                continue
             delete(conn, job_id)
-        removed += len(ids)
-        if len(ids) < batch:
+            gone += 1
+        removed += gone
+        if len(ids) < batch or gone == 0:
             return removed
 
 
@@ -378,7 +384,10 @@ def reap(conn: redis.Redis, queue: Queue, settings: Settings, *, all_dead: bool 
         for member in _started_members(conn, queue):
             job_id = member.decode().split(":", 1)[0]
             job = fetch_rq(conn, job_id)
-            beat = None if job is None else (job.last_heartbeat or job.started_at)
+            if job is None:  # the entry of a deleted job (nothing runs it): drop it, quietly
+                conn.zrem(queue.started_job_registry.key, member)
+                continue
+            beat = job.last_heartbeat or job.started_at
             if all_dead or beat is None or (now - beat.replace(tzinfo=beat.tzinfo or timezone.utc)).total_seconds() > settings.dead_worker_s:
                 dead.append(member)
         lost = _expire(conn, queue, dead)
