@@ -372,6 +372,10 @@ def _expire(conn: redis.Redis, queue: Queue, members: list[bytes]) -> list[str]:
     return sorted({m.decode().split(":", 1)[0] for m in members})
 
 
+# Started executions seen without any heartbeat yet, and since when (this process's view).
+_beatless: dict[bytes, float] = {}
+
+
 def reap(conn: redis.Redis, queue: Queue, settings: Settings, *, all_dead: bool = False) -> list[str]:
     """One round of dead-worker detection and record reconciliation (see the module doc).
     Returns the ids of the jobs it touched. Runs in one process at a time (a Redis lock)."""
@@ -381,13 +385,25 @@ def reap(conn: redis.Redis, queue: Queue, settings: Settings, *, all_dead: bool 
     try:
         now = datetime.now(timezone.utc)
         dead: list[bytes] = []
-        for member in _started_members(conn, queue):
+        members = _started_members(conn, queue)
+        for gone in set(_beatless) - set(members):  # finished meanwhile: forget them
+            _beatless.pop(gone, None)
+        for member in members:
             job_id = member.decode().split(":", 1)[0]
             job = fetch_rq(conn, job_id)
             if job is None:  # the entry of a deleted job (nothing runs it): drop it, quietly
                 conn.zrem(queue.started_job_registry.key, member)
                 continue
             beat = job.last_heartbeat or job.started_at
+            if beat is None and not all_dead:
+                # RQ puts an execution in the registry a moment before the job's hash says when
+                # it started: no beat yet is a job starting, not a dead one (seen under load:
+                # live jobs were expired and re-run). Dead only if it stays so.
+                first = _beatless.setdefault(member, time.monotonic())
+                if time.monotonic() - first > settings.dead_worker_s:
+                    dead.append(member)
+                continue
+            _beatless.pop(member, None)
             if all_dead or beat is None or (now - beat.replace(tzinfo=beat.tzinfo or timezone.utc)).total_seconds() > settings.dead_worker_s:
                 dead.append(member)
         lost = _expire(conn, queue, dead)
