@@ -489,14 +489,18 @@ def run_remote(cases: Sequence[Case], planners: Sequence[str], server: str, *, t
 
     headers = {"Authorization": f"Bearer {token}"} if token else {}
     tasks = tasks_of(cases, planners)
-    # Each planner label (algorithm, knowledge, aim) is one variant: run i * len(planners) + j
-    # is case i with label j, as for the local bench.
-    variants_ = []
-    for label in planners:
-        algorithm, knowledge, aim = parse_variant(label)
-        variants_.append({"planner": {"algorithm": algorithm, "knowledge": knowledge, "aim": aim}})
-    spec = {"name": f"bench {cases[0].suite if cases else ''}".strip(), "scenarios": [c.doc for c in cases],
-            "variants": variants_}
+    # Plain planners are the sweep's planners axis; planner labels that also set knowledge or
+    # aim are one variant each. Either way run i * len(planners) + j is case i with label j,
+    # as for the local bench.
+    spec: dict[str, Any] = {"name": f"bench {cases[0].suite if cases else ''}".strip(),
+                            "scenarios": [c.doc for c in cases]}
+    if all(parse_variant(label)[0] == label for label in planners):
+        spec["planners"] = list(planners)
+    else:
+        spec["variants"] = [
+            {"planner": dict(zip(("algorithm", "knowledge", "aim"), parse_variant(label), strict=True))}
+            for label in planners
+        ]
     deadline = time.monotonic() + timeout_s
     try:
         client = httpx.Client(base_url=server.rstrip("/"), headers=headers, timeout=60.0, transport=transport)

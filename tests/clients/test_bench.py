@@ -173,6 +173,27 @@ def test_server_unreachable_and_failed_runs() -> None:
     assert [r["planner"] for r in recs] == ["pso-ba", "apf"]
     assert recs[0]["outcome"] == "failed" and "sweep" in recs[0]["error"] and not recs[0]["success"]
     assert recs[1]["outcome"] == "failed" and "worker died" in recs[1]["error"]
+    # knowledge and aim values travel as one variant per planner label, in the tasks' order
+    posted.clear()
+    labels = B.variants(["pso-ba", "visibility"], ["sensors", "map"], ["intercept"])
+    recs = B.run_remote(cases, labels, "http://bench.test", transport=httpx.MockTransport(failing), poll_s=0.0)
+    assert "planners" not in posted[0]
+    assert [v["planner"] for v in posted[0]["variants"]] == [
+        {"algorithm": a, "knowledge": kn, "aim": "intercept"} for a in ("pso-ba", "visibility") for kn in ("sensors", "map")]
+    assert [(r["planner"], r["knowledge"], r["aim"]) for r in recs] == [
+        (a, kn, "intercept") for a in ("pso-ba", "visibility") for kn in ("sensors", "map")]
+
+
+def test_cli_knowledge_and_aim_rows(tmp_path: Path) -> None:
+    p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pure-pursuit", "--knowledge", "sensors,map",
+                  "--aim", "target,intercept", "--json")
+    assert p.returncode == 0, p.stderr
+    rows = json.loads(p.stdout)
+    check_rows(rows)
+    assert [(r["knowledge"], r["aim"]) for r in rows] == [
+        ("sensors", "target"), ("sensors", "intercept"), ("map", "target"), ("map", "intercept")]
+    bad = pathchase("bench", "--suite", "paper", "--count", "1", "--knowledge", "oracle")
+    assert bad.returncode == 2 and "--knowledge" in bad.stderr
 
 
 # ----------------------------------------------------------------- the command
