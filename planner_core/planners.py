@@ -36,8 +36,10 @@ PLANNERS: dict[str, Factory] = {
 
 from planner_core import baselines  # noqa: E402  (pso, ba, pure-pursuit, apf, visibility)
 from planner_core import optimiser  # noqa: E402
+from planner_core.ompl_planner import OmplPlanner  # noqa: E402  (imports ompl only when used)
 
 PLANNERS.update(baselines.FACTORIES)
+PLANNERS["ompl"] = OmplPlanner  # OMPL RRTConnect; the schema refuses it without the peers extra
 
 # The compiled kernels each planner uses; compiling is a one-off per process, not run time.
 _KERNELS: dict[str, tuple[Callable[[], None], ...]] = {

@@ -335,14 +335,15 @@ _Seed = Annotated[int, Strict(), Field(ge=0, le=LIMITS.seed)]
 class PlannerSettings(_Frozen):
     """Every tuning constant of the paper's method (PSO–BA + LS + ODA) for one robot."""
 
-    algorithm: Literal["pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility"] = Field(
+    algorithm: Literal["pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility", "ompl"] = Field(
         "pso-ba",
         description=(
             'Planner: "pso-ba" is the paper\'s PSO–BA + LS + ODA (default). Baselines (ours, '
             'planner_core/baselines.py): "pso" and "ba" (each optimiser alone in the same LS + ODA '
             'loop), "pure-pursuit" (straight at the goal, same LS + ODA), "apf" (artificial potential '
             'field), "visibility" (shortest path on a visibility graph around the inflated static '
-            'obstacles, replanned every iteration).'
+            'obstacles, replanned every iteration), "ompl" (OMPL\'s RRTConnect + path simplification; needs '
+            'the peers extra, planner_core/ompl_planner.py).'
         ),
     )
     # fitness (1)–(6)
@@ -425,7 +426,10 @@ class PlannerSettings(_Frozen):
         5.0, description='"apf": distance beyond which an obstacle does not repel (rho0). Ours.'
     )
     visibility_margin: PositiveLength = Field(
-        0.5, description='"visibility": inflation of the static obstacles around which the path is planned (at least 2 x hard_margin is used). Ours.'
+        0.5, description='"visibility", "ompl": inflation of the static obstacles around which the path is planned (at least 2 x hard_margin is used). Ours.'
+    )
+    ompl_iterations: Annotated[int, Strict(), Field(ge=1, le=100_000)] = Field(
+        2000, description='"ompl": RRTConnect iterations per search (the budget of one replanning; a count, never wall time, so runs are deterministic). Ours.'
     )
     knowledge: Literal["sensors", "map"] = Field(
         "sensors",
@@ -458,6 +462,11 @@ class PlannerSettings(_Frozen):
             errors.append(("gamma_max", f"gamma_max ({self.gamma_max}) must be greater than gamma_min ({self.gamma_min})"))
         if self.f_min > self.f_max:
             errors.append(("f_max", f"f_max ({self.f_max}) must not be less than f_min ({self.f_min})"))
+        if self.algorithm == "ompl":
+            from planner_core.ompl_planner import available, missing_message  # ompl itself only if asked for
+
+            if not available():
+                errors.append(("algorithm", missing_message()))
         if self.ds < self.hard_margin:
             errors.append(("ds", f"ds ({self.ds}) must be at least hard_margin ({self.hard_margin})"))
         if self.wall_distance >= self.sensing_range:
