@@ -15,7 +15,7 @@ from planner_core.planners import PLANNERS
 from planner_core.schema import PlannerSettings, parse_scenario
 from planner_core.simulation import run
 
-BASELINES = ("pso", "ba", "pure-pursuit", "apf", "visibility")
+BASELINES = ("pso", "ba", "pure-pursuit", "apf", "visibility", "ompl")
 
 
 def test_registry_matches_the_schema() -> None:

@@ -122,7 +122,7 @@ def test_planner_defaults() -> None:
         gamma_min=0.1, gamma_max=2.0, ba_bats=10, ba_iterations=10, f_min=0.0, f_max=2.0,
         loudness=1.0, pulse_rate=0.5, ba_sigma=0.1, step_completion=True, ds=0.5, ls_scale=1.0, n_sensors=12,
         sensing_range=10.0, wall_distance=1.5, memory_radius=1.0, hard_margin=0.05,
-        ba_alpha=0.9, ba_gamma=0.9, apf_gain=0.2, apf_influence=5.0, visibility_margin=0.5,  # baselines
+        ba_alpha=0.9, ba_gamma=0.9, apf_gain=0.2, apf_influence=5.0, visibility_margin=0.5, ompl_iterations=2000,  # baselines
         knowledge="sensors", aim="target",  # spec §9
     )
     assert p.model_dump() == expected
