@@ -47,6 +47,7 @@ class World(Obstacles):
         vel = np.zeros((n_dyn, 2)) if velocities is None else np.asarray(velocities, dtype=float)
         self._vel = vel.reshape(n_dyn, 2)
         self._offsets = np.zeros((n_dyn, 1, 2))
+        self._static_bounds: np.ndarray | None = None
 
     @classmethod
     def from_scenario(cls, scenario: object) -> World:
@@ -110,15 +111,21 @@ class World(Obstacles):
         """The static obstacles within ``radius`` of p (sorted indices), and whether each one's
         bounding box lies within ``radius`` of p (a cheap test that it is wholly in range)."""
         p = np.asarray(p, dtype=float)
-        pt = shapely.points(p)
-        idx = self.tree.query(pt, predicate="dwithin", distance=radius) if self.tree is not None else np.zeros(0, dtype=int)
-        idx = np.sort(np.asarray(idx, dtype=np.int64))
-        if not idx.size:
-            return idx, np.zeros(0, dtype=bool)
-        b = shapely.bounds(self.static[idx])
-        dx = np.maximum(np.abs(b[:, 0] - p[0]), np.abs(b[:, 2] - p[0]))
-        dy = np.maximum(np.abs(b[:, 1] - p[1]), np.abs(b[:, 3] - p[1]))
-        return idx, np.hypot(dx, dy) <= radius
+        if self._static_bounds is None:
+            self._static_bounds = shapely.bounds(self.static).reshape(-1, 4)
+        b = self._static_bounds
+        # Bounding-box distance first (a lower bound of the true distance), exact distance
+        # only for the few obstacles that pass it.
+        gap = np.maximum(np.maximum(b[:, :2] - p, p - b[:, 2:]), 0.0)
+        cand = np.nonzero(np.hypot(gap[:, 0], gap[:, 1]) <= radius)[0]
+        if cand.size:
+            cand = cand[shapely.distance(shapely.points(p), self.static[cand]) <= radius]
+        if not cand.size:
+            return cand.astype(np.int64), np.zeros(0, dtype=bool)
+        bc = b[cand]
+        dx = np.maximum(np.abs(bc[:, 0] - p[0]), np.abs(bc[:, 2] - p[0]))
+        dy = np.maximum(np.abs(bc[:, 1] - p[1]), np.abs(bc[:, 3] - p[1]))
+        return cand.astype(np.int64), np.hypot(dx, dy) <= radius
 
     def sense_dynamic(self, p: np.ndarray, k: int, radius: float | None) -> np.ndarray:
         """Indices of the dynamic obstacles within ``radius`` of p at iteration k (all: None)."""
