@@ -401,10 +401,15 @@ def _run_one(case: Case, planner: str, repeat: int = 1) -> dict[str, Any]:
                 mark["first"] = now
             mark["last"], mark["k"] = now, p.iteration
 
+        cpu0 = time.process_time()
         res = run(doc, callback=tick)
+        cpu[0] = min(cpu[0], time.process_time() - cpu0)
         k = int(mark["k"])
         return res, ((mark["last"] - mark["first"]) / (k - 1) if k > 1 else None)
 
+    # CPU time of the run in this process (building the world and the metrics included): on a
+    # shared, loaded machine it moves far less than wall time.
+    cpu = [math.inf]
     result, loop = timed()
     best = result.elapsed_s
     for _ in range(max(repeat, 1) - 1):
@@ -415,6 +420,7 @@ def _run_one(case: Case, planner: str, repeat: int = 1) -> dict[str, Any]:
     out["elapsed_s"] = best
     rec = score(case, planner, out)
     rec["loop_ms"] = None if loop is None else 1000.0 * loop
+    rec["cpu_iteration_ms"] = 1000.0 * cpu[0] / max(int(result.iterations), 1)
     return rec
 
 
@@ -619,12 +625,13 @@ TABLE_COLUMNS = (
     ("success", "success_rate", 2),
     ("coll.", "collisions", None),
     ("capture ratio", "median_capture_ratio", 3),
+    ("mean", "mean_capture_ratio", 3),
+    ("worst", "worst_capture_ratio", 2),
     ("path ratio", "median_path_ratio", 3),
     ("smooth. (deg)", "median_smoothness_deg", 0),
     ("min clear.", "min_clearance", 3),
-    ("wall (s)", "median_wall_s", 3),
     ("ms / iter", "median_iteration_ms", 2),
-    ("loop ms / iter", "median_loop_ms", 2),
+    ("cpu ms / iter", "median_cpu_iteration_ms", 2),
 )
 
 
@@ -685,11 +692,14 @@ def write_report(out: Path, rows: Sequence[dict[str, Any]], records: Sequence[di
     lines += [
         "Columns: success = captured with no collision of either robot (recounted independently) / runs; "
         "coll. = chaser iterations in collision (recount); capture ratio = median of capture iteration / "
-        "the hindsight lower bound (spec §8) over captured runs; path ratio = median over successful "
+        "the hindsight lower bound (spec §8) over captured runs, mean and worst the same ratio's mean and "
+        "maximum; knowledge and aim = what the chaser's planner knew and where it headed (spec §9: every "
+        "row of a table chases the same target); path ratio = median over successful "
         "static-target runs of (path length + final distance to the goal) / reference optimum; smooth. = "
-        "median sum of heading changes; min clear. = smallest clearance over all runs; wall = median chase "
-        "time (both robots); ms / iter = median wall / iterations; loop ms / iter = median time per iteration "
-        "of the chase loop alone, without building the world and computing the metrics (local runs only).", ""]
+        "median sum of heading changes; min clear. = smallest clearance over all runs; ms / iter = median "
+        "wall time (both robots, with building the world and the metrics) / iterations; cpu ms / iter = "
+        "the same in CPU time of the running process (local runs only; far less disturbed by a loaded "
+        "machine than wall time).", ""]
     for p in plots:
         lines += [f"![{p.stem}]({p.name})", ""]
     if not plots:

@@ -273,6 +273,11 @@ def _finite(values: Iterable[float | None]) -> list[float]:
     return [float(x) for x in values if x is not None and math.isfinite(float(x))]
 
 
+def _mean(values: Iterable[float | None]) -> float | None:
+    v = _finite(values)
+    return sum(v) / len(v) if v else None
+
+
 def median(values: Iterable[float | None]) -> float | None:
     v = _finite(values)
     return statistics.median(v) if v else None
@@ -293,10 +298,13 @@ def summarise(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
         "success_rate": sum(bool(r["success"]) for r in records) / n if n else None,
         "collisions": int(sum(r["collisions"] or 0 for r in records)),
         "median_capture_ratio": median(r["capture_ratio"] for r in records),
+        "mean_capture_ratio": _mean(r["capture_ratio"] for r in records),
+        "worst_capture_ratio": max(_finite(r["capture_ratio"] for r in records), default=None),
         "median_path_ratio": median(r["path_ratio"] for r in records),
         "median_wall_s": median(r["wall_s"] for r in records),
         "median_iteration_ms": median(r["iteration_ms"] for r in records),
         "median_loop_ms": median(r.get("loop_ms") for r in records),
+        "median_cpu_iteration_ms": median(r.get("cpu_iteration_ms") for r in records),
         "captured": sum(r["outcome"] == "captured" for r in records),
         "timeouts": sum(r["outcome"] == "timeout" for r in records),
         "failed": sum(r["outcome"] == "failed" for r in records),
