@@ -1,11 +1,11 @@
 # pathchase: `make test` and `make serve` create .venv and install the project on first use.
 PYTHON ?= python3
-VENV   := .venv
+VENV   ?= .venv
 BIN    := $(VENV)/bin
 # Reinstall only when the project's dependencies change.
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv test serve system-deps
+.PHONY: venv test lint serve system-deps
 
 venv: $(STAMP)
 
@@ -19,7 +19,12 @@ $(STAMP): pyproject.toml
 system-deps:
 	bash scripts/system-deps.sh
 
-test: venv system-deps
+# Static checks (pyproject.toml: [tool.ruff], [tool.mypy]; scripts/lint.py): ruff, mypy, and the
+# import graph (planner_core < service < clients, no circle).
+lint: venv
+	$(BIN)/python scripts/lint.py
+
+test: venv system-deps lint
 	$(BIN)/python -m pytest -q -n 2
 
 # The REST service on http://127.0.0.1:8000 with an embedded queue (redis-server from PATH, or
