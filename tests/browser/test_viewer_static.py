@@ -5,10 +5,6 @@ every module import resolvable, and the same colours as ``clients.render``."""
 from __future__ import annotations
 
 import re
-import shutil
-import subprocess
-import sys
-from importlib import resources
 from pathlib import Path
 
 import pytest
@@ -81,16 +77,4 @@ def test_colours_are_those_of_clients_render() -> None:
     assert js == COLOURS
 
 
-def test_static_files_are_package_data(tmp_path: Path) -> None:
-    """setuptools' build_py (what a wheel holds) copies service/static/* with the package."""
-    assert resources.files("service").joinpath("static", "index.html").is_file()
-    src = tmp_path / "src"
-    src.mkdir()
-    shutil.copy(REPO / "pyproject.toml", src)
-    shutil.copy(REPO / "README.md", src)
-    shutil.copytree(REPO / "service", src / "service", ignore=shutil.ignore_patterns("__pycache__"))
-    out = tmp_path / "out"
-    subprocess.run([sys.executable, "-c", "import setuptools; setuptools.setup()", "-q", "build_py", "-d", str(out)],
-                   cwd=src, check=True, capture_output=True)
-    shipped = {p.name for p in (out / "service" / "static").iterdir()}
-    assert shipped == {p.name for p in STATIC.iterdir() if p.is_file()}
+# That the wheel ships these files (and the installed service serves them): tests/packaging/test_wheel.py.

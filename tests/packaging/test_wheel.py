@@ -1,0 +1,156 @@
+"""What a user installs: the wheel built from this tree (``python -m build --wheel``), installed
+into a fresh venv of the Python running the tests, used from outside the source tree: it holds
+the viewer's files, ``pathchase --help`` and ``pathchase run --scenario paper`` work, and
+``pathchase serve`` serves the viewer (``GET /`` and every asset it names)."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+import zipfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+STATIC = REPO / "service" / "static"
+
+# one worker builds the wheel and the venv once for the module (make test: --dist loadgroup)
+pytestmark = pytest.mark.xdist_group("wheel")
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The wheel, built from a copy of the files the build reads (the repo stays clean)."""
+    src = tmp_path_factory.mktemp("src")
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(REPO / name, src)
+    for package in ("planner_core", "service", "clients"):
+        shutil.copytree(REPO / package, src / package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    out = tmp_path_factory.mktemp("dist")
+    r = subprocess.run([sys.executable, "-m", "build", "--wheel", "--outdir", str(out), str(src)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    (found,) = out.glob("pathchase-*.whl")
+    return found
+
+
+@pytest.fixture(scope="module")
+def venv(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A fresh venv (no site packages of this one) with the wheel and its dependencies."""
+    root = tmp_path_factory.mktemp("user") / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(root)], check=True, timeout=300)
+    r = subprocess.run([str(root / "bin" / "python"), "-m", "pip", "install", "--quiet", str(wheel)],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return root
+
+
+def user_env(tmp: Path) -> dict[str, str]:
+    """The environment of a user in ``tmp``: no PYTHONPATH into this tree."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV", "PATHCHASE_"))}
+    env["HOME"] = str(tmp)
+    env["NUMBA_CACHE_DIR"] = str(tmp / "numba-cache")
+    return env
+
+
+def test_the_wheel_holds_the_packages_and_the_viewer(wheel: Path) -> None:
+    names = zipfile.ZipFile(wheel).namelist()
+    top = {n.split("/")[0] for n in names if not n.startswith("pathchase-")}
+    assert top == {"planner_core", "service", "clients"}, top
+    shipped = {n.removeprefix("service/static/") for n in names if n.startswith("service/static/")}
+    assert shipped == {p.name for p in STATIC.iterdir() if p.is_file()}
+    assert {"index.html", "main.js", "viewer.css", "favicon.svg"} <= shipped
+
+
+def test_the_installed_cli_runs_from_the_venv(venv: Path, tmp_path: Path) -> None:
+    env = user_env(tmp_path)
+    where = subprocess.run([str(venv / "bin" / "python"), "-c", "import clients, planner_core, service; "
+                            "print(clients.__file__, planner_core.__file__, service.__file__)"],
+                           capture_output=True, text=True, cwd=tmp_path, env=env, check=True)
+    assert all(Path(p).is_relative_to(venv) for p in where.stdout.split()), where.stdout
+    r = subprocess.run([str(venv / "bin" / "pathchase"), "--help"], capture_output=True, text=True, cwd=tmp_path, env=env,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert all(cmd in r.stdout for cmd in ("run", "scenarios", "serve", "submit")), r.stdout
+
+
+def test_the_installed_cli_runs_the_paper_scenario(venv: Path, tmp_path: Path) -> None:
+    r = subprocess.run([str(venv / "bin" / "pathchase"), "run", "--scenario", "paper", "--json"], capture_output=True,
+                       text=True, cwd=tmp_path, env=user_env(tmp_path), timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    doc = json.loads(r.stdout)
+    assert doc["schema"] == "pathchase.result/1" and doc["scenario"]["name"] == "paper"
+    assert doc["outcome"] == "captured" and len(doc["trajectories"]["chaser"]) == doc["iterations"] + 1
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture
+def served(venv: Path, tmp_path: Path) -> Iterator[str]:
+    """``pathchase serve`` of the venv (embedded queue, no worker), as a user starts it."""
+    port = _free_port()
+    log = tmp_path / "serve.log"
+    with open(log, "wb") as fh:
+        proc = subprocess.Popen([str(venv / "bin" / "pathchase"), "serve", "--port", str(port), "--workers", "0",
+                                 "--data-dir", str(tmp_path / "data")], stdout=fh, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, cwd=tmp_path, env=user_env(tmp_path), start_new_session=True)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + 120
+        while True:
+            assert proc.poll() is None, f"serve exited with {proc.returncode}: {log.read_text(errors='replace')[-3000:]}"
+            try:
+                if httpx.get(url + "/readyz", timeout=1).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            assert time.monotonic() < deadline, f"serve did not become ready: {log.read_text(errors='replace')[-3000:]}"
+            time.sleep(0.2)
+        yield url
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+
+
+def test_the_installed_service_serves_the_viewer(served: str) -> None:
+    with httpx.Client(base_url=served, timeout=10) as client:
+        assert client.get("/healthz").status_code == 200
+        page = client.get("/")
+        assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
+        assets = re.findall(r'(?:src|href)="(viewer/[^"]+)"', page.text)
+        assert "viewer/main.js" in assets and "viewer/viewer.css" in assets, assets
+        # every file the page names, and every module those import (transitively)
+        seen: set[str] = set()
+        todo = list(assets)
+        while todo:
+            path = todo.pop()
+            if path in seen:
+                continue
+            seen.add(path)
+            r = client.get("/" + path)
+            assert r.status_code == 200 and r.content, path
+            if path.endswith(".js"):
+                todo += ["viewer/" + spec[2:] for spec in re.findall(r'^import .* from "(\./[^"]+)";', r.text, flags=re.M)]
+        assert {f"viewer/{p.name}" for p in STATIC.glob("*.js")} <= seen
