@@ -73,7 +73,7 @@ def test_a_clean_tree_passes(tmp_path: Path) -> None:
     ("clients/unused.py", "import os\n", "ruff", "F401"),
     # ruff: docstrings, in planner_core only (the same file in service passes: see below)
     ("planner_core/nodoc.py", '"""A module."""\n\n\ndef public(x: int) -> int:\n    return x\n', "ruff", "D103"),
-    # ruff: a `# noqa` that suppresses nothing
+    # ruff: a noqa comment that suppresses nothing
     ("service/noqa.py", "X = 1  # " + "noqa: E501\n", "ruff", "RUF100"),
     # mypy strict on planner_core: an unannotated function
     ("planner_core/untyped.py", '"""A module."""\n\n\ndef f(x):\n    """Identity."""\n    return x\n', "mypy", "no-untyped-def"),
