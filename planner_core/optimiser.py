@@ -37,14 +37,13 @@ Choices where the paper is silent (all documented in docs/optimiser_budget.md):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import ScenarioError
 from .fitness import F2_PER_RADIAN, F2_ZERO_MOVE, fitness
 
 __all__ = [
@@ -72,7 +71,16 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class PsoBaConfig:
-    """Every tuning constant of PSO–BA (built from ``PlannerSettings.optimiser_config()``).
+    """Every tuning constant of PSO–BA: a plain carrier, built by
+    ``PlannerSettings.optimiser_config()``.
+
+    ``planner_core.schema.PlannerSettings`` is the one place these parameters are defined
+    (names, defaults, bounds) and validated; this class repeats its field names and defaults
+    (tests/core/test_optimiser_settings.py checks they agree) and validates nothing itself, so
+    internal derivations such as the ``"ba"`` baseline's fixed alpha and gamma
+    (``alpha_min == alpha_max``) can be carried. Direct library use: build it with
+    ``PlannerSettings(...).optimiser_config()`` (plus ``dataclasses.replace`` for such a
+    derivation), which validates.
 
     The four sizes were chosen by measurement (``docs/optimiser_budget.md``): 5×5×10×10 takes
     ~0.16 ms per pick with a heading error of 0.015° at p95 (paper scale 10×10×20×20: ~2 ms).
@@ -101,45 +109,6 @@ class PsoBaConfig:
     loudness: float = 1.0
     pulse_rate: float = 0.5
     ba_sigma: float = 0.1
-
-    def __post_init__(self) -> None:
-        problems: list[tuple[str, str]] = []
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if f.type in ("int", int):
-                if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-                    problems.append((f.name, "must be an integer"))
-                elif value < 1:
-                    problems.append((f.name, "must be at least 1"))
-            elif isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
-                problems.append((f.name, "must be a number"))
-            elif not math.isfinite(value):
-                problems.append((f.name, "must be finite"))
-        if problems:
-            raise ScenarioError(problems)
-
-        def need(ok: bool, name: str, message: str) -> None:
-            if not ok:
-                problems.append((name, message))
-
-        need(self.w1 >= 0.0, "w1", "must be >= 0")
-        need(self.w2 >= 0.0, "w2", "must be >= 0")
-        need(abs(self.w1 + self.w2 - 1.0) <= 1e-9, "w2", "w1 + w2 must equal 1 (5)")
-        need(self.e > 0.0, "e", "must be > 0 (6)")
-        need(0.0 <= self.distance_floor < 1.0, "distance_floor", "must be in [0, 1)")
-        need(self.pso_c1 >= 0.0, "pso_c1", "must be >= 0")
-        need(self.pso_c2 >= 0.0, "pso_c2", "must be >= 0")
-        need(self.pso_inertia >= 0.0, "pso_inertia", "must be >= 0")
-        need(0.0 < self.alpha_min <= self.alpha_max < 1.0, "alpha_min",
-             "need 0 < alpha_min <= alpha_max < 1 (15)")
-        need(0.0 < self.gamma_min <= self.gamma_max, "gamma_min",
-             "need 0 < gamma_min <= gamma_max (16)")
-        need(self.f_min <= self.f_max, "f_min", "need f_min <= f_max (11)")
-        need(self.loudness > 0.0, "loudness", "must be > 0 (15)")
-        need(0.0 <= self.pulse_rate <= 1.0, "pulse_rate", "must be in [0, 1] (16)")
-        need(self.ba_sigma >= 0.0, "ba_sigma", "must be >= 0 (14)")
-        if problems:
-            raise ScenarioError(problems)
 
     @property
     def ba_runs(self) -> int:

@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from planner_core.errors import ScenarioError
 from planner_core.fitness import fitness
 from planner_core.optimiser import (
     PsoBaConfig,
@@ -83,19 +82,7 @@ def test_config_defaults() -> None:
         c.w1 = 0.2  # type: ignore[misc]
 
 
-@pytest.mark.parametrize("change, field", [
-    ({"w1": 0.6}, "w2"),
-    ({"ba_bats": 0}, "ba_bats"),
-    ({"pso_iterations": 2.5}, "pso_iterations"),
-    ({"alpha_max": 1.0}, "alpha_min"),
-    ({"e": 0.0}, "e"),
-    ({"loudness": float("nan")}, "loudness"),
-])
-def test_config_validation(change: dict, field: str) -> None:
-    with pytest.raises(ScenarioError) as info:
-        dataclasses.replace(DEFAULT, **change)
-    assert info.value.field == field
-    assert isinstance(info.value, ValueError)
+# The parameters' validation (PlannerSettings, the one place): tests/core/test_optimiser_settings.py
 
 
 # --- one function per equation ------------------------------------------------------------------

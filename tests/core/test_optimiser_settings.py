@@ -1,0 +1,61 @@
+"""The optimiser's parameters have one source of truth, ``PlannerSettings``: it defines and
+validates them; ``PsoBaConfig`` only carries them (same names and defaults, no rule of its own)."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+
+import pytest
+
+from planner_core import scenarios
+from planner_core.errors import ScenarioError
+from planner_core.optimiser import PsoBaConfig
+from planner_core.schema import PlannerSettings, parse_scenario
+
+
+def with_planner(**change: object) -> dict:
+    doc = copy.deepcopy(scenarios.get("paper"))
+    doc["planner"] = {**doc.get("planner", {}), **change}
+    return doc
+
+
+def test_every_config_field_is_a_planner_setting_with_the_same_default() -> None:
+    settings = PlannerSettings.model_fields
+    for f in dataclasses.fields(PsoBaConfig):
+        assert f.name in settings, f.name
+        assert f.default == settings[f.name].default, f.name
+    assert PlannerSettings().optimiser_config() == PsoBaConfig()
+    changed = PlannerSettings(alpha_min=0.2, ba_bats=7, w1=0.25, w2=0.75).optimiser_config()
+    assert (changed.alpha_min, changed.ba_bats, changed.w1, changed.w2) == (0.2, 7, 0.25, 0.75)
+
+
+def test_the_config_carries_without_validating() -> None:
+    """The "ba" baseline's fixed alpha and gamma are a degenerate box: the carrier takes it."""
+    assert not hasattr(PsoBaConfig, "__post_init__")
+    fixed = dataclasses.replace(PlannerSettings().optimiser_config(), alpha_min=0.9, alpha_max=0.9, gamma_min=0.9, gamma_max=0.9)
+    assert fixed.alpha_min == fixed.alpha_max == 0.9
+
+
+@pytest.mark.parametrize("change, field", [
+    ({"w1": 0.6}, "planner.w2"),
+    ({"ba_bats": 0}, "planner.ba_bats"),
+    ({"pso_iterations": 2.5}, "planner.pso_iterations"),
+    ({"alpha_max": 1.0}, "planner.alpha_max"),
+    ({"e": 0.0}, "planner.e"),
+    ({"loudness": math.nan}, "planner.loudness"),
+    # the search box needs width: alpha_min < alpha_max, gamma_min < gamma_max (the one rule)
+    ({"alpha_min": 0.5, "alpha_max": 0.5}, "planner.alpha_max"),
+    ({"gamma_min": 1.5, "gamma_max": 1.5}, "planner.gamma_max"),
+    ({"alpha_min": 0.6, "alpha_max": 0.5}, "planner.alpha_max"),
+    ({"f_min": 3.0, "f_max": 2.0}, "planner.f_max"),
+])
+def test_planner_settings_validate_the_optimiser_parameters(change: dict, field: str) -> None:
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(with_planner(**change))
+    assert info.value.field == field, info.value.errors
+
+
+def test_equal_frequencies_are_allowed() -> None:
+    assert parse_scenario(with_planner(f_min=1.0, f_max=1.0)).planner.optimiser_config().f_max == 1.0
