@@ -4,10 +4,11 @@ Spec §4 (the command), §7 (the rows) and §8 (the hindsight lower bound). One 
 scenario document; one *run* is a case with ``planner.algorithm`` set to one planner (only the
 chaser's planner changes; the target keeps the paper's method, so within a case every planner
 chases the same target). Runs go to ``--jobs N`` local processes or, with ``--server URL``, to
-the service's workers (``POST /v1/jobs``, poll ``GET /v1/jobs/{id}``, ``GET …/result``): the
-chase is deterministic, so both give the same numbers apart from the times.
+the service's workers as ONE sweep (``POST /v1/sweeps``, spec §10; the service scores the runs
+with the same code): the chase is deterministic, so both give the same numbers apart from the times.
 
-Every result is scored here, independently of the planner's own metrics:
+Every result is scored by :mod:`planner_core.scoring` (the same code scores the service's sweeps),
+independently of the planner's own metrics:
 
 * **collisions** are recounted with this module's own geometry (:func:`recount`): circles
   exact, polygons and rectangles with shapely, dynamic obstacles placed by the result's
@@ -36,10 +37,8 @@ from __future__ import annotations
 import json
 import math
 import os
-import statistics
 import sys
 import time
-from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,8 +49,10 @@ import numpy as np
 PLANNER_NAMES: tuple[str, ...] = ("pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility")
 SUITES: tuple[str, ...] = ("paper", "random", "movingai", "barn", "scaling")
 DEFAULT_COUNT = {"paper": 10, "random": 20, "movingai": 3, "barn": 5, "scaling": 3}
-ROW_KEYS = ("suite", "planner", "runs", "success_rate", "collisions", "median_capture_ratio",
+ROW_KEYS = ("suite", "planner", "knowledge", "aim", "runs", "success_rate", "collisions", "median_capture_ratio",
             "median_path_ratio", "median_wall_s", "median_iteration_ms")
+KNOWLEDGE: tuple[str, ...] = ("sensors", "map")  # planner.knowledge (spec §9); the first is the default
+AIMS: tuple[str, ...] = ("target", "intercept")  # planner.aim (spec §9); the first is the default
 EPS = 1e-9
 
 #: Moving AI: maps bigger than this many cells get problems with optimal length up to
@@ -97,11 +98,36 @@ class Case:
         return len(self.doc.get("static_obstacles") or []) + len(self.doc.get("dynamic_obstacles") or [])
 
 
+def variant(planner: str, knowledge: str = KNOWLEDGE[0], aim: str = AIMS[0]) -> str:
+    """A run's planner label: the algorithm, qualified by knowledge and aim when not the defaults
+    (``"visibility:map:intercept"``); tasks carry it as one string."""
+    if knowledge == KNOWLEDGE[0] and aim == AIMS[0]:
+        return planner
+    return f"{planner}:{knowledge}:{aim}"
+
+
+def parse_variant(label: str) -> tuple[str, str, str]:
+    """(algorithm, knowledge, aim) of a planner label of :func:`variant`."""
+    parts = label.split(":")
+    if len(parts) == 3:
+        return parts[0], parts[1], parts[2]
+    return label, KNOWLEDGE[0], AIMS[0]
+
+
 def with_planner(doc: dict[str, Any], planner: str) -> dict[str, Any]:
-    """The case's document with the chaser's ``planner.algorithm`` set."""
+    """The case's document with the chaser's ``planner.algorithm`` (and, for a qualified label,
+    ``planner.knowledge`` and ``planner.aim``) set. The target's planner is left as the case
+    has it, so every planner and knowledge value chases the same target."""
+    algorithm, knowledge, aim = parse_variant(planner)
     out = json.loads(json.dumps(doc))
-    out["planner"] = {**(out.get("planner") or {}), "algorithm": planner}
+    out["planner"] = {**(out.get("planner") or {}), "algorithm": algorithm, "knowledge": knowledge, "aim": aim}
     return out
+
+
+def variants(planners: Sequence[str], knowledge: Sequence[str] = KNOWLEDGE[:1],
+             aims: Sequence[str] = AIMS[:1]) -> list[str]:
+    """Every planner under every knowledge value and aim, as planner labels."""
+    return [variant(p, kn, a) for p in planners for kn in knowledge for a in aims]
 
 
 def paper_cases(count: int, seed: int) -> list[Case]:
@@ -318,211 +344,32 @@ def build_suite(suite: str, count: int | None = None, seed: int = 0, data: str |
     return movingai_cases(n, seed, folder) if suite == "movingai" else barn_cases(n, seed, folder)
 
 
-# ============================================================================ independent recount
-
-
-def _circle_dist(pts: np.ndarray, center: np.ndarray, r: float) -> np.ndarray:
-    return np.hypot(pts[:, 0] - center[0], pts[:, 1] - center[1]) - r
-
-
-def _circle_seg_dist(a: np.ndarray, b: np.ndarray, center: np.ndarray, r: float) -> np.ndarray:
-    d = b - a
-    dd = np.einsum("ij,ij->i", d, d)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = np.where(dd > 0, np.einsum("ij,ij->i", center - a, d) / np.where(dd > 0, dd, 1.0), 0.0)
-    t = np.clip(t, 0.0, 1.0)
-    q = a + t[:, None] * d
-    return np.hypot(q[:, 0] - center[0], q[:, 1] - center[1]) - r
-
-
-def _poly_of(shape: dict[str, Any]) -> Any:
-    import shapely
-
-    if shape["type"] == "rectangle":
-        return shapely.box(*shape["min"], *shape["max"])
-    return shapely.Polygon(shape["points"])
+# ============================================================================ scoring one run
+#
+# The scoring itself (recount, the §8 lower bound, the ratios, the aggregation) lives in
+# planner_core.scoring: the service's sweeps compute the same rows from the same code.
 
 
 def recount(result: dict[str, Any], robot: str = "chaser") -> tuple[int, float | None]:
-    """(iterations with a collision, minimum clearance) of ``robot``, by this module's geometry.
+    """(iterations with a collision, minimum clearance) of ``robot``: :func:`planner_core.scoring.recount`."""
+    from planner_core.scoring import recount as _recount
 
-    A collision at iteration k (spec §1): the position outside the room, or inside or on an
-    obstacle (dynamic ones translated by the result's offsets at k), or (k ≥ 1) the segment of
-    iteration k meeting a static obstacle or a dynamic one where it is at the end of k. Circles
-    are exact discs; distances within 1e-9 count as touching.
-    """
-    import shapely
-
-    sc = result["scenario"]
-    path = np.asarray(result["trajectories"][robot], dtype=float).reshape(-1, 2)
-    n = len(path)
-    room = sc["room"]
-    hit = ~((path[:, 0] >= room["xmin"]) & (path[:, 0] <= room["xmax"])
-            & (path[:, 1] >= room["ymin"]) & (path[:, 1] <= room["ymax"]))
-    clear = np.full(n, np.inf)
-    a, b = path[:-1], path[1:]
-    statics = sc.get("static_obstacles") or []
-    circles = [s for s in statics if s["type"] == "circle"]
-    polys = [_poly_of(s) for s in statics if s["type"] != "circle"]
-    if circles:
-        cen = np.array([c["center"] for c in circles], dtype=float)
-        rad = np.array([c["radius"] for c in circles], dtype=float)
-        for j in range(len(circles)):
-            dp = _circle_dist(path, cen[j], rad[j])
-            clear = np.minimum(clear, dp)
-            if n > 1:
-                hit[1:] |= _circle_seg_dist(a, b, cen[j], rad[j]) <= EPS
-    if polys:
-        geoms = np.asarray(polys, dtype=object)
-        tree = shapely.STRtree(geoms)
-        pts = shapely.points(path)
-        _, dist = tree.query_nearest(pts, return_distance=True, all_matches=False)
-        clear = np.minimum(clear, dist)
-        if n > 1:
-            moving = np.any(a != b, axis=1)
-            segs = np.empty(len(a), dtype=object)
-            if moving.any():
-                segs[moving] = shapely.linestrings(np.stack([a[moving], b[moving]], axis=1))
-            if (~moving).any():
-                segs[~moving] = shapely.points(b[~moving])
-            qi, _ = tree.query(segs, predicate="dwithin", distance=EPS)
-            hit[1 + np.unique(qi)] = True
-    hit |= clear <= EPS
-    offsets = result.get("dynamic_obstacle_offsets") or []
-    for j, dyn in enumerate(sc.get("dynamic_obstacles") or []):
-        off = np.asarray(offsets[j], dtype=float).reshape(-1, 2)[:n]
-        local = path - off
-        shape = dyn["shape"]
-        if shape["type"] == "circle":
-            cen, r = np.asarray(shape["center"], dtype=float), float(shape["radius"])
-            dp = _circle_dist(local, cen, r)
-            ds = _circle_seg_dist(a - off[1:], local[1:], cen, r) if n > 1 else np.zeros(0)
-        else:
-            g = _poly_of(shape)
-            shapely.prepare(g)
-            dp = shapely.distance(shapely.points(local), g)
-            if n > 1:
-                aa, bb = a - off[1:], local[1:]
-                moving = np.any(aa != bb, axis=1)
-                segs = np.empty(len(aa), dtype=object)
-                if moving.any():
-                    segs[moving] = shapely.linestrings(np.stack([aa[moving], bb[moving]], axis=1))
-                if (~moving).any():
-                    segs[~moving] = shapely.points(bb[~moving])
-                ds = shapely.distance(segs, g)
-            else:
-                ds = np.zeros(0)
-        clear = np.minimum(clear, dp)
-        hit |= dp <= EPS
-        if n > 1:
-            hit[1:] |= ds <= EPS
-    m = float(clear.min()) if n and np.isfinite(clear).any() else None
-    return int(hit.sum()), (None if m is None else max(m, 0.0))
+    return _recount(result, robot)
 
 
-# ============================================================================ scoring one run
-
-
-def _geodesic_for(doc: dict[str, Any]) -> Any:
-    from planner_core.geodesic import Geodesic
-    from planner_core.schema import parse_scenario
-
-    sc = parse_scenario(doc)
-    r = sc.room
-    return Geodesic([s.polygon() for s in sc.static_obstacles], (r.xmin, r.ymin, r.xmax, r.ymax))
-
-
-_GEO_CACHE: dict[str, tuple[Any, dict[tuple[float, float], float]]] = {}
-
-
-def _static_distance(case_key: str, doc: dict[str, Any], a: Sequence[float], b: Sequence[float]) -> float:
-    """Geodesic a → b in the case's world, cached per process (every planner of a case asks)."""
-    if case_key not in _GEO_CACHE:
-        if len(_GEO_CACHE) > 8:
-            _GEO_CACHE.clear()
-        _GEO_CACHE[case_key] = (_geodesic_for(doc), {})
-    geo, memo = _GEO_CACHE[case_key]
-    key = (float(a[0]), float(a[1]), float(b[0]), float(b[1]))
-    if key not in memo:
-        memo[key] = geo.distance(a, b)
-    return memo[key]
-
-
-def lower_bound(case: Case, result: dict[str, Any]) -> int | None:
-    """Spec §8 on the run's target trajectory (the static-target case reuses one geodesic)."""
-    from planner_core.geodesic import hindsight_lower_bound
-
-    sc = result["scenario"]
-    step, radius = float(sc["chaser"]["step"]), float(sc["capture_radius"])
-    start = sc["chaser"]["start"]
-    traj = np.asarray(result["trajectories"]["target"], dtype=float)
-    key = f"{case.suite}/{case.name}"
-    if np.all(traj == traj[0]):
-        d = _static_distance(key, case.doc, start, traj[0])
-        if not math.isfinite(d):
-            return None
-        k = max(0, math.ceil((d - radius - 1e-9) / step))
-        return k if k < len(traj) else None
-    if key not in _GEO_CACHE:
-        _static_distance(key, case.doc, start, start)
-    return hindsight_lower_bound(_GEO_CACHE[key][0], start, traj, step, radius)
+def case_fields(case: Case, planner: str) -> dict[str, Any]:
+    """What a record says about its case (the rest comes from the result)."""
+    return {"suite": case.suite, "case": case.name, "group": case.group, "planner": planner,
+            **{f"x_{k}": v for k, v in case.extra.items() if isinstance(v, (int, float, str))}}
 
 
 def score(case: Case, planner: str, result: dict[str, Any]) -> dict[str, Any]:
     """One run's record (the per-run JSON of ``--out``)."""
-    sc = result["scenario"]
-    outcome = result["outcome"]
-    iterations = int(result["iterations"])
-    collisions, clearance = recount(result, "chaser")
-    t_collisions, _ = recount(result, "target")
-    captured = outcome == "captured"
-    success = captured and collisions == 0 and t_collisions == 0
-    cap = result.get("capture_iteration")
-    lb = lower_bound(case, result) if captured else None
-    ratio = None
-    if captured and lb is not None:
-        ratio = 1.0 if lb == 0 else cap / lb
-    path = np.asarray(result["trajectories"]["chaser"], dtype=float)
-    length = float(np.hypot(*np.diff(path, axis=0).T).sum()) if len(path) > 1 else 0.0
-    path_ratio = None
-    reference, kind = case.reference, case.reference_kind
-    if case.static_target and success:
-        goal = np.asarray(sc["target"]["goal"], dtype=float)
-        if reference is None:
-            reference = _static_distance(f"{case.suite}/{case.name}", case.doc, sc["chaser"]["start"], goal)
-            kind = "geodesic"
-        if reference and math.isfinite(reference) and reference > 0:
-            path_ratio = (length + float(np.hypot(*(path[-1] - goal)))) / reference
-    wall = float(result.get("elapsed_s") or 0.0)
-    return {
-        "suite": case.suite,
-        "case": case.name,
-        "group": case.group,
-        "planner": planner,
-        "obstacles": case.obstacles,
-        "static_obstacles": len(sc.get("static_obstacles") or []),
-        "dynamic_obstacles": len(sc.get("dynamic_obstacles") or []),
-        "outcome": outcome,
-        "error": result.get("error"),
-        "iterations": iterations,
-        "capture_iteration": cap,
-        "lower_bound": lb,
-        "capture_ratio": ratio,
-        "collisions": collisions,
-        "target_collisions": t_collisions,
-        "planner_collisions": int(result["metrics"]["chaser"]["collisions"]),
-        "success": success,
-        "path_length": length,
-        "reference_length": reference,
-        "reference_kind": kind,
-        "path_ratio": path_ratio,
-        "smoothness_deg": float(result["metrics"]["chaser"]["smoothness_deg"]),
-        "min_clearance": clearance,
-        "wall_s": wall,
-        "iteration_ms": 1000.0 * wall / max(iterations, 1),
-        "modes": dict(Counter(result.get("modes", {}).get("chaser", []))),
-        **{f"x_{k}": v for k, v in case.extra.items() if isinstance(v, (int, float, str))},
-    }
+    from planner_core.scoring import score_result
+
+    rec = score_result(result, reference=case.reference, reference_kind=case.reference_kind)
+    # planner, knowledge and aim come from the scenario as run (the label only chose them)
+    return {**case_fields(case, planner), **rec, "obstacles": case.obstacles}
 
 
 # ============================================================================ running
@@ -602,80 +449,109 @@ def run_local(cases: Sequence[Case], planners: Sequence[str], jobs: int = 1,
     return records  # type: ignore[return-value]
 
 
-def run_remote(cases: Sequence[Case], planners: Sequence[str], server: str, *, token: str | None = None,
-               window: int = 16, poll_s: float = 0.25, transport: Any = None, timeout_s: float = 3600.0,
-               on_done: Callable[[dict[str, Any]], None] | None = None) -> list[dict[str, Any]]:
-    """Every (case, planner) through the service (spec §5), at most ``window`` jobs in flight.
+def remote_record(case: Case, planner: str, row: dict[str, Any]) -> dict[str, Any]:
+    """A sweep's run row (scored by the service with :mod:`planner_core.scoring`) as a bench record.
+    A case's own reference optimum (Moving AI, BARN) is known here only: its path ratio is
+    computed here from the row's path length and final distance, as :func:`score` does."""
+    from planner_core.scoring import path_ratio
 
-    Submits ``POST /v1/jobs``, polls ``GET /v1/jobs/{id}`` and fetches ``GET /v1/jobs/{id}/result``
-    when it has ``succeeded``; a 429 (queue full) is retried later. A job that ends ``failed`` or
-    ``cancelled`` is recorded as a failed run with the job's error. Scoring happens here.
-    """
+    algorithm, knowledge, aim = parse_variant(planner)
+    rec = {**case_fields(case, planner), **row, "planner": algorithm, "knowledge": knowledge, "aim": aim,
+           "obstacles": case.obstacles, "wall_s": row.get("elapsed_s"), "iteration_ms": row.get("iteration_ms")}
+    for key in ("index", "scenario", "seed", "elapsed_s"):
+        rec.pop(key, None)
+    if case.reference is not None:
+        rec["reference_length"], rec["reference_kind"] = case.reference, case.reference_kind
+        rec["path_ratio"] = (path_ratio(row["path_length"], row["final_distance"], case.reference)
+                             if row.get("static_target") and row.get("success") else None)
+    return rec
+
+
+def _failed_record(case: Case, planner: str, message: str) -> dict[str, Any]:
+    algorithm, knowledge, aim = parse_variant(planner)
+    return {**case_fields(case, planner), "planner": algorithm, "knowledge": knowledge, "aim": aim,
+            "obstacles": case.obstacles, "outcome": "failed", "error": message,
+            "iterations": 0, "capture_iteration": None, "lower_bound": None, "capture_ratio": None, "collisions": 0,
+            "target_collisions": 0, "success": False, "path_ratio": None, "smoothness_deg": None, "min_clearance": None,
+            "wall_s": None, "iteration_ms": None, "modes": {}}
+
+
+def run_remote(cases: Sequence[Case], planners: Sequence[str], server: str, *, token: str | None = None,
+               poll_s: float = 0.25, transport: Any = None, timeout_s: float = 3600.0,
+               on_done: Callable[[dict[str, Any]], None] | None = None,
+               on_progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
+    """Every (case, planner) through the service as ONE sweep (spec §10): the cases as scenario
+    documents, the planners as its ``planners`` axis, so run ``i * len(planners) + j`` is case
+    ``i`` with planner ``j`` (the order of :func:`tasks_of`). Polls ``GET /v1/sweeps/{id}``
+    (``on_progress(finished, total)``), then reads the run rows, which the service scored with
+    the same code as :func:`score`. A run that ended without a result is a failed record."""
     import httpx
 
     headers = {"Authorization": f"Bearer {token}"} if token else {}
     tasks = tasks_of(cases, planners)
-    records: list[dict[str, Any] | None] = [None] * len(tasks)
-    pending = list(range(len(tasks)))[::-1]
-    flying: dict[str, int] = {}
+    # Each planner label (algorithm, knowledge, aim) is one variant: run i * len(planners) + j
+    # is case i with label j, as for the local bench.
+    variants_ = []
+    for label in planners:
+        algorithm, knowledge, aim = parse_variant(label)
+        variants_.append({"planner": {"algorithm": algorithm, "knowledge": knowledge, "aim": aim}})
+    spec = {"name": f"bench {cases[0].suite if cases else ''}".strip(), "scenarios": [c.doc for c in cases],
+            "variants": variants_}
     deadline = time.monotonic() + timeout_s
     try:
-        client = httpx.Client(base_url=server.rstrip("/"), headers=headers, timeout=30.0, transport=transport)
+        client = httpx.Client(base_url=server.rstrip("/"), headers=headers, timeout=60.0, transport=transport)
     except (httpx.InvalidURL, ValueError) as exc:
         raise BenchError(f"--server: {exc}") from None
-
-    def fail(t: int, message: str) -> None:
-        i, p = tasks[t]
-        records[t] = {"suite": cases[i].suite, "case": cases[i].name, "group": cases[i].group, "planner": p,
-                      "obstacles": cases[i].obstacles, "outcome": "failed", "error": message, "iterations": 0,
-                      "capture_iteration": None, "lower_bound": None, "capture_ratio": None, "collisions": 0,
-                      "target_collisions": 0, "success": False, "path_ratio": None, "smoothness_deg": None,
-                      "min_clearance": None, "wall_s": None, "iteration_ms": None, "modes": {}}
-
     try:
         with client:
-            while pending or flying:
+            while True:
+                r = client.post("/v1/sweeps", json=spec)
+                if r.status_code != 429:
+                    break
                 if time.monotonic() > deadline:
-                    raise ServerError(f"{server}: jobs still unfinished after {timeout_s:.0f} s")
-                while pending and len(flying) < window:
-                    t = pending[-1]
-                    i, p = tasks[t]
-                    r = client.post("/v1/jobs", json=with_planner(cases[i].doc, p))
-                    if r.status_code == 429:
-                        break
-                    if r.status_code in (401, 403):
-                        raise ServerError(f"{server}: refused ({r.status_code}): {_message(r)}")
-                    if r.status_code == 422:
-                        raise BenchError(f"{cases[i].name}: the server rejected the scenario: {_message(r)}")
-                    if r.status_code != 202:
-                        raise ServerError(f"{server}: POST /v1/jobs answered {r.status_code}: {_message(r)}")
-                    flying[r.json()["id"]] = t
-                    pending.pop()
-                done = []
-                for job_id, t in list(flying.items()):
-                    r = client.get(f"/v1/jobs/{job_id}")
-                    if r.status_code != 200:
-                        raise ServerError(f"{server}: GET /v1/jobs/{job_id} answered {r.status_code}: {_message(r)}")
-                    status = r.json().get("status")
-                    if status == "succeeded":
-                        rr = client.get(f"/v1/jobs/{job_id}/result")
-                        if rr.status_code != 200:
-                            raise ServerError(f"{server}: GET /v1/jobs/{job_id}/result answered {rr.status_code}")
-                        i, p = tasks[t]
-                        records[t] = score(cases[i], p, rr.json())
-                        done.append(job_id)
-                    elif status in ("failed", "cancelled"):
-                        fail(t, f"job {status}: {r.json().get('error')}")
-                        done.append(job_id)
-                for job_id in done:
-                    t = flying.pop(job_id)
-                    if on_done:
-                        on_done(records[t])  # type: ignore[arg-type]
-                if flying and not done:
-                    time.sleep(poll_s)
+                    raise ServerError(f"{server}: the queue stayed full")
+                time.sleep(float(r.headers.get("retry-after") or 1))
+            if r.status_code in (401, 403):
+                raise ServerError(f"{server}: refused ({r.status_code}): {_message(r)}")
+            if r.status_code == 422:
+                raise BenchError(f"the server rejected the suite: {_message(r)}")
+            if r.status_code != 202:
+                raise ServerError(f"{server}: POST /v1/sweeps answered {r.status_code}: {_message(r)}")
+            sid = r.json()["id"]
+            seen = -1
+            while True:
+                r = client.get(f"/v1/sweeps/{sid}")
+                if r.status_code != 200:
+                    raise ServerError(f"{server}: GET /v1/sweeps/{sid} answered {r.status_code}: {_message(r)}")
+                rec = r.json()
+                finished = int(rec["progress"]["done"]) + int(rec["progress"]["failed"])
+                if on_progress is not None and finished != seen:
+                    on_progress(finished, len(tasks))
+                seen = finished
+                if rec["status"] in ("succeeded", "failed", "cancelled"):
+                    break
+                if time.monotonic() > deadline:
+                    raise ServerError(f"{server}: sweep {sid} still unfinished after {timeout_s:.0f} s")
+                time.sleep(poll_s)
+            r = client.get(f"/v1/sweeps/{sid}/runs")
+            if r.status_code != 200:
+                raise ServerError(f"{server}: GET /v1/sweeps/{sid}/runs answered {r.status_code}: {_message(r)}")
+            rows = {int(row["index"]): row for row in r.json()}
     except httpx.HTTPError as exc:
         raise ServerError(f"{server}: {type(exc).__name__}: {exc}") from None
-    return records  # type: ignore[return-value]
+    records: list[dict[str, Any]] = []
+    for t, (i, p) in enumerate(tasks):
+        row = rows.get(t)
+        if row is None:
+            rec_t = _failed_record(cases[i], p, f"sweep {sid} {rec['status']}: {rec.get('error') or 'run not done'}")
+        elif row.get("error"):
+            rec_t = _failed_record(cases[i], p, str(row["error"]))
+        else:
+            rec_t = remote_record(cases[i], p, row)
+        records.append(rec_t)
+        if on_done:
+            on_done(rec_t)
+    return records
 
 
 def _message(r: Any) -> str:
@@ -689,47 +565,34 @@ def _message(r: Any) -> str:
 # ============================================================================ rows
 
 
-def _median(values: Iterable[float | None]) -> float | None:
-    v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
-    return statistics.median(v) if v else None
-
-
 def aggregate(records: Sequence[dict[str, Any]], planners: Sequence[str] | None = None) -> list[dict[str, Any]]:
-    """Spec §7 rows: one per (suite, planner); the scaling suite one per (axis, value, planner)."""
+    """Spec §7 rows: one per (suite, planner, knowledge, aim); the scaling suite one per (axis,
+    value, planner, knowledge, aim)."""
+    from planner_core.scoring import median, summarise
+
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in records:
-        key: tuple[Any, ...] = (r["suite"], r["planner"])
+        label = variant(r["planner"], r.get("knowledge", KNOWLEDGE[0]), r.get("aim", AIMS[0]))
+        key: tuple[Any, ...] = (r["suite"], label)
         if r["suite"] == "scaling" and "x_axis" in r:
-            key = (r["suite"], r["planner"], r["x_axis"], r["x_value"])
+            key = (r["suite"], label, r["x_axis"], r["x_value"])
         groups.setdefault(key, []).append(r)
     order = {p: i for i, p in enumerate(planners or PLANNER_NAMES)}
+
+    def rank(label: str) -> tuple[int, int, int, str]:
+        algorithm, knowledge, aim = parse_variant(label)
+        return (order.get(label, order.get(algorithm, 99)), KNOWLEDGE.index(knowledge) if knowledge in KNOWLEDGE else 9,
+                AIMS.index(aim) if aim in AIMS else 9, label)
+
     rows = []
     for key in sorted(groups, key=lambda k: (k[0], str(k[2]) if len(k) > 2 else "", k[3] if len(k) > 2 else 0,
-                                             order.get(k[1], 99), k[1])):
+                                             rank(k[1]))):
         rs = groups[key]
-        n = len(rs)
-        row: dict[str, Any] = {
-            "suite": key[0],
-            "planner": key[1],
-            "runs": n,
-            "success_rate": sum(bool(r["success"]) for r in rs) / n,
-            "collisions": int(sum(r["collisions"] for r in rs)),
-            "median_capture_ratio": _median(r["capture_ratio"] for r in rs),
-            "median_path_ratio": _median(r["path_ratio"] for r in rs),
-            "median_wall_s": _median(r["wall_s"] for r in rs),
-            "median_iteration_ms": _median(r["iteration_ms"] for r in rs),
-            "median_loop_ms": _median(r.get("loop_ms") for r in rs),
-            "captured": sum(r["outcome"] == "captured" for r in rs),
-            "timeouts": sum(r["outcome"] == "timeout" for r in rs),
-            "failed": sum(r["outcome"] == "failed" for r in rs),
-            "target_collisions": int(sum(r.get("target_collisions") or 0 for r in rs)),
-            "median_smoothness_deg": _median(r["smoothness_deg"] for r in rs),
-            "min_clearance": min((r["min_clearance"] for r in rs if r["min_clearance"] is not None), default=None),
-            "median_obstacles": _median(r["obstacles"] for r in rs),
-        }
+        algorithm, knowledge, aim = parse_variant(key[1])
+        row: dict[str, Any] = {"suite": key[0], **summarise(rs), "planner": algorithm, "knowledge": knowledge, "aim": aim}
         if len(key) > 2:
             row["axis"], row["value"] = key[2], key[3]
-            row["median_iterations"] = _median(r["iterations"] for r in rs)
+            row["median_iterations"] = median(r["iterations"] for r in rs)
         rows.append(row)
     return rows
 
@@ -746,6 +609,8 @@ def _fmt(v: Any, digits: int = 3) -> str:
 
 TABLE_COLUMNS = (
     ("planner", "planner", None),
+    ("knowledge", "knowledge", None),
+    ("aim", "aim", None),
     ("runs", "runs", None),
     ("success", "success_rate", 2),
     ("coll.", "collisions", None),

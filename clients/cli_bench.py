@@ -1,4 +1,4 @@
-"""``pathchase bench`` (spec §4): registered on :data:`clients.cli.app` when ``clients.cli`` is imported."""
+"""``pathchase bench`` (spec §4): its own Typer app, merged into the ``pathchase`` app by :mod:`clients.cli`."""
 
 from __future__ import annotations
 
@@ -15,13 +15,10 @@ from typing import Annotated, Any, Optional
 import typer
 
 
-from clients import cli as _cli  # noqa: E402  (the app these commands register on)
+from clients.cli_common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, EXIT_UNREACHABLE, fail, iteration_bar, read_text
 
-app: typer.Typer = _cli.app
-_fail = _cli._fail
-EXIT_OK: int = _cli.EXIT_OK
-EXIT_BAD_INPUT: int = _cli.EXIT_BAD_INPUT
-EXIT_UNREACHABLE: int = _cli.EXIT_UNREACHABLE
+app = typer.Typer()  # merged into the pathchase app by clients.cli
+_fail = fail
 
 
 @app.command()
@@ -37,6 +34,8 @@ def bench(
     jobs: Annotated[int, typer.Option("--jobs", "-j", help="Local processes (ignored with --server).")] = 1,
     repeat: Annotated[int, typer.Option("--repeat", help="Local runs: time each run this many times, keep the fastest (the results are identical).")] = 1,
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Write report.md, rows.json, runs.json and plots here.")] = None,
+    knowledge: Annotated[Optional[str], typer.Option("--knowledge", help="Comma-separated planner.knowledge values, each planner run under each: sensors,map (default: sensors).")] = None,
+    aim: Annotated[Optional[str], typer.Option("--aim", help="Comma-separated planner.aim values, each planner run under each: target,intercept (default: target).")] = None,
     data: Annotated[Optional[Path], typer.Option("--data", help="Benchmark data folder with movingai/ and barn/ (default: $PATHCHASE_BENCH_DATA or ../shared/benchmarks).")] = None,
 ) -> None:
     """Run a suite with several planners side by side; print a table (or --json rows)."""
@@ -46,6 +45,15 @@ def bench(
     unknown = [p for p in names if p not in B.PLANNER_NAMES]
     if unknown or not names:
         _fail(f"--planners: unknown planner {unknown[0] if unknown else '(none)'!r}; expected some of {','.join(B.PLANNER_NAMES)}")
+    values: dict[str, list[str]] = {}
+    for option, given, allowed in (("--knowledge", knowledge, B.KNOWLEDGE), ("--aim", aim, B.AIMS)):
+        vals = [v.strip() for v in (given or allowed[0]).split(",") if v.strip()]
+        bad = [v for v in vals if v not in allowed]
+        if bad or not vals:
+            _fail(f"{option}: unknown value {bad[0] if bad else '(none)'!r}; expected some of {','.join(allowed)}")
+        values[option] = list(dict.fromkeys(vals))
+    base_names = names
+    names = B.variants(base_names, values["--knowledge"], values["--aim"])
     if jobs < 1:
         _fail("--jobs: must be at least 1")
     if repeat < 1:
@@ -77,8 +85,12 @@ def bench(
 
     try:
         if server:
+            def on_progress(finished: int, total: int) -> None:
+                if progress is not None:
+                    progress.update(task, completed=finished)
+
             records = B.run_remote(cases, names, server, token=token or os.environ.get("PATHCHASE_API_TOKEN"),
-                                   on_done=on_done)
+                                   on_progress=on_progress)
         else:
             records = B.run_local(cases, names, jobs=jobs, on_done=on_done, repeat=repeat)
     except B.BenchError as exc:
