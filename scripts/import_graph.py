@@ -20,15 +20,16 @@ from pathlib import Path
 
 LAYERS: tuple[str, ...] = ("planner_core", "service", "clients")
 
-# Circles being untied on other branches right now (issue 13); each entry is the set of modules
-# of one circle. Empty this after those branches merge: the check then enforces every edge.
+# Circles allowed for now (issue 13), each the set of modules of one circle: one being untied on
+# another branch, two found by this check. Empty it as they go: the check then enforces every edge.
 KNOWN_CIRCLES: tuple[frozenset[str], ...] = (
     # service/app.py imports the routers inside create_app; routers/jobs.py imports
     # service.app.Services (to become service/deps.py)
     frozenset({"service.app", "service.routers.jobs"}),
-    # clients/cli.py imports the cli_* modules so they register their commands on its app, and
-    # each imports app and helpers from clients.cli (to become a small CLI-common module)
-    frozenset({"clients.cli", "clients.cli_bench", "clients.cli_remote", "clients.cli_render", "clients.cli_server"}),
+    # came with the sweeps merge, not yet assigned: service/queue.py imports
+    # sweep_queue.reconcile_batch inside reconcile(); sweep_queue.py imports queue._last_failure
+    # inside a function (untie: the shared helper in a module both import)
+    frozenset({"service.queue", "service.sweep_queue"}),
     # found by this check, not yet assigned: clients/render.py imports render_html inside
     # render(); render_html.py imports COLOURS from render (untie: COLOURS in its own module)
     frozenset({"clients.render", "clients.render_html"}),
