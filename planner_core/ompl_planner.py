@@ -69,8 +69,8 @@ _SEED_MAX = 2**31 - 1  # OMPL seeds are uint_fast32 and must be > 0
 def available() -> bool:
     """Whether the ``ompl`` Python bindings can be imported (the ``peers`` extra)."""
     try:
-        import ompl.base  # noqa: F401
-        import ompl.geometric  # noqa: F401
+        import ompl.base
+        import ompl.geometric
         import ompl.util  # noqa: F401
     except ImportError:
         return False
@@ -78,6 +78,7 @@ def available() -> bool:
 
 
 def missing_message() -> str:
+    """What a user without the ``ompl`` bindings is told to install."""
     return ('"ompl" needs the ompl Python package, which is not installed here: '
             "pip install 'pathchase[peers]' (or pip install ompl)")
 
@@ -122,7 +123,7 @@ def solve(view: View, p: np.ndarray, goal: np.ndarray, k: int, margin: float, it
     # tree over exactly the static pieces the view knows (view.static_geometries(): memory
     # and current scan, the same pieces its own queries use) with bare shapely calls.
     geoms = view.static_geometries()
-    tree = shapely.STRtree(geoms) if geoms else None
+    tree = shapely.STRtree(np.asarray(geoms, dtype=object)) if geoms else None
     x0, y0, x1, y1 = room.xmin + margin, room.ymin + margin, room.xmax - margin, room.ymax - margin
 
     def inside(x: float, y: float) -> bool:
@@ -134,7 +135,7 @@ def solve(view: View, p: np.ndarray, goal: np.ndarray, k: int, margin: float, it
             return False
         return tree is None or tree.query(shapely.Point(x, y), "dwithin", margin).size == 0
 
-    class Motion(ob.MotionValidator):  # exact: the segment's clearance, not sampled states
+    class Motion(ob.MotionValidator):  # type: ignore[misc]  # ompl ships no type information: its classes are Any; exact: the segment's clearance, not sampled states
         def checkMotion(self, *args: Any) -> bool:
             # The bindings expose checkMotion(s1, s2) only; the C++ overload with a
             # last-valid-state output is not used by RRTConnect or the simplifier. The room is
@@ -199,6 +200,7 @@ class OmplPlanner:
 
     def __init__(self, settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
                  rng: np.random.Generator) -> None:
+        """One robot's OMPL planner; refuses to build without the ``ompl`` bindings."""
         if not available():
             raise ScenarioError("algorithm", missing_message())
         self.step = float(step)
@@ -244,6 +246,7 @@ class OmplPlanner:
         return kept
 
     def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
+        """The next position at iteration k (``None``: boxed in), one step along the plan."""
         goal = np.asarray(goal, dtype=float)
         p = np.asarray(p, dtype=float)
         cfg = self.cfg

@@ -23,9 +23,6 @@ LAYERS: tuple[str, ...] = ("planner_core", "service", "clients")
 # Circles allowed for now (issue 13), each the set of modules of one circle: one being untied on
 # another branch, two found by this check. Empty it as they go: the check then enforces every edge.
 KNOWN_CIRCLES: tuple[frozenset[str], ...] = (
-    # service/app.py imports the routers inside create_app; routers/jobs.py imports
-    # service.app.Services (to become service/deps.py)
-    frozenset({"service.app", "service.routers.jobs"}),
     # came with the sweeps merge, not yet assigned: service/queue.py imports
     # sweep_queue.reconcile_batch inside reconcile(); sweep_queue.py imports queue._last_failure
     # inside a function (untie: the shared helper in a module both import)

@@ -140,7 +140,7 @@ async def _load(url: str, posts: int, gets: int, streams: int) -> dict[str, Any]
         pending = list(ids)
         while pending and time.monotonic() < deadline:
             recs = await asyncio.gather(*(c.get(f"/v1/jobs/{i}") for i in pending))
-            pending = [i for i, r in zip(pending, recs) if r.json()["status"] not in ("succeeded", "failed", "cancelled")]
+            pending = [i for i, r in zip(pending, recs, strict=True) if r.json()["status"] not in ("succeeded", "failed", "cancelled")]
             if pending:
                 await asyncio.sleep(0.5)
         for i in ids:
@@ -244,7 +244,7 @@ async def _soak(srv: Serve, jobs: int, window: int, seeds: int) -> dict[str, Any
         "errors": sum(v for k, v in counts.items() if k != "succeeded"), "result_mismatches": mismatches,
         "workers_restarted": sorted(set(srv.children()[1:]) - set(worker_pids)) != [],
         "api_rss_growth_pct": growth(first["api_rss_mb"], last["api_rss_mb"]),
-        "worker_rss_growth_pct": [growth(a, b) for a, b in zip(first["worker_rss_mb"], last["worker_rss_mb"])],
+        "worker_rss_growth_pct": [growth(a, b) for a, b in zip(first["worker_rss_mb"], last["worker_rss_mb"], strict=True)],
         "redis_used_mb_first_last": [first["redis_used_mb"], last["redis_used_mb"]],
         "samples": samples,
     }

@@ -16,7 +16,7 @@ from fastapi import Depends, Request
 from service.settings import Settings, get_settings
 
 if TYPE_CHECKING:  # only for the annotations: importing redis and rq here would load them early
-    import redis
+    import redis as redis_lib  # the field `redis` below would shadow the module name
     from rq import Queue
 
     from service.events import EventHub
@@ -29,22 +29,22 @@ class Services:
 
     settings: Settings
     aredis: Any = None  # redis.asyncio.Redis: the request path (bounded, blocking pool)
-    redis: "redis.Redis | None" = None  # blocking client of the RQ calls (thread pool)
-    queue: "Queue | None" = None
-    hub: "EventHub | None" = None  # one poller for every SSE stream of this process
-    probe: "Probe | None" = None  # /readyz: Redis reachable, on a connection of its own
+    redis: redis_lib.Redis | None = None  # blocking client of the RQ calls (thread pool)
+    queue: Queue | None = None
+    hub: EventHub | None = None  # one poller for every SSE stream of this process
+    probe: Probe | None = None  # /readyz: Redis reachable, on a connection of its own
     stop: threading.Event = field(default_factory=threading.Event)
     threads: list[threading.Thread] = field(default_factory=list)
 
     # The accessors below are for the routes: the lifespan has opened everything before the
     # first request, so a None here is a bug, not a state to handle.
     @property
-    def rq_conn(self) -> "redis.Redis":
+    def rq_conn(self) -> redis_lib.Redis:
         assert self.redis is not None
         return self.redis
 
     @property
-    def rq_queue(self) -> "Queue":
+    def rq_queue(self) -> Queue:
         assert self.queue is not None
         return self.queue
 

@@ -144,5 +144,5 @@ async def stream(hub: EventHub, conn: Any, job_id: str, start: int) -> AsyncIter
             w.changed.clear()
             try:
                 await asyncio.wait_for(w.changed.wait(), timeout=KEEP_ALIVE_S)
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 yield b": keep-alive\n\n"

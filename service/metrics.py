@@ -11,7 +11,7 @@ same numbers for the whole fleet (workers record into Redis, see :mod:`service.s
 
 from __future__ import annotations
 
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from typing import Any
 
 from prometheus_client import CollectorRegistry, generate_latest
@@ -41,7 +41,7 @@ async def gather(aredis: Any, queue_key: str) -> dict[str, Any]:
             for key in members:
                 pipe.hget(key, "last_heartbeat")
             beats = await pipe.execute()
-        now = datetime.now(timezone.utc)
+        now = datetime.now(UTC)
         workers = sum(1 for b in beats if b is not None and _age(b, now) <= q.WORKER_STALE_S)
     return {"counts": counts, "depth": depth, "workers": workers, "job": job_h, "wait": wait_h}
 
@@ -52,7 +52,7 @@ def _age(beat: bytes, now: datetime) -> float:
     except ValueError:
         return float("inf")
     if when.tzinfo is None:
-        when = when.replace(tzinfo=timezone.utc)
+        when = when.replace(tzinfo=UTC)
     return (now - when).total_seconds()
 
 

@@ -102,7 +102,7 @@ def test_planner_seeded_from_the_generator_and_keeps_a_plan_no_longer() -> None:
     assert np.array_equal(a, c)
     assert not np.array_equal(a, b)  # the seed reaches OMPL
     # The plan is kept unless a new one is shorter: the way left never gets longer.
-    assert all(later <= earlier + 1e-9 for earlier, later in zip(rem, rem[1:]))
+    assert all(later <= earlier + 1e-9 for earlier, later in zip(rem[:-1], rem[1:], strict=True))
     assert np.hypot(*np.diff(a, axis=0).T).max() <= parse_scenario(doc).chaser.step * (1 + 1e-12)
 
 

@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import httpx
-
 from svc_helpers import REPO, TINY, wait_status, wait_until
 
 

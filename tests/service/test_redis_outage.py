@@ -15,9 +15,7 @@ from typing import Any
 
 import httpx
 import pytest
-
-from svc_helpers import LONG, PATHCHASE, TINY, free_port, local_result, pid_alive, redis_server_binary, \
-    wait_status, wait_until
+from svc_helpers import LONG, PATHCHASE, TINY, free_port, local_result, pid_alive, redis_server_binary, wait_status, wait_until
 
 SLOW = [dict(LONG, seed=5), dict(LONG, seed=6)]  # ~5 s each (20 ms an iteration): running at the kill
 QUICK = [dict(TINY, seed=s) for s in (31, 32, 33)]
@@ -81,7 +79,7 @@ def _answers_while_down(c: httpx.Client, job_id: str) -> list[httpx.Response]:
 
 
 def _check_all_succeeded(c: httpx.Client, slow: list[str], quick: list[str]) -> None:
-    for job_id, doc in zip(slow + quick, SLOW + QUICK):
+    for job_id, doc in zip(slow + quick, SLOW + QUICK, strict=True):
         rec = wait_status(c, job_id, {"succeeded", "failed", "cancelled"}, timeout=180)
         assert rec["status"] == "succeeded", rec
         result = c.get(f"/v1/jobs/{job_id}/result").json()
