@@ -29,6 +29,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from clients.colours import COLOURS
+
 if TYPE_CHECKING:
     from matplotlib.artist import Artist
     from matplotlib.axes import Axes
@@ -54,15 +56,6 @@ SUFFIXES = (".png", ".svg", ".gif", ".mp4", ".html")
 
 # Okabe-Ito. The paper draws dynamic obstacles red; red would be confused with the vermillion
 # chaser (and is unsafe next to green for deuteranopes), so they are bluish green here.
-COLOURS: dict[str, str] = {
-    "target": "#0072B2",  # blue, the paper's Robot 1
-    "chaser": "#D55E00",  # vermillion, the paper's red Robot 2
-    "goal": "#CC79A7",  # reddish purple, the paper's purple goal
-    "dynamic": "#009E73",  # bluish green
-    "static": "#333333",  # the paper's black, a shade lighter so its outline stays visible
-    "capture": "#000000",
-    "room": "#000000",
-}
 
 MAX_PANELS = 24
 MAX_FRAMES = 60  # about one frame per two iterations for the paper's chase; GIFs stay small

@@ -12,7 +12,7 @@ import html
 import json
 from typing import Any
 
-from clients.render import COLOURS
+from clients.colours import COLOURS
 
 # JSON placed inside <script type="application/json">: "<", ">" and "&" can only occur inside
 # JSON strings, where \\u escapes mean the same, so "</script>" in a scenario name cannot end

@@ -23,13 +23,8 @@ LAYERS: tuple[str, ...] = ("planner_core", "service", "clients")
 # Circles allowed for now (issue 13), each the set of modules of one circle: one being untied on
 # another branch, two found by this check. Empty it as they go: the check then enforces every edge.
 KNOWN_CIRCLES: tuple[frozenset[str], ...] = (
-    # came with the sweeps merge, not yet assigned: service/queue.py imports
-    # sweep_queue.reconcile_batch inside reconcile(); sweep_queue.py imports queue._last_failure
-    # inside a function (untie: the shared helper in a module both import)
-    frozenset({"service.queue", "service.sweep_queue"}),
-    # found by this check, not yet assigned: clients/render.py imports render_html inside
-    # render(); render_html.py imports COLOURS from render (untie: COLOURS in its own module)
-    frozenset({"clients.render", "clients.render_html"}),
+    # none: every package is free of import circles (service.rq_failures, clients.colours
+    # and service.deps untied the last ones)
 )
 
 

@@ -45,6 +45,7 @@ from rq.worker_registration import REDIS_WORKER_KEYS, WORKERS_BY_QUEUE_KEY
 
 from service import store
 from service.models import JobProgress, JobRecord, utcnow
+from service.rq_failures import last_failure
 from service.settings import Settings
 
 log = logging.getLogger("pathchase.queue")
@@ -209,20 +210,6 @@ def fetch_rq(conn: redis.Redis, job_id: str) -> Job | None:
         return None
 
 
-def _last_failure(job: Job) -> str:
-    text = ""
-    try:
-        res = job.latest_result()
-        if res is not None and res.exc_string:
-            text = res.exc_string
-    except Exception:  # pragma: no cover - older result formats
-        pass
-    if not text:
-        text = getattr(job, "exc_info", None) or ""
-    lines = [ln.strip() for ln in str(text).strip().splitlines() if ln.strip()]
-    return lines[-1].rstrip(";") if lines else "unknown reason"
-
-
 def reconcile(conn: redis.Redis, queue: Queue, settings: Settings, job_id: str, reason: str | None = None) -> JobRecord | None:
     """Bring the record in line with RQ's view of the job after a failure outside the task
     (a killed work-horse, a lost worker, a stopped job)."""
@@ -247,7 +234,7 @@ def reconcile(conn: redis.Redis, queue: Queue, settings: Settings, job_id: str, 
     status = job.get_status(refresh=True)
     seen = rec.attempts
     if status == JobStatus.FAILED:
-        why = reason or _last_failure(job)
+        why = reason or last_failure(job)
 
         def fail(r: JobRecord) -> JobRecord | None:
             if r.terminal:

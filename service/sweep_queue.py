@@ -39,6 +39,7 @@ from rq.serializers import JSONSerializer
 
 from service import store
 from service.models import utcnow
+from service.rq_failures import last_failure
 from service.settings import Settings
 from service.sweep_models import SweepProgress, SweepRecord
 from service.sweeps import Plan
@@ -277,9 +278,8 @@ def reconcile_batch(conn: redis.Redis, job_id: str, reason: str | None = None) -
     missing = [i for i, h in zip(indices, have) if h is None]
     if not missing:
         return
-    from service.queue import _last_failure
 
-    why = reason or _last_failure(job)
+    why = reason or last_failure(job)
     why = " ".join(str(why).split()).strip().rstrip(";")
     plan = load_plan(conn, sid, bases=[])
     if plan is None:

@@ -111,11 +111,11 @@ def test_the_script_exits_1_on_a_violation(tmp_path: Path) -> None:
     script = REPO / "scripts" / "import_graph.py"
     good = tree(tmp_path / "good", {"service/app.py": "import planner_core\n"})
     bad = tree(tmp_path / "bad", {"planner_core/x.py": "import service\n"})
-    # the real KNOWN_CIRCLES are not in these trees: only a tree with none of them passes
     r = subprocess.run([sys.executable, str(script), str(bad)], capture_output=True, text=True)
     assert r.returncode == 1 and "planner_core.x -> service" in r.stdout
+    # the real KNOWN_CIRCLES are not in these trees: a listed circle that is gone is an error
     r = subprocess.run([sys.executable, str(script), str(good)], capture_output=True, text=True)
-    assert r.returncode == 1 and "known circle is gone" in r.stdout  # the allow-list is checked too
+    assert r.returncode == (1 if import_graph.KNOWN_CIRCLES else 0), r.stdout
     r = subprocess.run([sys.executable, str(script), str(REPO)], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout
 
