@@ -38,12 +38,15 @@ from planner_core import baselines  # noqa: E402  (pso, ba, pure-pursuit, apf, v
 from planner_core import optimiser  # noqa: E402
 
 PLANNERS.update(baselines.FACTORIES)
+from planner_core import predictive  # noqa: E402  (predictive, predictive-step)
+PLANNERS.update(predictive.FACTORIES)
 
 # The compiled kernels each planner uses; compiling is a one-off per process, not run time.
 _KERNELS: dict[str, tuple[Callable[[], None], ...]] = {
     "pso-ba": (optimiser.warm_up,),
     "ba": (optimiser.warm_up,),
     "pso": (baselines.warm_up,),
+    **predictive.KERNELS,
 }
 
 
@@ -59,6 +62,6 @@ def make_planner(settings: Any, step: float, start: np.ndarray, first_goal: np.n
     """The planner named by ``settings.algorithm``, for one robot (the chaser's aimed by
     ``settings.aim``; the target ignores ``aim``)."""
     planner = PLANNERS[settings.algorithm](settings, float(step), start, first_goal, rng)
-    if chaser and getattr(settings, "aim", "target") == "intercept":
+    if chaser and getattr(settings, "aim", "target") == "intercept" and not getattr(planner, "aims_itself", False):
         return Aimed(planner, float(step), float(capture_radius))
     return planner

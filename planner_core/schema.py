@@ -335,7 +335,7 @@ _Seed = Annotated[int, Strict(), Field(ge=0, le=LIMITS.seed)]
 class PlannerSettings(_Frozen):
     """Every tuning constant of the paper's method (PSO–BA + LS + ODA) for one robot."""
 
-    algorithm: Literal["pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility"] = Field(
+    algorithm: Literal["pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility", "predictive", "predictive-step"] = Field(
         "pso-ba",
         description=(
             'Planner: "pso-ba" is the paper\'s PSO–BA + LS + ODA (default). Baselines (ours, '

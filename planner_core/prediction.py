@@ -1,0 +1,168 @@
+"""Target prediction from observed positions only (the chaser does not know the target's goal).
+
+The motion model is a constant turn rate and velocity (CTRV) estimated over a short window of
+the target's observed positions, rolled out *inside what the chaser knows*: a predicted step
+that would run into a known static obstacle (or a room wall) is turned, by the smallest angle
+that clears it, to run along that obstacle. So in a corridor the prediction follows the
+corridor instead of a straight line through its walls, which is what a target steering round
+obstacles does (the paper's target follows walls, §5.2).
+
+* speed: the median of the last ``window`` observed step lengths (a half step while following a
+  wall is not taken for a stop);
+* heading: the last observed displacement;
+* turn rate: the mean heading change over the window, kept only when the changes agree in sign
+  (a wiggle is not a turn), capped at ``MAX_TURN`` and decaying by ``TURN_DECAY`` per predicted
+  iteration (a turn seen now does not last for ever);
+* with fewer than two observations, or a target that has not moved, the target is predicted
+  still.
+
+The rollout is a numba kernel over the known obstacles' edges (:func:`static_edges`), so a
+prediction of a few hundred iterations costs well under a millisecond on the suites' maps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from numba import njit
+
+from planner_core.geometry import Room
+
+__all__ = ["Motion", "estimate_motion", "predict", "static_edges", "warm_up"]
+
+WINDOW = 5  # observed displacements the motion is estimated over
+MAX_TURN = math.radians(20.0)  # the largest turn rate believed, per iteration
+TURN_DECAY = 0.9  # a predicted turn rate shrinks by this factor per iteration
+_DEFLECTIONS = np.radians([0, 15, -15, 30, -30, 45, -45, 60, -60, 75, -75, 90, -90,
+                           105, -105, 120, -120, 135, -135, 150, -150, 165, -165, 180])
+
+
+@dataclass(frozen=True)
+class Motion:
+    """The target's estimated motion: where it is, how fast, which way, turning how fast."""
+
+    position: np.ndarray
+    speed: float
+    heading: float
+    turn: float
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def estimate_motion(track: np.ndarray, window: int = WINDOW) -> Motion:
+    """CTRV estimate from the last ``window`` displacements of ``track`` (see module doc)."""
+    track = np.asarray(track, dtype=float).reshape(-1, 2)
+    last = track[-1].copy()
+    if len(track) < 2:
+        return Motion(last, 0.0, 0.0, 0.0)
+    d = np.diff(track[-(window + 1):], axis=0)
+    n = np.hypot(*d.T)
+    moving = n > 1e-12
+    if not moving[-1]:
+        return Motion(last, 0.0, 0.0, 0.0)
+    speed = float(np.median(n[moving]))
+    h = np.arctan2(d[moving, 1], d[moving, 0])
+    turn = 0.0
+    if len(h) >= 3:
+        dh = _wrap(np.diff(h))
+        if np.all(dh > 0) or np.all(dh < 0):
+            turn = float(np.clip(dh.mean(), -MAX_TURN, MAX_TURN))
+    return Motion(last, speed, float(h[-1]), turn)
+
+
+def static_edges(geoms: Sequence[object]) -> np.ndarray:
+    """Every edge of the known static obstacles' rings, (n, 4) as x0, y0, x1, y1."""
+    if not len(geoms):
+        return np.zeros((0, 4))
+    rings = shapely.get_rings(np.asarray(list(geoms), dtype=object))
+    coords, idx = shapely.get_coordinates(rings, return_index=True)
+    same = idx[1:] == idx[:-1]
+    return np.concatenate([coords[:-1][same], coords[1:][same]], axis=1)
+
+
+@njit(cache=True)
+def _seg_dist2(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    dx, dy = bx - ax, by - ay
+    L = dx * dx + dy * dy
+    t = 0.0
+    if L > 0.0:
+        t = ((px - ax) * dx + (py - ay) * dy) / L
+        t = min(1.0, max(0.0, t))
+    ex, ey = ax + t * dx - px, ay + t * dy - py
+    return ex * ex + ey * ey
+
+
+@njit(cache=True)
+def _crosses(ax: float, ay: float, bx: float, by: float, cx: float, cy: float, dx: float, dy: float) -> bool:
+    d1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    d2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    d3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    d4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    return ((d1 > 0) != (d2 > 0)) and ((d3 > 0) != (d4 > 0))
+
+
+@njit(cache=True)
+def _rollout(x: float, y: float, speed: float, heading: float, turn: float, horizon: int,
+             edges: np.ndarray, margin: float, x0: float, y0: float, x1: float, y1: float,
+             deflections: np.ndarray, decay: float) -> np.ndarray:
+    out = np.empty((horizon + 1, 2))
+    out[0, 0], out[0, 1] = x, y
+    m2 = margin * margin
+    n = edges.shape[0]
+    for t in range(1, horizon + 1):
+        heading += turn
+        turn *= decay
+        moved = False
+        for j in range(deflections.shape[0]):
+            # turn towards the side the target is already turning first
+            dj = deflections[j] if turn >= 0.0 else -deflections[j]
+            h = heading + dj
+            nx = x + speed * math.cos(h)
+            ny = y + speed * math.sin(h)
+            if nx < x0 + margin or nx > x1 - margin or ny < y0 + margin or ny > y1 - margin:
+                continue
+            ok = True
+            for e in range(n):
+                ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+                # cheap box rejection before the exact tests
+                if (min(ax, bx) > max(x, nx) + margin or max(ax, bx) < min(x, nx) - margin
+                        or min(ay, by) > max(y, ny) + margin or max(ay, by) < min(y, ny) - margin):
+                    continue
+                if _seg_dist2(nx, ny, ax, ay, bx, by) < m2 or _crosses(x, y, nx, ny, ax, ay, bx, by):
+                    ok = False
+                    break
+            if ok:
+                x, y, heading = nx, ny, h
+                moved = True
+                break
+        if not moved:
+            speed = 0.0  # boxed in, as far as the chaser knows: predicted to stop
+        out[t, 0], out[t, 1] = x, y
+    return out
+
+
+def predict(motion: Motion, horizon: int, room: Room, edges: np.ndarray, margin: float) -> np.ndarray:
+    """The target's predicted positions 0..horizon iterations ahead, (horizon + 1, 2).
+
+    Each predicted step keeps ``margin`` from the known obstacles' ``edges`` and the room's
+    walls, turning along them when the motion model would run into them (module doc).
+    """
+    p = motion.position
+    if motion.speed <= 0.0 or horizon <= 0:
+        return np.repeat(p[None, :], horizon + 1, axis=0)
+    # the start itself may be closer than the margin to a wall (the target hugs it): never
+    # demand more than the target has
+    return _rollout(float(p[0]), float(p[1]), float(motion.speed), float(motion.heading), float(motion.turn),
+                    int(horizon), np.ascontiguousarray(edges, dtype=np.float64), float(margin),
+                    room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, TURN_DECAY)
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's on-disk cache) the rollout kernel."""
+    predict(Motion(np.zeros(2), 1.0, 0.0, 0.0), 2, Room(-5.0, -5.0, 5.0, 5.0), np.array([[1.0, -1.0, 1.0, 1.0]]), 0.1)

@@ -1,0 +1,543 @@
+"""``planner.algorithm = "predictive"``: predict the target, route to the meeting point, pick
+the local waypoint with the paper's PSO–BA over a fitness with conflicting objectives.
+
+Every iteration, from the chaser's :class:`~planner_core.observation.View` only:
+
+1. **Prediction** (:mod:`planner_core.prediction`): the target's track from its observed
+   positions (turn rate and velocity over a short window), rolled out along the known obstacles
+   (in a corridor it follows the corridor).
+2. **Meeting point**: the earliest predicted position T(t) with D(p, T(t)) ≤ t · step, D the
+   geodesic around the *known* static obstacles (:class:`~planner_core.geodesic.Geodesic`,
+   exact on the obstacles' polygons, circles as circumscribed 16-gons). Straight-line
+   distance is a lower bound of D, so candidates it rules out are never searched; a bounded
+   search tells how many iterations later the next candidate can be at the earliest (the gap
+   closes by at most step + target speed per iteration), so no earlier meeting is skipped.
+3. **Route**: the shortest path to the meeting point around the known static obstacles
+   inflated by ``visibility_margin`` (then by 2 × ``hard_margin``, then not at all, when the
+   robot or the point is inside the inflation). Under ``"sensors"`` the unknown is assumed
+   free and the route is replanned whenever the view learns obstacles (its ``static_version``
+   changes): a maze is escaped by replanning on the growing map, not by following walls.
+4. **Local waypoint**: the best point of the step disc by the fitness below, chosen by the
+   paper's Algorithm 1 (PSO (9)–(10) over BA's (α, γ), BA (11)–(16) over waypoints; the same
+   draws and update order as :mod:`planner_core.optimiser`, with this fitness in the kernel).
+   Bat 0 of every BA run starts on the route's straight step, so the pick is never worse than
+   it by the fitness. ``"predictive-step"`` (the ablation) takes the route's straight step
+   instead and uses the fitness only to rank the fallback moves.
+5. **Safety**: the pick is emitted only if it passes :func:`~planner_core.repair.valid_moves`
+   and keeps ``ds`` from the moving obstacles for 3 iterations
+   (:func:`~planner_core.avoidance.comfortable`); else the best such move of a fixed fan
+   (24 headings × 1, ½, ¼ step, and waiting), by the same fitness; else
+   :func:`~planner_core.avoidance.escape` (mode ``"oda"``); ``None`` (boxed in) only when
+   every move, waiting included, would collide.
+
+Fitness of a waypoint q (maximised; the form 1 / (cost + e) of the paper's (6)):
+
+* **length** (weight ``W_LENGTH``): how much less the route shortens than a full step along it,
+  ``(|q − v| + L(v → meeting point) − (L(p → meeting point) − step)) / step`` ≥ 0, v the route
+  vertex after the straight step (0 for the straight step itself);
+* **security** (``W_SECURITY``): ``(1 − c(q) / c_want)²`` for c < c_want = 2 ×
+  ``visibility_margin``, c the clearance at q from the known static obstacles and the room's
+  walls now and from the moving obstacles at iterations k + 1 … k + ``DYNAMIC_HORIZON`` (their
+  estimated positions; a prediction j iterations ahead counts ``(j − 1) · step / 2`` less,
+  since the robot will have moved by then). c is sampled on a 13 × 13 lattice over the step
+  disc's square (one vectorised query per horizon iteration) and interpolated bilinearly
+  (clearance is 1-Lipschitz, so the error is below one lattice cell, step / 6; the emitted move
+  is checked exactly anyway);
+* **smoothness** (``W_TURN``): the turn from the previous move's heading, / 180°.
+
+The route's straight step scores (0, security of its end, its turn): the optimiser moves
+away from it only where clearance or smoothness buy more than the length they cost.
+
+``planner.aim``: the planner always does its own interception (the meeting point above); both
+values of ``aim`` are accepted and give the same chase (the spec's default ``"target"`` included),
+since heading for the observed position is strictly a worse use of the same observations.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from planner_core.avoidance import comfortable, escape
+from planner_core.geodesic import Geodesic, path_length
+from planner_core.method import ODA, oda_config
+from planner_core.observation import View
+from planner_core.optimiser import PsoBaConfig, draw_pso_ba
+from planner_core import prediction
+from planner_core.repair import valid_moves
+
+__all__ = ["FACTORIES", "KERNELS", "PredictivePlanner", "meeting_point", "field_pick", "warm_up"]
+
+W_LENGTH = 1.0  # length objective: one step of lost progress costs 1
+W_SECURITY = 0.5  # security objective: standing on an obstacle costs half a lost step
+W_TURN = 0.1  # smoothness: reversing costs a tenth of a lost step
+DYNAMIC_HORIZON = 5  # iterations of the moving obstacles' predicted positions the fitness sees
+LATTICE = 13  # clearance samples per side of the step disc's square
+PREDICTION_MARGIN = 0.5  # distance (× step) the predicted target keeps from known obstacles
+_MAX_GEODESICS = 24  # geodesic searches per meeting-point search before settling
+_BOUNDED_SKIP = 8  # iterations of slack a bounded search allows past the one it tests
+_FAN = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False)
+
+
+# ============================================================================ meeting point
+
+
+def meeting_point(distance: Any, p: np.ndarray, pts: np.ndarray, step: float, speed: float,
+                  radius: float = 0.0) -> tuple[int, np.ndarray]:
+    """(t, T(t)): the earliest predicted position ``pts[t]`` with distance(p, pts[t]) ≤ t·step + radius.
+
+    ``distance(p, q, bound)`` is a distance at least the straight line (``inf`` past ``bound``).
+    When no predicted position qualifies within ``_MAX_GEODESICS`` searches, the last predicted
+    position (the target outruns the chaser on this prediction: follow its track).
+    """
+    t = np.arange(len(pts), dtype=float)
+    reach = t * step + radius
+    euclid = np.hypot(*(pts - p).T)
+    ok = np.nonzero(euclid <= reach + 1e-12)[0]
+    if not ok.size:
+        return len(pts) - 1, pts[-1].copy()
+    i = int(ok[0])
+    rate = step + max(speed, 0.0)
+    skip = _BOUNDED_SKIP * rate
+    for _ in range(_MAX_GEODESICS):
+        if i >= len(pts):
+            break
+        # straight-line lower bound first: free
+        if euclid[i] > reach[i] + 1e-12:
+            i += max(1, math.ceil((euclid[i] - reach[i]) / rate))
+            continue
+        d = distance(p, pts[i], reach[i] + skip)
+        gap = d - reach[i]
+        if gap <= 1e-9:
+            return i, pts[i].copy()
+        # the gap shrinks by at most step + speed per iteration: no earlier meeting is skipped
+        i += max(1, math.ceil(gap / rate)) if math.isfinite(gap) else _BOUNDED_SKIP
+    return len(pts) - 1, pts[-1].copy()
+
+
+# ============================================================================ fitness and pick
+
+
+@njit(cache=True)
+def _clearance_at(field: np.ndarray, ox: float, oy: float, cell: float, x: float, y: float) -> float:
+    """Bilinear interpolation of the lattice ``field`` (origin ox, oy; spacing cell) at (x, y)."""
+    n = field.shape[0]
+    u = (x - ox) / cell
+    w = (y - oy) / cell
+    u = min(max(u, 0.0), n - 1.000001)
+    w = min(max(w, 0.0), n - 1.000001)
+    i = int(u)
+    j = int(w)
+    fu = u - i
+    fw = w - j
+    return ((1 - fu) * (1 - fw) * field[i, j] + fu * (1 - fw) * field[i + 1, j]
+            + (1 - fu) * fw * field[i, j + 1] + fu * fw * field[i + 1, j + 1])
+
+
+@njit(cache=True)
+def _fit(cx: float, cy: float, px: float, py: float, step: float, vx: float, vy: float, rest: float,
+         togo: float, hx: float, hy: float, field: np.ndarray, ox: float, oy: float, cell: float,
+         want: float, wl: float, ws: float, wt: float, e: float) -> float:
+    """The predictive fitness (module doc) of waypoint (cx, cy)."""
+    r = math.sqrt((cx - vx) ** 2 + (cy - vy) ** 2) + rest
+    length = max(0.0, r - (togo - step)) / step
+    c = _clearance_at(field, ox, oy, cell, cx, cy)
+    sec = 0.0
+    if c < want:
+        sec = (1.0 - max(c, 0.0) / want) ** 2
+    turn = 0.0
+    mx = cx - px
+    my = cy - py
+    if hx * hx + hy * hy > 0.0 and mx * mx + my * my > 1e-24:
+        turn = abs(math.atan2(hx * my - hy * mx, hx * mx + hy * my)) / math.pi
+    return 1.0 / (wl * length + ws * sec + wt * turn + e)
+
+
+@njit(cache=True)
+def _fit_many(qs: np.ndarray, px: float, py: float, step: float, vx: float, vy: float, rest: float,
+              togo: float, hx: float, hy: float, field: np.ndarray, ox: float, oy: float, cell: float,
+              want: float, wl: float, ws: float, wt: float, e: float) -> np.ndarray:
+    out = np.empty(qs.shape[0])
+    for i in range(qs.shape[0]):
+        out[i] = _fit(qs[i, 0], qs[i, 1], px, py, step, vx, vy, rest, togo, hx, hy, field, ox, oy, cell,
+                      want, wl, ws, wt, e)
+    return out
+
+
+@njit(cache=True)
+def _pso_ba_field_kernel(
+    px: float, py: float, step: float, sx0: float, sy0: float, step_completion: bool,
+    vx: float, vy: float, rest: float, togo: float, hx: float, hy: float,
+    field: np.ndarray, ox: float, oy: float, cell: float, want: float, wl: float, ws: float, wt: float, e: float,
+    c1: float, c2: float, inertia: float, a_lo: float, a_hi: float, g_lo: float, g_hi: float,
+    f_min: float, f_max: float, loudness0: float, r0: float, sigma: float,
+    pso_init: np.ndarray, pso_r1: np.ndarray, pso_r2: np.ndarray, bat_init: np.ndarray,
+    beta: np.ndarray, pulse: np.ndarray, eps: np.ndarray, loud: np.ndarray,
+) -> tuple[float, float, float]:
+    """Algorithm 1 exactly as :func:`planner_core.optimiser._pso_ba_kernel` (same draws, same
+    order), with the predictive fitness and bat 0 of every run on the straight step (sx0, sy0)."""
+    n_p = pso_init.shape[0]
+    i_p = bat_init.shape[0]
+    n_b = bat_init.shape[2]
+    i_b = beta.shape[2]
+    lo = (a_lo, g_lo)
+    hi = (a_hi, g_hi)
+    v_max = (0.5 * (a_hi - a_lo), 0.5 * (g_hi - g_lo))
+    xs = np.empty((n_p, 2))
+    vs = np.zeros((n_p, 2))
+    pbest = np.empty((n_p, 2))
+    pbest_fit = np.full(n_p, -np.inf)
+    for j in range(n_p):
+        for d in range(2):
+            xs[j, d] = lo[d] + (hi[d] - lo[d]) * pso_init[j, d]
+            pbest[j, d] = xs[j, d]
+    gb0 = xs[0, 0]
+    gb1 = xs[0, 1]
+    out_x, out_y, out_fit = sx0, sy0, -np.inf
+    bx = np.empty((n_b, 2))
+    bv = np.empty((n_b, 2))
+    bfit = np.empty(n_b)
+    bA = np.empty(n_b)
+    br = np.empty(n_b)
+    two_pi = 2.0 * math.pi
+    for it in range(i_p):
+        if it > 0:  # (9)-(10)
+            for j in range(n_p):
+                for d in range(2):
+                    gbd = gb0 if d == 0 else gb1
+                    nv = (inertia * vs[j, d] + c1 * pso_r1[it - 1, j, d] * (pbest[j, d] - xs[j, d])
+                          + c2 * pso_r2[it - 1, j, d] * (gbd - xs[j, d]))
+                    nv = min(max(nv, -v_max[d]), v_max[d])
+                    vs[j, d] = nv
+                    xs[j, d] = min(max(xs[j, d] + nv, lo[d]), hi[d])
+        for j in range(n_p):
+            alpha = xs[j, 0]
+            gamma = xs[j, 1]
+            for i in range(n_b):
+                rad = step * math.sqrt(bat_init[it, j, i, 0])
+                ang = two_pi * bat_init[it, j, i, 1]
+                bx[i, 0] = px + rad * math.cos(ang)
+                bx[i, 1] = py + rad * math.sin(ang)
+                bv[i, 0] = 0.0
+                bv[i, 1] = 0.0
+                bA[i] = loudness0
+                br[i] = r0
+            bx[0, 0] = sx0
+            bx[0, 1] = sy0
+            k = 0
+            for i in range(n_b):
+                bfit[i] = _fit(bx[i, 0], bx[i, 1], px, py, step, vx, vy, rest, togo, hx, hy, field, ox, oy, cell,
+                               want, wl, ws, wt, e)
+                if bfit[i] > bfit[k]:
+                    k = i
+            sx, sy, s_fit = bx[k, 0], bx[k, 1], bfit[k]
+            for t in range(i_b):
+                a_sum = 0.0
+                for i in range(n_b):
+                    a_sum += bA[i]
+                walk = sigma * step * (a_sum / n_b)
+                rate_t = r0 * (1.0 - math.exp(-gamma * (t + 1)))
+                kx, ky, k_fit = sx, sy, -np.inf
+                for i in range(n_b):
+                    f = f_min + (f_max - f_min) * beta[it, j, t, i]  # (11)
+                    bv[i, 0] = bv[i, 0] + (bx[i, 0] - sx) * f  # (12)
+                    bv[i, 1] = bv[i, 1] + (bx[i, 1] - sy) * f
+                    if pulse[it, j, t, i] > br[i]:  # (14)
+                        cx = sx + walk * eps[it, j, t, i, 0]
+                        cy = sy + walk * eps[it, j, t, i, 1]
+                    else:  # (13)
+                        cx = bx[i, 0] + bv[i, 0]
+                        cy = bx[i, 1] + bv[i, 1]
+                    dx = cx - px
+                    dy = cy - py
+                    n = math.sqrt(dx * dx + dy * dy)
+                    if n > step:
+                        cx = px + dx * step / n
+                        cy = py + dy * step / n
+                    fc = _fit(cx, cy, px, py, step, vx, vy, rest, togo, hx, hy, field, ox, oy, cell,
+                              want, wl, ws, wt, e)
+                    if loud[it, j, t, i] < bA[i] and fc > bfit[i]:
+                        bx[i, 0] = cx
+                        bx[i, 1] = cy
+                        bfit[i] = fc
+                        bA[i] = alpha * bA[i]  # (15)
+                        br[i] = rate_t  # (16)
+                    if fc > k_fit:
+                        kx, ky, k_fit = cx, cy, fc
+                if k_fit > s_fit:
+                    sx, sy, s_fit = kx, ky, k_fit
+            if step_completion:
+                dx = sx - px
+                dy = sy - py
+                n = math.sqrt(dx * dx + dy * dy)
+                if n > 0.0:
+                    cx = px + dx * step / n
+                    cy = py + dy * step / n
+                    fc = _fit(cx, cy, px, py, step, vx, vy, rest, togo, hx, hy, field, ox, oy, cell,
+                              want, wl, ws, wt, e)
+                    if fc >= s_fit:
+                        sx, sy, s_fit = cx, cy, fc
+            if s_fit > out_fit:
+                out_x, out_y, out_fit = sx, sy, s_fit
+            if s_fit > pbest_fit[j]:
+                pbest[j, 0] = xs[j, 0]
+                pbest[j, 1] = xs[j, 1]
+                pbest_fit[j] = s_fit
+        g = 0
+        for j in range(n_p):
+            if pbest_fit[j] > pbest_fit[g]:
+                g = j
+        gb0 = pbest[g, 0]
+        gb1 = pbest[g, 1]
+    return out_x, out_y, out_fit
+
+
+class Objective:
+    """The predictive fitness around one position (its lattice and route terms), for a pick."""
+
+    def __init__(self, p: np.ndarray, step: float, straight: np.ndarray, after: np.ndarray, rest: float,
+                 togo: float, heading: np.ndarray | None, field: np.ndarray, want: float,
+                 weights: tuple[float, float, float] = (W_LENGTH, W_SECURITY, W_TURN), e: float = 1e-3) -> None:
+        self.p = np.asarray(p, dtype=float)
+        self.step = float(step)
+        self.straight = np.asarray(straight, dtype=float)
+        self.after = np.asarray(after, dtype=float)
+        self.rest = float(rest)
+        self.togo = float(togo)
+        self.heading = np.zeros(2) if heading is None else np.asarray(heading, dtype=float)
+        self.field = np.ascontiguousarray(field, dtype=float)
+        self.cell = 2.0 * self.step / (self.field.shape[0] - 1)
+        self.origin = self.p - self.step
+        self.want = float(want)
+        self.weights = weights
+        self.e = float(e)
+
+    def _args(self) -> tuple[Any, ...]:
+        return (float(self.p[0]), float(self.p[1]), self.step, float(self.after[0]), float(self.after[1]), self.rest,
+                self.togo, float(self.heading[0]), float(self.heading[1]), self.field, float(self.origin[0]),
+                float(self.origin[1]), self.cell, self.want, *map(float, self.weights), self.e)
+
+    def __call__(self, qs: np.ndarray) -> np.ndarray:
+        """Fitness of each waypoint (n, 2)."""
+        return _fit_many(np.ascontiguousarray(np.asarray(qs, dtype=float).reshape(-1, 2)), *self._args())
+
+
+def field_pick(obj: Objective, config: PsoBaConfig, rng: np.random.Generator, *,
+               step_completion: bool = True) -> tuple[np.ndarray, float]:
+    """Algorithm 1 over the step disc by the objective ``obj``; (waypoint, fitness)."""
+    d = draw_pso_ba(config, rng)
+    c = config
+    px, py, step, vx, vy, rest, togo, hx, hy, field, ox, oy, cell, want, wl, ws, wt, e = obj._args()
+    x, y, f = _pso_ba_field_kernel(
+        px, py, step, float(obj.straight[0]), float(obj.straight[1]), bool(step_completion),
+        vx, vy, rest, togo, hx, hy, field, ox, oy, cell, want, wl, ws, wt, e,
+        float(c.pso_c1), float(c.pso_c2), float(c.pso_inertia), float(c.alpha_min), float(c.alpha_max),
+        float(c.gamma_min), float(c.gamma_max), float(c.f_min), float(c.f_max), float(c.loudness),
+        float(c.pulse_rate), float(c.ba_sigma),
+        d.pso_init, d.pso_r1, d.pso_r2, d.bat_init, d.beta, d.pulse, d.eps, d.loud)
+    return np.array([x, y]), float(f)
+
+
+def clearance_field(view: View, p: np.ndarray, step: float, k: int, cap: float,
+                    n: int = LATTICE, horizon: int = DYNAMIC_HORIZON) -> np.ndarray:
+    """Clearance (capped at ``cap``) on an n × n lattice over p ± step: static obstacles and
+    walls now, moving obstacles at k + 1 … k + horizon (a prediction j ahead counts (j − 1) ·
+    step / 2 less); indexed [x, y]."""
+    g = np.linspace(-step, step, n)
+    xx, yy = np.meshgrid(p[0] + g, p[1] + g, indexing="ij")
+    pts = np.stack([xx.ravel(), yy.ravel()], axis=1)
+    c = np.minimum(view.room.wall_distance(pts), cap)
+    if view.has_static():
+        c = np.minimum(c, view.segment_clearance(pts, pts, k, cap, dynamic=False))
+    if view.n_dynamic:
+        for j in range(1, horizon + 1):
+            slack = (j - 1) * 0.5 * step
+            if slack >= cap:
+                break
+            c = np.minimum(c, view.dynamic_point_clearance(pts, k + j, cap - slack) + slack)
+    return c.reshape(n, n)
+
+
+# ============================================================================ the planner
+
+
+def _advance(path: np.ndarray, length: float) -> tuple[np.ndarray, int]:
+    """The point at arc length ``length`` along ``path`` (or its end), and the index of the
+    path vertex after it."""
+    remaining = length
+    for i in range(1, len(path)):
+        seg = path[i] - path[i - 1]
+        n = float(np.hypot(*seg))
+        if n >= remaining:
+            if n <= 0.0:
+                continue
+            return path[i - 1] + seg * (remaining / n), i
+        remaining -= n
+    return path[-1].copy(), len(path)
+
+
+class PredictivePlanner:
+    """Prediction + meeting point + route + PSO–BA local waypoint (module doc)."""
+
+    aims_itself = True  # does its own interception: never wrapped by planner_core.aim.Aimed
+
+    def __init__(self, settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
+                 rng: np.random.Generator, *, optimiser: bool = True) -> None:
+        self.step = float(step)
+        self.cfg = oda_config(settings)
+        self.rng = rng
+        self.optimiser = bool(optimiser)
+        self.mode = "predictive" if optimiser else "predictive-step"
+        self.config: PsoBaConfig = settings.optimiser_config()
+        self.completion = bool(settings.step_completion)
+        hm = self.cfg.hard_margin
+        self.margins = (max(float(settings.visibility_margin), 2.0 * hm), 2.0 * hm, 0.0)
+        self.want = 2.0 * self.margins[0]
+        self._version = -1
+        self._graphs: dict[float, Geodesic] = {}
+        self._edges = np.zeros((0, 4))
+        self._heading: np.ndarray | None = None
+        self.meeting: np.ndarray | None = None  # the last meeting point (diagnostics, tests)
+        self.route: np.ndarray | None = None  # the last route (diagnostics, tests)
+
+    # ------------------------------------------------------------------ what the robot knows
+    def _sync(self, view: View) -> None:
+        if view.static_version != self._version or not self._graphs:
+            # learnt obstacles (under "sensors", as it explores): plan on what is known now
+            self._version = view.static_version
+            self._graphs = {}
+            self._edges = prediction.static_edges(view.static_geometries())
+
+    def graph(self, view: View, margin: float) -> Geodesic:
+        g = self._graphs.get(margin)
+        if g is None:
+            r = view.room
+            g = Geodesic(view.static_geometries(), (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin, reduce_to=16)
+            self._graphs[margin] = g
+        return g
+
+    def _clear(self, view: View, a: np.ndarray, b: np.ndarray, margin: float) -> bool:
+        if not view.has_static():
+            return True
+        c = view.segment_clearance(a[None, :], b[None, :], view.k, margin + 1e-9, dynamic=False)[0]
+        return bool(c > margin)
+
+    def distance(self, view: View, p: np.ndarray, q: np.ndarray, bound: float = math.inf) -> float:
+        """Geodesic p → q around the known static obstacles (straight when clear)."""
+        if self._clear(view, p, q, 0.0):
+            return float(np.hypot(*(q - p)))
+        return self.graph(view, 0.0).distance(p, q, bound=bound)
+
+    def plan_route(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Shortest path p → goal around the known obstacles, inflated as much as possible."""
+        if self._clear(view, p, goal, self.margins[0]):
+            return np.stack([p, goal])
+        for m in self.margins:
+            path = self.graph(view, m).shortest_path(p, goal)
+            if path is not None:
+                return path
+        return np.stack([p, goal])  # unreachable as far as it knows: head for it
+
+    def predicted_track(self, view: View, horizon: int) -> tuple[np.ndarray, float]:
+        """The target's predicted positions and estimated speed, from its observed positions."""
+        motion = prediction.estimate_motion(view.target_track)
+        if motion.speed <= 0.0:
+            return motion.position[None, :].copy(), 0.0
+        # the predicted target keeps PREDICTION_MARGIN steps from known walls, or what it has now
+        here = float(np.min(view.room.wall_distance(motion.position)))
+        if len(self._edges):
+            here = min(here, float(view.static_nearest_distance(motion.position[None, :])[0]))
+        margin = max(0.0, min(PREDICTION_MARGIN * motion.speed, 0.9 * here))
+        return prediction.predict(motion, horizon, view.room, self._edges, margin), motion.speed
+
+    def aim(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """The meeting point (the chaser), or the goal (no target track: the target's planner)."""
+        if not len(view.target_track):
+            return np.asarray(goal, dtype=float)
+        r = view.room
+        diag = math.hypot(r.xmax - r.xmin, r.ymax - r.ymin)
+        horizon = min(int(math.ceil(2.0 * diag / self.step)) + 1, 4000)
+        pts, speed = self.predicted_track(view, horizon)
+        if speed <= 0.0:
+            return pts[0]
+        _, q = meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, pts, self.step, speed)
+        return q
+
+    # ------------------------------------------------------------------ one move
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
+        self._sync(view)
+        p = np.asarray(p, dtype=float)
+        meet = self.aim(view, p, goal)
+        self.meeting = meet
+        path = self.plan_route(view, p, meet)
+        self.route = path
+        with view.focus(p, self.step + 2.0 * self.want + self.cfg.ds, k, k + DYNAMIC_HORIZON + 1):
+            q = self._move(view, p, path, k)
+        mode = self.mode
+        if q is None:
+            q, mode = escape(view, p, meet, k, self.step, self.cfg, self._heading), ODA
+        if q is not None:
+            d = q - p
+            if np.hypot(*d) > 1e-12:
+                self._heading = d / np.hypot(*d)
+        return q, mode
+
+    def objective(self, view: View, p: np.ndarray, path: np.ndarray, k: int) -> Objective:
+        togo = path_length(path)
+        straight, i = _advance(path, self.step)
+        after = path[i] if i < len(path) else path[-1]
+        rest = path_length(path[i:]) if i < len(path) else 0.0
+        field = clearance_field(view, p, self.step, k, self.want)
+        return Objective(p, self.step, straight, after, rest, togo, self._heading, field, self.want)
+
+    def _ok(self, view: View, p: np.ndarray, qs: np.ndarray, k: int) -> np.ndarray:
+        return valid_moves(view, p, qs, k, self.cfg.hard_margin) & comfortable(view, qs, k, self.cfg)
+
+    def _move(self, view: View, p: np.ndarray, path: np.ndarray, k: int) -> np.ndarray | None:
+        obj = self.objective(view, p, path, k)
+        if self.optimiser:
+            q, _ = field_pick(obj, self.config, self.rng, step_completion=self.completion)
+            first = [q]
+        else:
+            first = [obj.straight]
+            if len(path) > 2 and float(np.hypot(*(path[1] - p))) < self.step:
+                first.append(path[1].copy())  # the chord cuts a corner: also try stopping at it
+        firsts = np.asarray(first)
+        ok = self._ok(view, p, firsts, k)
+        if ok.any():
+            return firsts[int(np.argmax(ok))].copy()
+        # the pick is not safe (a moving obstacle, or a corner cut): the best safe move of a fan
+        d = obj.straight - p
+        base = math.atan2(d[1], d[0]) if np.hypot(*d) > 1e-12 else 0.0
+        dirs = np.stack([np.cos(base + _FAN), np.sin(base + _FAN)], axis=1)
+        qs = np.concatenate([p + f * self.step * dirs for f in (1.0, 0.5, 0.25)] + [p[None, :]])
+        ok = self._ok(view, p, qs, k)
+        if not ok.any():
+            return None
+        fit = np.where(ok, obj(qs), -np.inf)
+        return qs[int(np.argmax(fit))].copy()
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's on-disk cache) this planner's kernels."""
+    prediction.warm_up()
+    obj = Objective(np.zeros(2), 1.0, np.array([1.0, 0.0]), np.array([2.0, 0.0]), 0.0, 2.0, None,
+                    np.ones((3, 3)), 1.0)
+    field_pick(obj, PsoBaConfig(pso_particles=1, pso_iterations=2, ba_bats=2, ba_iterations=1),
+               np.random.default_rng(0))
+    obj(np.zeros((1, 2)))
+
+
+def _factory(optimiser: bool) -> Any:
+    def make(settings: Any, step: float, start: np.ndarray, goal: np.ndarray, rng: np.random.Generator) -> Any:
+        return PredictivePlanner(settings, step, start, goal, rng, optimiser=optimiser)
+
+    return make
+
+
+#: planner.algorithm -> factory; "predictive-step" is the ablation without the optimiser
+FACTORIES: dict[str, Any] = {"predictive": _factory(True), "predictive-step": _factory(False)}
+KERNELS: dict[str, Any] = {"predictive": (warm_up,), "predictive-step": (warm_up,)}
