@@ -13,6 +13,9 @@ obstacles does (the paper's target follows walls, §5.2).
 * turn rate: the mean heading change over the window, kept only when the changes agree in sign
   (a wiggle is not a turn), capped at ``MAX_TURN`` and decaying by ``TURN_DECAY`` per predicted
   iteration (a turn seen now does not last for ever);
+* a step that has to turn by more than ``MAX_DEFLECTION`` to clear a known obstacle marks a
+  fork (a corridor's end, a junction, a dead end): the target is predicted to stop there,
+  so the chaser heads for where the target's future branches instead of betting on a branch;
 * with fewer than two observations, or a target that has not moved, the target is predicted
   still.
 
@@ -37,6 +40,10 @@ __all__ = ["Motion", "estimate_motion", "predict", "static_edges", "warm_up"]
 WINDOW = 5  # observed displacements the motion is estimated over
 MAX_TURN = math.radians(20.0)  # the largest turn rate believed, per iteration
 TURN_DECAY = 0.9  # a predicted turn rate shrinks by this factor per iteration
+#: a predicted step that must turn more than this to clear a known obstacle is a fork (a
+#: corridor's end, a junction): which way the target goes is not in its past, so it is
+#: predicted to stop there, where its future branches
+MAX_DEFLECTION = math.radians(50.0)
 _DEFLECTIONS = np.radians([0, 15, -15, 30, -30, 45, -45, 60, -60, 75, -75, 90, -90,
                            105, -105, 120, -120, 135, -135, 150, -150, 165, -165, 180])
 
@@ -110,7 +117,7 @@ def _crosses(ax: float, ay: float, bx: float, by: float, cx: float, cy: float, d
 @njit(cache=True)
 def _rollout(x: float, y: float, speed: float, heading: float, turn: float, horizon: int,
              edges: np.ndarray, margin: float, x0: float, y0: float, x1: float, y1: float,
-             deflections: np.ndarray, decay: float) -> np.ndarray:
+             deflections: np.ndarray, decay: float, max_deflection: float) -> np.ndarray:
     out = np.empty((horizon + 1, 2))
     out[0, 0], out[0, 1] = x, y
     m2 = margin * margin
@@ -138,11 +145,12 @@ def _rollout(x: float, y: float, speed: float, heading: float, turn: float, hori
                     ok = False
                     break
             if ok:
-                x, y, heading = nx, ny, h
-                moved = True
+                if abs(dj) <= max_deflection + 1e-9:
+                    x, y, heading = nx, ny, h
+                    moved = True
                 break
         if not moved:
-            speed = 0.0  # boxed in, as far as the chaser knows: predicted to stop
+            speed = 0.0  # at a fork or boxed in, as far as the chaser knows: predicted to stop
         out[t, 0], out[t, 1] = x, y
     return out
 
@@ -160,7 +168,7 @@ def predict(motion: Motion, horizon: int, room: Room, edges: np.ndarray, margin:
     # demand more than the target has
     return _rollout(float(p[0]), float(p[1]), float(motion.speed), float(motion.heading), float(motion.turn),
                     int(horizon), np.ascontiguousarray(edges, dtype=np.float64), float(margin),
-                    room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, TURN_DECAY)
+                    room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, TURN_DECAY, MAX_DEFLECTION)
 
 
 def warm_up() -> None:
