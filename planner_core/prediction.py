@@ -13,9 +13,14 @@ obstacles does (the paper's target follows walls, §5.2).
 * turn rate: the mean heading change over the window, kept only when the changes agree in sign
   (a wiggle is not a turn), capped at ``MAX_TURN`` and decaying by ``TURN_DECAY`` per predicted
   iteration (a turn seen now does not last for ever);
-* a step that has to turn by more than ``MAX_DEFLECTION`` to clear a known obstacle marks a
-  fork (a corridor's end, a junction, a dead end): the target is predicted to stop there,
-  so the chaser heads for where the target's future branches instead of betting on a branch;
+* a predicted step blocked by a known obstacle turns by the smallest angle that clears it, to
+  the side that needs less turning (a target sliding along an oblique wall), and the next step
+  tries the estimated heading again: the target is predicted to go round the obstacle and
+  resume its bearing, as a target steering for a goal does. When that turn
+  exceeds ``MAX_DEFLECTION`` and the two sides differ by less than ``AMBIGUITY`` (a corridor's
+  end, a wall met head-on, a junction), the way the target goes is not in its past: it is
+  predicted to stop there, so the chaser heads for where the target's future branches instead
+  of betting on one branch;
 * with fewer than two observations, or a target that has not moved, the target is predicted
   still.
 
@@ -44,6 +49,7 @@ TURN_DECAY = 0.9  # a predicted turn rate shrinks by this factor per iteration
 #: corridor's end, a junction): which way the target goes is not in its past, so it is
 #: predicted to stop there, where its future branches
 MAX_DEFLECTION = math.radians(50.0)
+AMBIGUITY = math.radians(30.0)  # ... unless one side needs this much less turning than the other
 _DEFLECTIONS = np.radians([0, 15, -15, 30, -30, 45, -45, 60, -60, 75, -75, 90, -90,
                            105, -105, 120, -120, 135, -135, 150, -150, 165, -165, 180])
 
@@ -115,40 +121,70 @@ def _crosses(ax: float, ay: float, bx: float, by: float, cx: float, cy: float, d
 
 
 @njit(cache=True)
+def _clear(x: float, y: float, nx: float, ny: float, edges: np.ndarray, margin: float, m2: float,
+           x0: float, y0: float, x1: float, y1: float) -> bool:
+    """Whether the step (x, y) → (nx, ny) stays ``margin`` inside the room, crosses no edge and
+    ends at least ``margin`` from every edge."""
+    if nx < x0 + margin or nx > x1 - margin or ny < y0 + margin or ny > y1 - margin:
+        return False
+    for e in range(edges.shape[0]):
+        ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+        # cheap box rejection before the exact tests
+        if (min(ax, bx) > max(x, nx) + margin or max(ax, bx) < min(x, nx) - margin
+                or min(ay, by) > max(y, ny) + margin or max(ay, by) < min(y, ny) - margin):
+            continue
+        if _seg_dist2(nx, ny, ax, ay, bx, by) < m2 or _crosses(x, y, nx, ny, ax, ay, bx, by):
+            return False
+    return True
+
+
+@njit(cache=True)
 def _rollout(x: float, y: float, speed: float, heading: float, turn: float, horizon: int,
              edges: np.ndarray, margin: float, x0: float, y0: float, x1: float, y1: float,
-             deflections: np.ndarray, decay: float, max_deflection: float) -> np.ndarray:
+             deflections: np.ndarray, decay: float, max_deflection: float, ambiguity: float) -> np.ndarray:
     out = np.empty((horizon + 1, 2))
     out[0, 0], out[0, 1] = x, y
     m2 = margin * margin
-    n = edges.shape[0]
     for t in range(1, horizon + 1):
         heading += turn
         turn *= decay
-        moved = False
+        # the smallest clearing turn to each side (deflections come in +/- pairs by size)
+        best = (np.inf, np.inf)
+        best_pos = (x, y, heading, x, y, heading)
         for j in range(deflections.shape[0]):
-            # turn towards the side the target is already turning first
             dj = deflections[j] if turn >= 0.0 else -deflections[j]
+            side = 0 if dj >= 0.0 else 1
+            if abs(dj) >= best[side]:
+                continue
             h = heading + dj
             nx = x + speed * math.cos(h)
             ny = y + speed * math.sin(h)
-            if nx < x0 + margin or nx > x1 - margin or ny < y0 + margin or ny > y1 - margin:
-                continue
-            ok = True
-            for e in range(n):
-                ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
-                # cheap box rejection before the exact tests
-                if (min(ax, bx) > max(x, nx) + margin or max(ax, bx) < min(x, nx) - margin
-                        or min(ay, by) > max(y, ny) + margin or max(ay, by) < min(y, ny) - margin):
-                    continue
-                if _seg_dist2(nx, ny, ax, ay, bx, by) < m2 or _crosses(x, y, nx, ny, ax, ay, bx, by):
-                    ok = False
+            if _clear(x, y, nx, ny, edges, margin, m2, x0, y0, x1, y1):
+                if dj == 0.0:
+                    best = (0.0, 0.0)
+                    best_pos = (nx, ny, h, nx, ny, h)
                     break
-            if ok:
-                if abs(dj) <= max_deflection + 1e-9:
-                    x, y, heading = nx, ny, h
-                    moved = True
-                break
+                if side == 0:
+                    best = (abs(dj), best[1])
+                    best_pos = (nx, ny, h, best_pos[3], best_pos[4], best_pos[5])
+                else:
+                    best = (best[0], abs(dj))
+                    best_pos = (best_pos[0], best_pos[1], best_pos[2], nx, ny, h)
+                if best[0] < np.inf and best[1] < np.inf:
+                    break
+        lo_turn = min(best[0], best[1])
+        moved = False
+        if lo_turn < np.inf:
+            # a big turn with no clearly preferred side is a fork: stop there (module doc)
+            fork = lo_turn > max_deflection + 1e-9 and abs(best[0] - best[1]) < ambiguity
+            if not fork:
+                # the heading the target wants is kept: it slides along the obstacle and
+                # resumes its bearing once past it (a goal-seeking target's detour)
+                if best[0] <= best[1]:
+                    x, y = best_pos[0], best_pos[1]
+                else:
+                    x, y = best_pos[3], best_pos[4]
+                moved = True
         if not moved:
             speed = 0.0  # at a fork or boxed in, as far as the chaser knows: predicted to stop
         out[t, 0], out[t, 1] = x, y
@@ -168,7 +204,7 @@ def predict(motion: Motion, horizon: int, room: Room, edges: np.ndarray, margin:
     # demand more than the target has
     return _rollout(float(p[0]), float(p[1]), float(motion.speed), float(motion.heading), float(motion.turn),
                     int(horizon), np.ascontiguousarray(edges, dtype=np.float64), float(margin),
-                    room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, TURN_DECAY, MAX_DEFLECTION)
+                    room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, TURN_DECAY, MAX_DEFLECTION, AMBIGUITY)
 
 
 def warm_up() -> None:

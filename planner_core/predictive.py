@@ -400,6 +400,7 @@ class PredictivePlanner:
         self._graphs: dict[float, Geodesic] = {}
         self._edges = np.zeros((0, 4))
         self._heading: np.ndarray | None = None
+        self.capture_radius = 0.0  # set by make_planner for the chaser
         self.meeting: np.ndarray | None = None  # the last meeting point (diagnostics, tests)
         self.route: np.ndarray | None = None  # the last route (diagnostics, tests)
 
@@ -463,7 +464,8 @@ class PredictivePlanner:
         pts, speed = self.predicted_track(view, horizon)
         if speed <= 0.0:
             return pts[0]
-        _, q = meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, pts, self.step, speed)
+        _, q = meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, pts, self.step, speed,
+                            self.capture_radius)
         return q
 
     # ------------------------------------------------------------------ one move
