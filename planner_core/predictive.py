@@ -76,7 +76,7 @@ W_SECURITY = 0.5  # security objective: standing on an obstacle costs half a los
 W_TURN = 0.1  # smoothness: reversing costs a tenth of a lost step
 DYNAMIC_HORIZON = 5  # iterations of the moving obstacles' predicted positions the fitness sees
 LATTICE = 13  # clearance samples per side of the step disc's square
-PREDICTION_MARGIN = 0.5  # distance (× step) the predicted target keeps from known obstacles
+PREDICTION_MARGIN = 0.5  # distance (× its speed) the predicted target keeps from known obstacles
 _MAX_GEODESICS = 24  # geodesic searches per meeting-point search before settling
 _BOUNDED_SKIP = 8  # iterations of slack a bounded search allows past the one it tests
 _FAN = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False)
