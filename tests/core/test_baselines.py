@@ -20,7 +20,7 @@ BASELINES = ("pso", "ba", "pure-pursuit", "apf", "visibility")
 
 def test_registry_matches_the_schema() -> None:
     literal = typing.get_args(PlannerSettings.model_fields["algorithm"].annotation)
-    assert set(literal) == set(PLANNERS) == {"pso-ba", *BASELINES}
+    assert set(literal) == set(PLANNERS) == {"pso-ba", *BASELINES, "predictive", "predictive-step"}
 
 
 def test_pso_kernel_matches_the_reference() -> None:

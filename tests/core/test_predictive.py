@@ -1,0 +1,292 @@
+"""The ``predictive`` planner, part by part: prediction, meeting point, route, moving obstacles,
+the PSO–BA pick over its fitness; and the whole chase (safety by the independent recount,
+determinism, both ``aim`` values)."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import independent_geometry as ig
+import numpy as np
+import pytest
+import shapely
+
+from planner_core import prediction as P
+from planner_core import predictive as PR
+from planner_core.generators import generate
+from planner_core.geometry import Room
+from planner_core.observation import Observation, View
+from planner_core.schema import PlannerSettings, parse_scenario
+from planner_core.simulation import run
+
+ROOM = Room(-50.0, -50.0, 50.0, 50.0)
+
+
+def _view(statics: list[object], track: list[tuple[float, float]], p: tuple[float, float],
+          knowledge: str = "map") -> View:
+    """A chaser's view that knows ``statics`` whole and has observed the target at ``track``."""
+    v = View(ROOM, knowledge, 10.0)
+    for k, t in enumerate(track):
+        v.observe(Observation(k=k, position=np.asarray(p, float), target=np.asarray(t, float),
+                              remember=[(i, g) for i, g in enumerate(statics)] if k == 0 else ()))
+    return v
+
+
+def _planner(step: float, **settings: object) -> PR.PredictivePlanner:
+    s = PlannerSettings(algorithm="predictive", **settings)
+    return PR.PredictivePlanner(s, step, np.zeros(2), np.zeros(2), np.random.default_rng(0))
+
+
+# ----------------------------------------------------------------------------- prediction
+
+
+def test_prediction_of_a_straight_target_is_a_straight_line() -> None:
+    track = np.array([[0.0, 0.0], [1.0, 0.5], [2.0, 1.0], [3.0, 1.5]])
+    m = P.estimate_motion(track)
+    assert m.speed == pytest.approx(math.hypot(1.0, 0.5))
+    assert m.heading == pytest.approx(math.atan2(0.5, 1.0))
+    assert m.turn == 0.0
+    pts = P.predict(m, 10, ROOM, np.zeros((0, 4)), 0.5)
+    t = np.arange(11)[:, None]
+    np.testing.assert_allclose(pts, track[-1] + t * np.array([1.0, 0.5]), atol=1e-9)
+
+
+def test_prediction_of_a_turning_target_follows_the_arc() -> None:
+    turn = math.radians(10.0)
+    h = np.arange(8) * turn
+    track = np.concatenate([[[0.0, 0.0]], np.cumsum(np.stack([np.cos(h), np.sin(h)], axis=1), axis=0)])
+    m = P.estimate_motion(track)
+    assert m.speed == pytest.approx(1.0)
+    assert m.turn == pytest.approx(turn)
+    pts = P.predict(m, 6, ROOM, np.zeros((0, 4)), 0.5)
+    # by hand: heading grows by turn · decay^(t-1) per iteration, one unit step each
+    x, heading, w = track[-1].copy(), h[-1], turn
+    for t in range(1, 7):
+        heading += w
+        w *= P.TURN_DECAY
+        x = x + np.array([math.cos(heading), math.sin(heading)])
+        np.testing.assert_allclose(pts[t], x, atol=1e-9)
+    # a wiggle is not a turn
+    wiggle = np.array([[0.0, 0.0], [1.0, 0.1], [2.0, 0.0], [3.0, 0.1], [4.0, 0.0], [5.0, 0.1]])
+    assert P.estimate_motion(wiggle).turn == 0.0
+
+
+def test_prediction_follows_a_corridor_and_stops_at_its_end() -> None:
+    # a corridor along x between two walls, closed at x = 20; the target heads 30° into its
+    # upper wall
+    walls = [shapely.box(-40, 2, 20, 3), shapely.box(-40, -3, 20, -2), shapely.box(20, -3, 21, 3)]
+    edges = P.static_edges(walls)
+    assert edges.shape == (12, 4)
+    m = P.Motion(np.array([-30.0, 0.0]), 1.0, math.radians(30.0), 0.0)
+    pts = P.predict(m, 200, ROOM, edges, 0.5)
+    inside = shapely.contains_xy(shapely.box(-40, -1.5, 19.5, 1.5), pts[:, 0], pts[:, 1])
+    assert inside.all(), "the prediction left the corridor (through a wall)"
+    # it slid along the corridor, then stopped before the end wall (a head-on wall is a fork)
+    assert 17.0 < pts[-1, 0] < 19.5
+    assert np.all(pts[-20:] == pts[-1])
+    # with nothing known, the same motion is a straight line through where the walls are
+    free = P.predict(m, 200, ROOM, np.zeros((0, 4)), 0.5)
+    assert free[10, 1] > 4.0
+
+
+# ----------------------------------------------------------------------------- meeting point
+
+
+def test_meeting_point_by_hand_without_obstacles() -> None:
+    # target from (0, 0) along +x at 1 per iteration, chaser at (10, 10) with step 2:
+    # |(t − 10, −10)| ≤ 2t first holds at t = 6 (t = 5: 11.18 > 10; t = 6: 10.77 ≤ 12)
+    pts = np.stack([np.arange(50.0), np.zeros(50)], axis=1)
+    t, q = PR.meeting_point(lambda a, b, bound: float(np.hypot(*(b - a))), np.array([10.0, 10.0]), pts, 2.0, 1.0)
+    assert t == 6
+    np.testing.assert_allclose(q, [6.0, 0.0])
+    # within a capture radius of 1: t = 5 (11.18 ≤ 11)
+    assert PR.meeting_point(lambda a, b, bound: float(np.hypot(*(b - a))), np.array([10.0, 10.0]), pts, 2.0, 1.0,
+                            radius=1.3)[0] == 5
+
+
+def test_meeting_point_is_measured_round_known_obstacles() -> None:
+    # a wall y ∈ [4.9, 5.1], x ≤ 5 between the chaser (0, 10) and the target's line y = 0; by
+    # hand: the geodesic to (t, 0), t ≥ 5, bends at the wall's top corner (5, 5.1) only (from
+    # there the way down to (t, 0) clears the bottom corner): √(25 + 4.9²) + √((t − 5)² + 5.1²)
+    # ≤ 2t first holds at t = 7 (t = 6: 12.198 > 12; t = 7: 12.479 ≤ 14); the straight line
+    # (ignoring the wall) would say t = 6.
+    wall = shapely.box(-30.0, 4.9, 5.0, 5.1)
+    view = _view([wall], [(-1.0, 0.0), (0.0, 0.0)], (0.0, 10.0))
+    pl = _planner(2.0)
+    pl._sync(view)
+    np.testing.assert_allclose(pl.aim(view, np.array([0.0, 10.0]), np.zeros(2)), [7.0, 0.0], atol=1e-9)
+    d6 = math.hypot(5, 4.9) + math.hypot(1, 5.1)
+    assert pl.distance(view, np.array([0.0, 10.0]), np.array([6.0, 0.0])) == pytest.approx(d6, rel=1e-9)
+    free = _view([], [(-1.0, 0.0), (0.0, 0.0)], (0.0, 10.0))
+    pl2 = _planner(2.0)
+    pl2._sync(free)
+    np.testing.assert_allclose(pl2.aim(free, np.array([0.0, 10.0]), np.zeros(2)), [6.0, 0.0], atol=1e-9)
+
+
+# ----------------------------------------------------------------------------- route
+
+
+def _maze_with_still_target(seed: int = 3) -> dict:
+    doc = copy.deepcopy(generate("maze", 1, seed)[0])
+    doc["target"]["goal"] = list(doc["target"]["start"])  # the target stays where it is
+    return doc
+
+
+@pytest.mark.parametrize("knowledge", ["map", "sensors"])
+def test_route_escapes_a_maze_by_replanning_not_wall_following(knowledge: str) -> None:
+    doc = _maze_with_still_target()
+    doc["planner"] = {"algorithm": "predictive", "knowledge": knowledge}
+    sc = parse_scenario(doc)
+    res = run(sc).model_dump(mode="json")
+    assert res["outcome"] == "captured"
+    assert ig.count_collisions(res, "chaser") == 0
+    modes = res["modes"]["chaser"]
+    assert "oda" not in modes  # never fell back to the escape, let alone wall following
+    # near the geodesic optimum on the full map; under sensors, longer but finite
+    from planner_core.geodesic import Geodesic
+    world = [s.polygon() for s in sc.static_obstacles]
+    g = Geodesic(world, sc.room.bounds if hasattr(sc.room, "bounds") else None)
+    best = g.distance(sc.chaser.start, sc.target.start)
+    length = ig.path_length(res, "chaser")
+    if knowledge == "map":
+        assert length <= 1.05 * best
+    else:
+        assert length <= 3.0 * best
+
+
+def test_sensors_route_is_replanned_as_the_map_grows() -> None:
+    doc = _maze_with_still_target()
+    doc["planner"] = {"algorithm": "predictive", "knowledge": "sensors"}
+    sc = parse_scenario(doc)
+    from planner_core.observer import Observer
+    from planner_core.planners import make_planner
+    from planner_core.world import World
+
+    world = World.from_scenario(sc)
+    cp, tp = np.asarray(sc.chaser.start, float), np.asarray(sc.target.start, float)
+    pl = make_planner(sc.planner, sc.chaser.step, cp, tp, np.random.default_rng(0), chaser=True)
+    obs = Observer(world, "sensors", sc.planner.sensing_range, chaser=True)
+    obs.observe(0, cp, tp)
+    routes, versions = [], []
+    for k in range(1, 120):
+        view = obs.observe(k, cp, tp)
+        q, _ = pl.plan(view, cp, tp, k)
+        routes.append(len(pl.route))
+        versions.append(view.static_version)
+        cp = q
+    # the first route knows nothing in the way (or little); later ones bend round what was seen
+    assert routes[0] <= routes[-1]
+    assert max(routes) > 2
+    assert versions[-1] > versions[0]
+
+
+# ----------------------------------------------------------------------------- moving obstacles
+
+
+def _crossing_doc(algorithm: str) -> dict:
+    """An open room, a still target 40 ahead, a large moving obstacle timed to cross the
+    straight route just as the chaser gets there."""
+    return {
+        "room": {"xmin": -20, "ymin": -40, "xmax": 60, "ymax": 40},
+        "static_obstacles": [],
+        "dynamic_obstacles": [{"shape": {"type": "circle", "center": [20.0, -20.0], "radius": 3.0},
+                               "speed": 1.0, "heading_deg": 90.0}],
+        "target": {"start": [40.0, 0.0], "goal": [40.0, 0.0], "step": 0.5},
+        "chaser": {"start": [0.0, 0.0], "step": 1.0},
+        "capture_radius": 1.0,
+        "max_iterations": 400,
+        "planner": {"algorithm": algorithm, "knowledge": "sensors"},
+    }
+
+
+@pytest.mark.parametrize("algorithm", ["predictive", "predictive-step"])
+def test_a_moving_obstacle_crossing_the_route_is_passed_safely(algorithm: str) -> None:
+    doc = _crossing_doc(algorithm)
+    res = run(parse_scenario(doc)).model_dump(mode="json")
+    assert res["outcome"] == "captured"
+    assert ig.count_collisions(res, "chaser") == 0
+    c = np.asarray(res["trajectories"]["chaser"])
+    offs = np.asarray(res["dynamic_obstacle_offsets"])  # (iterations + 1, 1, 2)
+    centre = np.array([20.0, -20.0]) + offs[:, 0, :]
+    gap = np.hypot(*(c - centre).T) - 3.0
+    assert gap.min() > 0.0
+    # it neither waited long behind it nor went far round: 39 iterations in a straight line
+    assert res["capture_iteration"] <= 39 + 12
+    # and the obstacle did matter: without it, a straight chase
+    free = copy.deepcopy(doc)
+    free["dynamic_obstacles"] = []
+    free_res = run(parse_scenario(free))
+    assert free_res.capture_iteration == 39
+    assert not np.allclose(np.asarray(free_res.trajectories["chaser"])[:30], c[:30])
+
+
+# ----------------------------------------------------------------------------- the pick
+
+
+def _wall_objective(y: float, want: float = 1.0) -> PR.Objective:
+    """At (0, y) beside a wall along y = 0 (below), the route straight along +x."""
+    step = 1.0
+    p = np.array([0.0, y])
+    g = np.linspace(-step, step, PR.LATTICE)
+    _, yy = np.meshgrid(p[0] + g, p[1] + g, indexing="ij")
+    field = np.clip(yy, 0.0, want)  # clearance = height above the wall
+    straight = p + np.array([step, 0.0])
+    after = p + np.array([30.0, 0.0])
+    return PR.Objective(p, step, straight, after, 0.0, 30.0, np.array([1.0, 0.0]), field, want)
+
+
+def test_clearance_changes_the_pick() -> None:
+    cfg = PlannerSettings().optimiser_config()
+    # far from the wall: the straight step is the optimum and the pick stays on it
+    far = _wall_objective(5.0)
+    q, f = PR.field_pick(far, cfg, np.random.default_rng(1))
+    np.testing.assert_allclose(q, far.straight, atol=2e-2)
+    assert f >= float(far(far.straight[None, :])[0]) - 1e-12
+    # 0.3 from the wall (want 1.0): the pick moves away from it, trading a little length
+    near = _wall_objective(0.3)
+    q, f = PR.field_pick(near, cfg, np.random.default_rng(1))
+    assert q[1] > 0.3 + 0.05
+    assert np.hypot(*(q - near.p)) == pytest.approx(1.0, abs=1e-6)  # a full step still
+    assert f > float(near(near.straight[None, :])[0])
+    # with the security weight off, the wall does not matter
+    blind = _wall_objective(0.3)
+    blind.weights = (PR.W_LENGTH, 0.0, PR.W_TURN)
+    q, _ = PR.field_pick(blind, cfg, np.random.default_rng(1))
+    assert abs(q[1] - 0.3) < 0.05
+
+
+def test_the_pick_is_never_worse_than_the_straight_step() -> None:
+    cfg = PlannerSettings().optimiser_config()
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        y = float(rng.uniform(0.0, 2.0))
+        obj = _wall_objective(y)
+        obj.heading = np.array([math.cos(rng.uniform(-3, 3)), math.sin(rng.uniform(-3, 3))])
+        obj.heading /= np.hypot(*obj.heading)
+        _, f = PR.field_pick(obj, cfg, rng)
+        assert f >= float(obj(obj.straight[None, :])[0]) - 1e-12
+
+
+# ----------------------------------------------------------------------------- the chase
+
+
+@pytest.mark.parametrize("family", ["busy", "trap", "maze"])
+def test_chase_is_safe_deterministic_and_a_valid_document(family: str) -> None:
+    doc = copy.deepcopy(generate(family, 1, 5)[0])
+    doc["planner"] = {"algorithm": "predictive", "knowledge": "sensors"}
+    a = run(parse_scenario(doc)).model_dump(mode="json")
+    b = run(parse_scenario(doc)).model_dump(mode="json")
+    ig.check_document(a)
+    assert a["outcome"] == "captured"
+    assert ig.count_collisions(a, "chaser") == 0
+    assert a["trajectories"] == b["trajectories"] and a["modes"] == b["modes"]
+
+
+def test_both_aims_give_the_same_chase() -> None:
+    doc = copy.deepcopy(generate("open", 1, 2)[0])
+    out = []
+    for aim in ("target", "intercept"):
+        doc["planner"] = {"algorithm": "predictive", "knowledge": "map", "aim": aim}
+        out.append(run(parse_scenario(doc)).trajectories["chaser"])
+    assert out[0] == out[1]
