@@ -420,21 +420,18 @@ class PredictivePlanner:
             self._graphs[margin] = g
         return g
 
-    def _clear(self, view: View, a: np.ndarray, b: np.ndarray, margin: float) -> bool:
-        if not view.has_static():
-            return True
-        c = view.segment_clearance(a[None, :], b[None, :], view.k, margin + 1e-9, dynamic=False)[0]
-        return bool(c > margin)
-
     def distance(self, view: View, p: np.ndarray, q: np.ndarray, bound: float = math.inf) -> float:
         """Geodesic p → q around the known static obstacles (straight when clear)."""
-        if self._clear(view, p, q, 0.0):
+        if not view.has_static():
             return float(np.hypot(*(q - p)))
         return self.graph(view, 0.0).distance(p, q, bound=bound)
 
     def plan_route(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """Shortest path p → goal around the known obstacles, inflated as much as possible."""
-        if self._clear(view, p, goal, self.margins[0]):
+        # No shortcut through the live view: its scan slivers come and go as the robot moves,
+        # and a route that flips with them leaves the robot pacing (measured: 3 of 15 traps
+        # timed out under "sensors"). The graphs change only when the remembered map does.
+        if not view.has_static():
             return np.stack([p, goal])
         for m in self.margins:
             path = self.graph(view, m).shortest_path(p, goal)
