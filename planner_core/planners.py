@@ -40,12 +40,15 @@ from planner_core.ompl_planner import OmplPlanner  # noqa: E402  (imports ompl o
 
 PLANNERS.update(baselines.FACTORIES)
 PLANNERS["ompl"] = OmplPlanner  # OMPL RRTConnect; the schema refuses it without the peers extra
+from planner_core import predictive  # noqa: E402  (predictive, predictive-step)
+PLANNERS.update(predictive.FACTORIES)
 
 # The compiled kernels each planner uses; compiling is a one-off per process, not run time.
 _KERNELS: dict[str, tuple[Callable[[], None], ...]] = {
     "pso-ba": (optimiser.warm_up,),
     "ba": (optimiser.warm_up,),
     "pso": (baselines.warm_up,),
+    **predictive.KERNELS,
 }
 
 
@@ -61,6 +64,8 @@ def make_planner(settings: Any, step: float, start: np.ndarray, first_goal: np.n
     """The planner named by ``settings.algorithm``, for one robot (the chaser's aimed by
     ``settings.aim``; the target ignores ``aim``)."""
     planner = PLANNERS[settings.algorithm](settings, float(step), start, first_goal, rng)
-    if chaser and getattr(settings, "aim", "target") == "intercept":
+    if chaser and getattr(planner, "aims_itself", False):
+        planner.capture_radius = float(capture_radius)  # it finds its own meeting point
+    if chaser and getattr(settings, "aim", "target") == "intercept" and not getattr(planner, "aims_itself", False):
         return Aimed(planner, float(step), float(capture_radius))
     return planner
