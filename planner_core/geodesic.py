@@ -120,13 +120,15 @@ class Geodesic:
 
     def __init__(
         self,
-        obstacles: Sequence[Polygon],
+        obstacles: Sequence[Polygon] | Sequence[object],  # polygons (a view's pieces are typed object)
         room: tuple[float, float, float, float] | None = None,
         *,
         inflate: float = 0.0,
         reduce_to: int | None = None,
     ) -> None:
-        polys = [p for p in obstacles if p is not None and not p.is_empty]
+        # Multi-part pieces are split; anything without area (a point, a line) bounds nothing.
+        polys = [q for p in obstacles if p is not None for q in shapely.get_parts(p)
+                 if isinstance(q, Polygon) and not q.is_empty]
         if reduce_to is not None:
             polys = [outer_reduced(p, reduce_to) for p in polys]
         if inflate > 0.0 and polys:
@@ -251,7 +253,8 @@ class Geodesic:
         s2 = d[:, 0] * (self._B[i, 1] - v[1]) - d[:, 1] * (self._B[i, 0] - v[0])
         return s1 * s2 >= 0.0
 
-    def shortest_path(self, a: Sequence[float], b: Sequence[float], *, bound: float = math.inf) -> np.ndarray | None:
+    def shortest_path(self, a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, *,
+                      bound: float = math.inf) -> np.ndarray | None:
         """The shortest path a → b as an (n, 2) array of points (a first, b last), or ``None``.
 
         ``None`` when a or b is not free or b cannot be reached; with ``bound``, also when the
@@ -315,7 +318,8 @@ class Geodesic:
             out.append(int(parent[out[-1]]))
         return pos[out[::-1]].copy()
 
-    def distance(self, a: Sequence[float], b: Sequence[float], *, bound: float = math.inf) -> float:
+    def distance(self, a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, *,
+                 bound: float = math.inf) -> float:
         """Geodesic distance a → b (``inf`` when unreachable, or longer than ``bound``)."""
         path = self.shortest_path(a, b, bound=bound)
         return math.inf if path is None else path_length(path)

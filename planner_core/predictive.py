@@ -61,12 +61,12 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from planner_core import prediction
 from planner_core.avoidance import comfortable, escape
 from planner_core.geodesic import Geodesic, path_length
 from planner_core.method import ODA, oda_config
 from planner_core.observation import View
 from planner_core.optimiser import PsoBaConfig, draw_pso_ba
-from planner_core import prediction
 from planner_core.repair import valid_moves
 
 __all__ = ["FACTORIES", "KERNELS", "PredictivePlanner", "meeting_point", "field_pick", "warm_up"]
