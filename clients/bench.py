@@ -727,6 +727,16 @@ def _median(values: Iterable[float | None]) -> float | None:
     return statistics.median(v) if v else None
 
 
+def _mean(values: Iterable[float | None]) -> float | None:
+    v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
+    return statistics.fmean(v) if v else None
+
+
+def _max(values: Iterable[float | None]) -> float | None:
+    v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
+    return max(v) if v else None
+
+
 def aggregate(records: Sequence[dict[str, Any]], planners: Sequence[str] | None = None) -> list[dict[str, Any]]:
     """Spec §7 rows: one per (suite, planner, knowledge, aim); the scaling suite one per (axis,
     value, planner, knowledge, aim)."""
@@ -759,6 +769,8 @@ def aggregate(records: Sequence[dict[str, Any]], planners: Sequence[str] | None 
             "success_rate": sum(bool(r["success"]) for r in rs) / n,
             "collisions": int(sum(r["collisions"] for r in rs)),
             "median_capture_ratio": _median(r["capture_ratio"] for r in rs),
+            "mean_capture_ratio": _mean(r["capture_ratio"] for r in rs),
+            "max_capture_ratio": _max(r["capture_ratio"] for r in rs),
             "median_path_ratio": _median(r["path_ratio"] for r in rs),
             "median_wall_s": _median(r["wall_s"] for r in rs),
             "median_iteration_ms": _median(r["iteration_ms"] for r in rs),
@@ -796,6 +808,8 @@ TABLE_COLUMNS = (
     ("success", "success_rate", 2),
     ("coll.", "collisions", None),
     ("capture ratio", "median_capture_ratio", 3),
+    ("mean", "mean_capture_ratio", 3),
+    ("worst", "max_capture_ratio", 3),
     ("path ratio", "median_path_ratio", 3),
     ("smooth. (deg)", "median_smoothness_deg", 0),
     ("min clear.", "min_clearance", 3),
