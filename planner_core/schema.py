@@ -342,7 +342,11 @@ class PlannerSettings(_Frozen):
             'planner_core/baselines.py): "pso" and "ba" (each optimiser alone in the same LS + ODA '
             'loop), "pure-pursuit" (straight at the goal, same LS + ODA), "apf" (artificial potential '
             'field), "visibility" (shortest path on a visibility graph around the inflated static '
-            'obstacles, replanned every iteration).'
+            'obstacles, replanned every iteration). "predictive" (planner_core/predictive.py): target prediction '
+            'from its observed positions, the earliest reachable meeting point by the geodesic round the known '
+            'obstacles, a route on what the robot knows, the local waypoint by PSO–BA over length, security and '
+            'smoothness; it does its own interception whatever "aim" says. "predictive-step": the same with the '
+            'route\'s straight step instead of PSO–BA (ablation).'
         ),
     )
     # fitness (1)–(6)

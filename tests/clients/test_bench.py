@@ -265,3 +265,16 @@ def test_scenarios_generate(tmp_path: Path) -> None:
     parse_scenario(json.loads(files[0].read_text()))
     bad = pathchase("scenarios", "--generate", "forest", "--out", str(tmp_path / "h"))
     assert bad.returncode == 2 and "forest" in bad.stderr
+
+
+def test_rows_carry_mean_and_worst_capture_ratio() -> None:
+    def rec(ratio: float | None, outcome: str = "captured") -> dict[str, Any]:
+        return {"suite": "random", "planner": "visibility", "knowledge": "map", "aim": "intercept", "success": True,
+                "collisions": 0, "capture_ratio": ratio, "path_ratio": None, "wall_s": 0.1, "iteration_ms": 1.0,
+                "outcome": outcome, "smoothness_deg": 0.0, "min_clearance": 1.0, "obstacles": 3}
+
+    (row,) = B.aggregate([rec(1.0), rec(1.2), rec(2.0), rec(None, "timeout")])
+    assert row["median_capture_ratio"] == pytest.approx(1.2)
+    assert row["mean_capture_ratio"] == pytest.approx((1.0 + 1.2 + 2.0) / 3)
+    assert row["max_capture_ratio"] == pytest.approx(2.0)
+    assert "worst" in B.markdown_table([row]) and "mean" in B.markdown_table([row])
