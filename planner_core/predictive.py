@@ -400,6 +400,7 @@ class PredictivePlanner:
         self._graphs: dict[float, Geodesic] = {}
         self._edges = np.zeros((0, 4))
         self._heading: np.ndarray | None = None
+        self._last_route: tuple[float, np.ndarray, np.ndarray, float] | None = None  # margin, p, goal, length
         self.capture_radius = 0.0  # set by make_planner for the chaser
         self.meeting: np.ndarray | None = None  # the last meeting point (diagnostics, tests)
         self.route: np.ndarray | None = None  # the last route (diagnostics, tests)
@@ -410,6 +411,7 @@ class PredictivePlanner:
             # learnt obstacles (under "sensors", as it explores): plan on what is known now
             self._version = view.static_version
             self._graphs = {}
+            self._last_route = None
             self._edges = prediction.static_edges(view.static_geometries())
 
     def graph(self, view: View, margin: float) -> Geodesic:
@@ -427,16 +429,29 @@ class PredictivePlanner:
         return self.graph(view, 0.0).distance(p, q, bound=bound)
 
     def plan_route(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """Shortest path p → goal around the known obstacles, inflated as much as possible."""
-        # No shortcut through the live view: its scan slivers come and go as the robot moves,
-        # and a route that flips with them leaves the robot pacing (measured: 3 of 15 traps
-        # timed out under "sensors"). The graphs change only when the remembered map does.
+        """Shortest path p → goal around the known obstacles, inflated as much as possible.
+
+        Planned on the graphs only (no straight-line shortcut through the live view), so the
+        route changes only when the remembered map does. The search is bounded by the last
+        route's length plus how far the robot and the goal have moved since: the new shortest
+        path is not longer (the same answer, much less search); only when that bounded search
+        finds nothing (new knowledge made it longer) is it searched again without the bound.
+        """
         if not view.has_static():
             return np.stack([p, goal])
+        last = self._last_route
         for m in self.margins:
-            path = self.graph(view, m).shortest_path(p, goal)
+            g = self.graph(view, m)
+            path = None
+            if last is not None and last[0] == m:
+                bound = last[3] + float(np.hypot(*(p - last[1]))) + float(np.hypot(*(goal - last[2]))) + 1e-6
+                path = g.shortest_path(p, goal, bound=bound)
+            if path is None:
+                path = g.shortest_path(p, goal)
             if path is not None:
+                self._last_route = (m, p.copy(), np.asarray(goal, dtype=float).copy(), path_length(path))
                 return path
+        self._last_route = None
         return np.stack([p, goal])  # unreachable as far as it knows: head for it
 
     def predicted_track(self, view: View, horizon: int) -> tuple[np.ndarray, float]:
