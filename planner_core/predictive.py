@@ -133,8 +133,8 @@ def _clearance_at(field: np.ndarray, ox: float, oy: float, cell: float, x: float
     j = int(w)
     fu = u - i
     fw = w - j
-    return ((1 - fu) * (1 - fw) * field[i, j] + fu * (1 - fw) * field[i + 1, j]
-            + (1 - fu) * fw * field[i, j + 1] + fu * fw * field[i + 1, j + 1])
+    return float((1 - fu) * (1 - fw) * field[i, j] + fu * (1 - fw) * field[i + 1, j]
+                 + (1 - fu) * fw * field[i, j + 1] + fu * fw * field[i + 1, j + 1])
 
 
 @njit(cache=True)
@@ -358,7 +358,7 @@ def clearance_field(view: View, p: np.ndarray, step: float, k: int, cap: float,
             if slack >= cap:
                 break
             c = np.minimum(c, view.dynamic_point_clearance(pts, k + j, cap - slack) + slack)
-    return c.reshape(n, n)
+    return np.asarray(c, dtype=float).reshape(n, n)
 
 
 # ============================================================================ the planner
@@ -386,6 +386,7 @@ class PredictivePlanner:
 
     def __init__(self, settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
                  rng: np.random.Generator, *, optimiser: bool = True) -> None:
+        """One robot's predictive planner (``optimiser`` false: the straight-step ablation)."""
         self.step = float(step)
         self.cfg = oda_config(settings)
         self.rng = rng
@@ -415,6 +416,8 @@ class PredictivePlanner:
             self._edges = prediction.static_edges(view.static_geometries())
 
     def graph(self, view: View, margin: float) -> Geodesic:
+        """The visibility graph around the known obstacles inflated by ``margin`` (cached per
+        knowledge version)."""
         g = self._graphs.get(margin)
         if g is None:
             r = view.room
@@ -475,13 +478,14 @@ class PredictivePlanner:
         horizon = min(int(math.ceil(2.0 * diag / self.step)) + 1, 4000)
         pts, speed = self.predicted_track(view, horizon)
         if speed <= 0.0:
-            return pts[0]
+            return np.asarray(pts[0], dtype=float)
         _, q = meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, pts, self.step, speed,
                             self.capture_radius)
         return q
 
     # ------------------------------------------------------------------ one move
     def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
+        """The next position at iteration k (``None``: boxed in) and the mode that chose it."""
         self._sync(view)
         p = np.asarray(p, dtype=float)
         meet = self.aim(view, p, goal)
@@ -500,6 +504,7 @@ class PredictivePlanner:
         return q, mode
 
     def objective(self, view: View, p: np.ndarray, path: np.ndarray, k: int) -> Objective:
+        """The local waypoint's fitness: length, security and smoothness along ``path``."""
         togo = path_length(path)
         straight, i = _advance(path, self.step)
         after = path[i] if i < len(path) else path[-1]
@@ -508,7 +513,7 @@ class PredictivePlanner:
         return Objective(p, self.step, straight, after, rest, togo, self._heading, field, self.want)
 
     def _ok(self, view: View, p: np.ndarray, qs: np.ndarray, k: int) -> np.ndarray:
-        return valid_moves(view, p, qs, k, self.cfg.hard_margin) & comfortable(view, qs, k, self.cfg)
+        return np.asarray(valid_moves(view, p, qs, k, self.cfg.hard_margin) & comfortable(view, qs, k, self.cfg), dtype=bool)
 
     def _move(self, view: View, p: np.ndarray, path: np.ndarray, k: int) -> np.ndarray | None:
         obj = self.objective(view, p, path, k)
@@ -522,7 +527,7 @@ class PredictivePlanner:
         firsts = np.asarray(first)
         ok = self._ok(view, p, firsts, k)
         if ok.any():
-            return firsts[int(np.argmax(ok))].copy()
+            return np.array(firsts[int(np.argmax(ok))], dtype=float)
         # the pick is not safe (a moving obstacle, or a corner cut): the best safe move of a fan
         d = obj.straight - p
         base = math.atan2(d[1], d[0]) if np.hypot(*d) > 1e-12 else 0.0
@@ -532,7 +537,7 @@ class PredictivePlanner:
         if not ok.any():
             return None
         fit = np.where(ok, obj(qs), -np.inf)
-        return qs[int(np.argmax(fit))].copy()
+        return np.array(qs[int(np.argmax(fit))], dtype=float)
 
 
 def warm_up() -> None:
