@@ -6,7 +6,7 @@ Every iteration, from the chaser's :class:`~planner_core.observation.View` only:
 1. **Prediction** (:mod:`planner_core.prediction`): the target's track from its observed
    positions (turn rate and velocity over a short window), rolled out along the known obstacles
    (in a corridor it follows the corridor).
-2. **Meeting point**: the earliest predicted position T(t) with D(p, T(t)) ≤ t · step, D the
+2. **Meeting point**: the earliest predicted position T(t) with D(p, T(t)) ≤ t · step + capture radius, D the
    geodesic around the *known* static obstacles (:class:`~planner_core.geodesic.Geodesic`,
    exact on the obstacles' polygons, circles as circumscribed 16-gons). Straight-line
    distance is a lower bound of D, so candidates it rules out are never searched; a bounded
