@@ -135,6 +135,17 @@ def solve(view: View, p: np.ndarray, goal: np.ndarray, k: int, margin: float, it
             return False
         return tree is None or tree.query(shapely.Point(x, y), "dwithin", margin).size == 0
 
+    def free(q: np.ndarray) -> bool:
+        x, y = float(q[0]), float(q[1])
+        return inside(x, y) and (tree is None or tree.query(shapely.Point(x, y), "dwithin", margin).size == 0)
+
+    # A start or goal that is not free has no solution, and OMPL's RRTConnect would wait for a
+    # valid goal sample (sleeping between tries) without consulting our iteration budget: a
+    # hang, not a failed search. An intercept point predicted inside a known obstacle is such
+    # a goal.
+    if not (free(p) and free(goal)):
+        return None
+
     class Motion(ob.MotionValidator):  # type: ignore[misc]  # ompl ships no type information: its classes are Any; exact: the segment's clearance, not sampled states
         def checkMotion(self, *args: Any) -> bool:
             # The bindings expose checkMotion(s1, s2) only; the C++ overload with a

@@ -190,3 +190,18 @@ def test_missing_ompl_refuses_to_build_the_planner(no_ompl: None) -> None:
     settings = PlannerSettings.model_construct(**{**PlannerSettings().model_dump(), "algorithm": "ompl"})
     with pytest.raises(ScenarioError, match="peers"):
         ompl_planner.OmplPlanner(settings, 1.0, np.zeros(2), np.ones(2), np.random.default_rng(0))
+
+
+def test_a_goal_or_start_inside_a_known_obstacle_is_no_plan() -> None:
+    """OMPL's RRTConnect waits (sleeping, outside the iteration budget) for a valid goal sample:
+    an intercept point predicted inside a known obstacle must be refused before the search."""
+    from planner_core.geometry import Room
+    from planner_core.observation import Observation, View
+
+    view = View(Room(0.0, 0.0, 50.0, 50.0), "map", 10.0)
+    view.observe(Observation(k=0, position=np.array([5.0, 5.0]), remember=[(0, shapely.box(20, 20, 30, 30))]))
+    inside, free = np.array([25.0, 25.0]), np.array([45.0, 45.0])
+    assert ompl_planner.solve(view, np.array([5.0, 5.0]), inside, 0, 0.5, 2000, 7) is None
+    assert ompl_planner.solve(view, inside, free, 0, 0.5, 2000, 7) is None
+    path = ompl_planner.solve(view, np.array([5.0, 5.0]), free, 0, 0.5, 2000, 7)
+    assert path is not None and np.array_equal(path[-1], free)
