@@ -15,7 +15,7 @@ from svc_helpers import LONG, PATHCHASE, TINY, wait_until
 from test_distributed import _worker
 
 # Timing aside, every field of a bench row is the same wherever the runs ran.
-TIMING = ("median_wall_s", "median_iteration_ms", "median_loop_ms")
+TIMING = ("median_wall_s", "median_iteration_ms", "median_loop_ms", "median_cpu_iteration_ms")
 
 
 def _cli(*args: str, env: dict[str, str] | None = None, timeout: float = 600) -> subprocess.CompletedProcess[str]:
