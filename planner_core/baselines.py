@@ -66,6 +66,8 @@ from planner_core.observation import View
 __all__ = [
     "ApfPlanner",
     "VisibilityPlanner",
+    "advance",
+    "head_for_goal",
     "ba_proposer",
     "pso_pick",
     "pso_pick_reference",
@@ -350,7 +352,7 @@ class ApfPlanner:
 # ============================================================================ visibility graph
 
 
-def _advance(path: np.ndarray, length: float) -> tuple[np.ndarray, int]:
+def advance(path: np.ndarray, length: float) -> tuple[np.ndarray, int]:
     """The point at arc length ``length`` along ``path`` (or its end), and the index of the
     path vertex that follows it."""
     remaining = length
@@ -363,6 +365,22 @@ def _advance(path: np.ndarray, length: float) -> tuple[np.ndarray, int]:
             return path[i - 1] + seg * (remaining / n), i
         remaining -= n
     return path[-1].copy(), len(path)
+
+
+def head_for_goal(view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int, step: float, cfg: Any,
+                  mode: str) -> tuple[np.ndarray | None, str]:
+    """The fallback of the route-following planners when they have no route (the robot or
+    the goal within the inflation, or no path on what they know): wait at the goal, else the
+    first safe move towards it, else :func:`~planner_core.avoidance.escape`."""
+    d = goal - p
+    dist = float(np.hypot(*d))
+    if dist < 1e-12:
+        ok = valid_moves(view, p, p, k, cfg.hard_margin)[0] and comfortable(view, p, k, cfg)[0]
+        return (p.copy(), mode) if ok else (escape(view, p, goal, k, step, cfg), ODA)
+    q = _first_safe(view, p, math.atan2(d[1], d[0]), min(step, dist), k, cfg)
+    if q is not None:
+        return q, mode
+    return escape(view, p, goal, k, step, cfg), ODA
 
 
 class VisibilityPlanner:
@@ -452,17 +470,9 @@ class VisibilityPlanner:
         self._path = None
         if path is None:
             # No path around the inflated obstacles (goal or robot inside them): head for the goal.
-            d = goal - p
-            dist = float(np.hypot(*d))
-            if dist < 1e-12:
-                ok = valid_moves(view, p, p, k, cfg.hard_margin)[0] and comfortable(view, p, k, cfg)[0]
-                return (p.copy(), self.mode) if ok else (escape(view, p, goal, k, self.step, cfg), ODA)
-            q = _first_safe(view, p, math.atan2(d[1], d[0]), min(self.step, dist), k, cfg)
-            if q is not None:
-                return q, self.mode
-            return escape(view, p, goal, k, self.step, cfg), ODA
+            return head_for_goal(view, p, goal, k, self.step, cfg, self.mode)
         total = float(np.hypot(*np.diff(path, axis=0).T).sum())
-        chord, nxt = _advance(path, self.step)
+        chord, nxt = advance(path, self.step)
         moves = [(chord, nxt)]
         if len(path) > 2 and nxt > 1:  # the chord cuts a corner: also try stopping at the corner
             moves.append((path[1].copy(), 2))

@@ -55,7 +55,7 @@ import numpy as np
 import shapely
 
 from planner_core.avoidance import comfortable, escape
-from planner_core.baselines import _advance, _first_safe
+from planner_core.baselines import _first_safe, advance, head_for_goal
 from planner_core.errors import ScenarioError
 from planner_core.method import ODA, oda_config
 from planner_core.observation import View
@@ -266,18 +266,10 @@ class OmplPlanner:
         if planned is None:
             # No free path on what it knows at either margin (robot or goal within the
             # inflation, or the budget ran out): head for the goal, as "visibility" does.
-            d = goal - p
-            dist = float(np.hypot(*d))
-            if dist < 1e-12:
-                ok = valid_moves(view, p, p, k, cfg.hard_margin)[0] and comfortable(view, p, k, cfg)[0]
-                return (p.copy(), self.mode) if ok else (escape(view, p, goal, k, self.step, cfg), ODA)
-            q = _first_safe(view, p, math.atan2(d[1], d[0]), min(self.step, dist), k, cfg)
-            if q is not None:
-                return q, self.mode
-            return escape(view, p, goal, k, self.step, cfg), ODA
+            return head_for_goal(view, p, goal, k, self.step, cfg, self.mode)
         path, margin = planned
         self._margin = margin
-        chord, nxt = _advance(path, self.step)
+        chord, nxt = advance(path, self.step)
         moves = [(chord, nxt)]
         if len(path) > 2 and nxt > 1:  # the chord cuts a corner: also try stopping at the corner
             moves.append((path[1].copy(), 2))
@@ -298,7 +290,7 @@ class OmplPlanner:
         d = path[1] - p
         dist = float(np.hypot(*d))
         if dist > 1e-12:
-            q = _first_safe(view, p, math.atan2(d[1], d[0]), min(self.step, _length(path)), k, cfg)
-            if q is not None:
-                return q, self.mode
+            side = _first_safe(view, p, math.atan2(d[1], d[0]), min(self.step, _length(path)), k, cfg)
+            if side is not None:
+                return side, self.mode
         return escape(view, p, goal, k, self.step, cfg), ODA

@@ -63,6 +63,7 @@ from numba import njit
 
 from planner_core import prediction
 from planner_core.avoidance import comfortable, escape
+from planner_core.baselines import advance
 from planner_core.geodesic import Geodesic, path_length
 from planner_core.method import ODA, oda_config
 from planner_core.observation import View
@@ -364,21 +365,6 @@ def clearance_field(view: View, p: np.ndarray, step: float, k: int, cap: float,
 # ============================================================================ the planner
 
 
-def _advance(path: np.ndarray, length: float) -> tuple[np.ndarray, int]:
-    """The point at arc length ``length`` along ``path`` (or its end), and the index of the
-    path vertex after it."""
-    remaining = length
-    for i in range(1, len(path)):
-        seg = path[i] - path[i - 1]
-        n = float(np.hypot(*seg))
-        if n >= remaining:
-            if n <= 0.0:
-                continue
-            return path[i - 1] + seg * (remaining / n), i
-        remaining -= n
-    return path[-1].copy(), len(path)
-
-
 class PredictivePlanner:
     """Prediction + meeting point + route + PSO–BA local waypoint (module doc)."""
 
@@ -506,7 +492,7 @@ class PredictivePlanner:
     def objective(self, view: View, p: np.ndarray, path: np.ndarray, k: int) -> Objective:
         """The local waypoint's fitness: length, security and smoothness along ``path``."""
         togo = path_length(path)
-        straight, i = _advance(path, self.step)
+        straight, i = advance(path, self.step)
         after = path[i] if i < len(path) else path[-1]
         rest = path_length(path[i:]) if i < len(path) else 0.0
         field = clearance_field(view, p, self.step, k, self.want)
