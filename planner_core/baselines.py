@@ -367,6 +367,31 @@ def advance(path: np.ndarray, length: float) -> tuple[np.ndarray, int]:
     return path[-1].copy(), len(path)
 
 
+def leave_disc(path: np.ndarray, radius: float) -> tuple[np.ndarray, int]:
+    """Where ``path`` first leaves the disc of ``radius`` round its start (its end if it never
+    does), and the index of the path vertex that follows that point.
+
+    Unlike :func:`advance` (arc length ``radius``), a corner inside the disc is cut: the chord
+    from the start is a full ``radius`` long and gains the arc length the corner would lose.
+    Whether the chord is free is the caller's to check (it passes inside the route's inflation).
+    """
+    p = path[0]
+    for i in range(1, len(path)):
+        b = path[i]
+        if float(np.hypot(*(b - p))) <= radius:
+            continue
+        a = path[i - 1]
+        d = b - a
+        # |a + t d - p| = radius for t in [0, 1]: a is inside the disc, b outside, one root
+        f = a - p
+        qa = float(d @ d)
+        qb = 2.0 * float(f @ d)
+        qc = float(f @ f) - radius * radius
+        t = (-qb + math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
+        return a + min(max(t, 0.0), 1.0) * d, i
+    return path[-1].copy(), len(path)
+
+
 def head_for_goal(view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int, step: float, cfg: Any,
                   mode: str) -> tuple[np.ndarray | None, str]:
     """The fallback of the route-following planners when they have no route (the robot or

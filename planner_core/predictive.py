@@ -12,11 +12,18 @@ Every iteration, from the chaser's :class:`~planner_core.observation.View` only:
    distance is a lower bound of D, so candidates it rules out are never searched; a bounded
    search tells how many iterations later the next candidate can be at the earliest (the gap
    closes by at most step + target speed per iteration), so no earlier meeting is skipped.
+   The last iteration's meeting time is tried first and, when it still holds and the time
+   before it does not, rules out a window of earlier times by the same bound (fewer searches,
+   the same answer).
 3. **Route**: the shortest path to the meeting point around the known static obstacles
    inflated by ``visibility_margin`` (then by 2 × ``hard_margin``, then not at all, when the
    robot or the point is inside the inflation). Under ``"sensors"`` the unknown is assumed
-   free and the route is replanned whenever the view learns obstacles (its ``static_version``
-   changes): a maze is escaped by replanning on the growing map, not by following walls.
+   free and the route is replanned on the growing map: a maze is escaped by replanning, not
+   by following walls. The graphs are rebuilt only when the route found on them runs into an
+   obstacle learnt since (a shortest path among fewer obstacles that is still free among
+   the new ones is still the shortest); most pieces a robot senses are off its route.
+   The straight step along the route cuts a corner that lies within the step where the chord
+   is safe (a full step of chord instead of a step of arc).
 4. **Local waypoint**: the best point of the step disc by the fitness below, chosen by the
    paper's Algorithm 1 (PSO (9)–(10) over BA's (α, γ), BA (11)–(16) over waypoints; the same
    draws and update order as :mod:`planner_core.optimiser`, with this fitness in the kernel).
@@ -56,6 +63,7 @@ since heading for the observed position is strictly a worse use of the same obse
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -63,7 +71,7 @@ from numba import njit
 
 from planner_core import prediction
 from planner_core.avoidance import comfortable, escape
-from planner_core.baselines import advance
+from planner_core.baselines import advance, leave_disc
 from planner_core.geodesic import Geodesic, path_length
 from planner_core.method import ODA, oda_config
 from planner_core.observation import View
@@ -87,12 +95,17 @@ _FAN = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False)
 
 
 def meeting_point(distance: Any, p: np.ndarray, pts: np.ndarray, step: float, speed: float,
-                  radius: float = 0.0) -> tuple[int, np.ndarray]:
+                  radius: float = 0.0, hint: int | None = None) -> tuple[int, np.ndarray]:
     """(t, T(t)): the earliest predicted position ``pts[t]`` with distance(p, pts[t]) ≤ t·step + radius.
 
     ``distance(p, q, bound)`` is a distance at least the straight line (``inf`` past ``bound``).
     When no predicted position qualifies within ``_MAX_GEODESICS`` searches, the last predicted
     position (the target outruns the chaser on this prediction: follow its track).
+
+    ``hint`` (the last iteration's meeting time, as an index of ``pts``) only saves searches:
+    the answer is the same. If ``hint`` qualifies and ``hint − 1`` falls short by a gap g,
+    no index within g / (step + speed) before it can qualify either (the gap changes by at
+    most step + speed per index), so only the indices before that window are searched.
     """
     t = np.arange(len(pts), dtype=float)
     reach = t * step + radius
@@ -103,8 +116,19 @@ def meeting_point(distance: Any, p: np.ndarray, pts: np.ndarray, step: float, sp
     i = int(ok[0])
     rate = step + max(speed, 0.0)
     skip = _BOUNDED_SKIP * rate
+    stop = len(pts)  # indices from here on are known not to be earlier than the answer
+    answer: int | None = None
+    if hint is not None and i < hint < len(pts):
+        before = hint - 1
+        if euclid[hint] <= reach[hint] + 1e-12 and distance(p, pts[hint], reach[hint] + 1e-9) - reach[hint] <= 1e-9:
+            gap = euclid[before] - reach[before]
+            if gap <= 1e-12:
+                gap = distance(p, pts[before], reach[before] + skip) - reach[before]
+            if gap > 1e-9:
+                answer = hint
+                stop = before - (int(gap / rate) if math.isfinite(gap) else _BOUNDED_SKIP) + 1
     for _ in range(_MAX_GEODESICS):
-        if i >= len(pts):
+        if i >= min(stop, len(pts)):
             break
         # straight-line lower bound first: free
         if euclid[i] > reach[i] + 1e-12:
@@ -116,6 +140,8 @@ def meeting_point(distance: Any, p: np.ndarray, pts: np.ndarray, step: float, sp
             return i, pts[i].copy()
         # the gap shrinks by at most step + speed per iteration: no earlier meeting is skipped
         i += max(1, math.ceil(gap / rate)) if math.isfinite(gap) else _BOUNDED_SKIP
+    if answer is not None and i >= stop:
+        return answer, pts[answer].copy()
     return len(pts) - 1, pts[-1].copy()
 
 
@@ -300,7 +326,7 @@ class Objective:
     """The predictive fitness around one position (its lattice and route terms), for a pick."""
 
     def __init__(self, p: np.ndarray, step: float, straight: np.ndarray, after: np.ndarray, rest: float,
-                 togo: float, heading: np.ndarray | None, field: np.ndarray, want: float,
+                 togo: float, heading: np.ndarray | None, field: np.ndarray | Callable[[], np.ndarray], want: float,
                  weights: tuple[float, float, float] = (W_LENGTH, W_SECURITY, W_TURN), e: float = 1e-3) -> None:
         self.p = np.asarray(p, dtype=float)
         self.step = float(step)
@@ -309,12 +335,25 @@ class Objective:
         self.rest = float(rest)
         self.togo = float(togo)
         self.heading = np.zeros(2) if heading is None else np.asarray(heading, dtype=float)
-        self.field = np.ascontiguousarray(field, dtype=float)
-        self.cell = 2.0 * self.step / (self.field.shape[0] - 1)
+        # the lattice is computed when first needed: the straight-step ablation needs it only
+        # when the straight step is not safe
+        self._field = field
         self.origin = self.p - self.step
         self.want = float(want)
         self.weights = weights
         self.e = float(e)
+
+    @property
+    def field(self) -> np.ndarray:
+        """The clearance lattice (see :func:`clearance_field`)."""
+        if callable(self._field):
+            self._field = self._field()
+        return np.ascontiguousarray(self._field, dtype=float)
+
+    @property
+    def cell(self) -> float:
+        """The lattice's spacing."""
+        return 2.0 * self.step / float(self.field.shape[0] - 1)
 
     def _args(self) -> tuple[Any, ...]:
         return (float(self.p[0]), float(self.p[1]), self.step, float(self.after[0]), float(self.after[1]), self.rest,
@@ -384,30 +423,52 @@ class PredictivePlanner:
         self.margins = (max(float(settings.visibility_margin), 2.0 * hm), 2.0 * hm, 0.0)
         self.want = 2.0 * self.margins[0]
         self._version = -1
+        self._built_version = -1  # the view's static_version the graphs were built on
         self._graphs: dict[float, Geodesic] = {}
         self._edges = np.zeros((0, 4))
         self._heading: np.ndarray | None = None
         self._last_route: tuple[float, np.ndarray, np.ndarray, float] | None = None  # margin, p, goal, length
+        self._route_margin = 0.0  # the inflation the last route was planned with
+        self.builds = 0  # visibility graphs built (diagnostics)
+        self._meet_time: int | None = None  # the last meeting point's time (target observations)
         self.capture_radius = 0.0  # set by make_planner for the chaser
         self.meeting: np.ndarray | None = None  # the last meeting point (diagnostics, tests)
         self.route: np.ndarray | None = None  # the last route (diagnostics, tests)
 
     # ------------------------------------------------------------------ what the robot knows
     def _sync(self, view: View) -> None:
-        if view.static_version != self._version or not self._graphs:
-            # learnt obstacles (under "sensors", as it explores): plan on what is known now
+        if view.static_version != self._version:
+            # Learnt obstacles (under "sensors", as it explores). The graphs are not rebuilt
+            # yet: a shortest path on fewer obstacles that is still free among the new ones is
+            # still the shortest, so they are rebuilt only when the route runs into what is
+            # known now (:meth:`plan_route`); most new pieces are off the route.
             self._version = view.static_version
-            self._graphs = {}
-            self._last_route = None
             self._edges = prediction.static_edges(view.static_geometries())
+
+    def _forget(self, view: View) -> None:
+        self._graphs = {}
+        self._last_route = None
+        self._built_version = view.static_version
+
+    def _stale(self, view: View, path: np.ndarray, margin: float) -> bool:
+        """Whether ``path`` (planned on graphs older than the view's knowledge) runs closer
+        than its inflation to an obstacle known now."""
+        if self._built_version == view.static_version or len(path) < 2:
+            return False
+        want = max(margin, 2.0 * self.cfg.hard_margin) * 0.9
+        c = view.segment_clearance(path[:-1], path[1:], view.k, want, dynamic=False)
+        return bool(np.any(c < 0.9 * want))
 
     def graph(self, view: View, margin: float) -> Geodesic:
         """The visibility graph around the known obstacles inflated by ``margin`` (cached per
         knowledge version)."""
         g = self._graphs.get(margin)
         if g is None:
+            if not self._graphs:
+                self._built_version = view.static_version
+            self.builds += 1
             r = view.room
-            g = Geodesic(view.static_geometries(), (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin, reduce_to=16)
+            g = Geodesic(view.known_obstacles(), (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin, reduce_to=16)
             self._graphs[margin] = g
         return g
 
@@ -428,6 +489,13 @@ class PredictivePlanner:
         """
         if not view.has_static():
             return np.stack([p, goal])
+        path = self._route(view, p, goal)
+        if self._stale(view, path, self._route_margin):
+            self._forget(view)
+            path = self._route(view, p, goal)
+        return path
+
+    def _route(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray:
         last = self._last_route
         for m in self.margins:
             g = self.graph(view, m)
@@ -439,8 +507,10 @@ class PredictivePlanner:
                 path = g.shortest_path(p, goal)
             if path is not None:
                 self._last_route = (m, p.copy(), np.asarray(goal, dtype=float).copy(), path_length(path))
+                self._route_margin = m
                 return path
         self._last_route = None
+        self._route_margin = 0.0
         return np.stack([p, goal])  # unreachable as far as it knows: head for it
 
     def predicted_track(self, view: View, horizon: int) -> tuple[np.ndarray, float]:
@@ -465,8 +535,11 @@ class PredictivePlanner:
         pts, speed = self.predicted_track(view, horizon)
         if speed <= 0.0:
             return np.asarray(pts[0], dtype=float)
-        _, q = meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, pts, self.step, speed,
-                            self.capture_radius)
+        now = len(view.target_track) - 1  # pts[0] is the target's observation number ``now``
+        hint = None if self._meet_time is None else self._meet_time - now
+        t, q = meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, pts, self.step, speed,
+                             self.capture_radius, hint=hint)
+        self._meet_time = now + t
         return q
 
     # ------------------------------------------------------------------ one move
@@ -493,9 +566,17 @@ class PredictivePlanner:
         """The local waypoint's fitness: length, security and smoothness along ``path``."""
         togo = path_length(path)
         straight, i = advance(path, self.step)
+        if i > 1:
+            # a corner within the step: cut it where the chord is free (a full step of chord
+            # gains the arc length the corner costs)
+            cut, j = leave_disc(path, self.step)
+            if self._ok(view, p, cut[None, :], k)[0]:
+                straight, i = cut, j
         after = path[i] if i < len(path) else path[-1]
         rest = path_length(path[i:]) if i < len(path) else 0.0
-        field = clearance_field(view, p, self.step, k, self.want)
+        def field() -> np.ndarray:
+            return clearance_field(view, p, self.step, k, self.want)
+
         return Objective(p, self.step, straight, after, rest, togo, self._heading, field, self.want)
 
     def _ok(self, view: View, p: np.ndarray, qs: np.ndarray, k: int) -> np.ndarray:

@@ -124,6 +124,94 @@ def test_meeting_point_is_measured_round_known_obstacles() -> None:
     np.testing.assert_allclose(pl2.aim(free, np.array([0.0, 10.0]), np.zeros(2)), [6.0, 0.0], atol=1e-9)
 
 
+def test_meeting_point_hint_never_changes_the_answer() -> None:
+    # A hint only saves geodesic searches. Checked against brute force (every index's exact
+    # geodesic round one wall, no bounds, no skipping) for hints
+    # that are right, early, late and far off, chaser behind the wall.
+    from planner_core.geodesic import Geodesic
+
+    wall = shapely.box(-30.0, 4.9, 5.0, 5.1)
+    g = Geodesic([wall], (ROOM.xmin, ROOM.ymin, ROOM.xmax, ROOM.ymax))
+    rng = np.random.default_rng(7)
+    tried = 0
+    for _ in range(60):
+        speed = float(rng.uniform(0.3, 1.2))
+        heading = float(rng.uniform(-np.pi, np.pi))
+        start = np.array([rng.uniform(-20, 20), rng.uniform(-20, 2)])
+        pts = start + speed * np.arange(80)[:, None] * np.array([math.cos(heading), math.sin(heading)])
+        pts = np.clip(pts, -49.0, 49.0)
+        if shapely.LineString(pts).distance(wall) < 0.1:
+            continue  # a predicted track never enters a known obstacle (the rollout keeps clear)
+        p = np.array([rng.uniform(-20, 20), rng.uniform(8, 30)])
+        step = float(rng.uniform(1.0, 2.0))
+
+        def dist(a: np.ndarray, b: np.ndarray, bound: float) -> float:
+            d = g.distance(a, b)
+            return d if d <= bound else math.inf
+
+        brute = [i for i in range(len(pts)) if g.distance(p, pts[i]) <= i * step + 1.0 + 1e-9]
+        if not brute:
+            continue
+        want = PR.meeting_point(dist, p, pts, step, speed, 1.0)
+        assert want[0] == brute[0]
+        for hint in {brute[0], brute[0] - 1, brute[0] + 1, brute[0] + 9, brute[0] - 9, 0, len(pts) - 1}:
+            got = PR.meeting_point(dist, p, pts, step, speed, 1.0, hint=hint)
+            assert got[0] == want[0], (hint, got[0], want[0])
+            np.testing.assert_array_equal(got[1], want[1])
+        tried += 1
+    assert tried >= 10
+
+
+def test_corner_cut_is_a_full_step_on_the_route() -> None:
+    from planner_core.baselines import advance, leave_disc
+
+    path = np.array([[0.0, 0.0], [0.6, 0.0], [0.6, 5.0]])
+    q, i = leave_disc(path, 1.0)
+    assert i == 2
+    assert math.hypot(*q) == pytest.approx(1.0, abs=1e-12)  # a full step of chord
+    # on the route (its second leg), and further along it than the arc-length step
+    assert shapely.LineString(path).distance(shapely.Point(q)) < 1e-12
+    a, _ = advance(path, 1.0)
+    line = shapely.LineString(path)
+    assert line.project(shapely.Point(q)) > line.project(shapely.Point(a)) + 0.1
+    # a path that never leaves the disc ends there
+    q2, i2 = leave_disc(np.array([[0.0, 0.0], [0.3, 0.4]]), 1.0)
+    np.testing.assert_array_equal(q2, [0.3, 0.4])
+    assert i2 == 2
+
+
+def test_sensors_routes_are_free_of_everything_known_when_used() -> None:
+    # The graphs are rebuilt lazily under "sensors" (only when the route meets what is known
+    # now): every route the chaser follows must still keep clear of every obstacle it knows at
+    # that iteration. Checked with shapely on the view's own pieces, not with the planner's graph.
+    doc = _maze_with_still_target(5)
+    doc["planner"] = {"algorithm": "predictive-step", "knowledge": "sensors"}
+    sc = parse_scenario(doc)
+    from planner_core.observer import Observer
+    from planner_core.planners import make_planner
+    from planner_core.world import World
+
+    world = World.from_scenario(sc)
+    cp, tp = np.asarray(sc.chaser.start, float), np.asarray(sc.target.start, float)
+    pl = make_planner(sc.planner, sc.chaser.step, cp, tp, np.random.default_rng(0), chaser=True)
+    obs = Observer(world, "sensors", sc.planner.sensing_range, chaser=True)
+    obs.observe(0, cp, tp)
+    checked = 0
+    for k in range(1, 200):
+        view = obs.observe(k, cp, tp)
+        q, _ = pl.plan(view, cp, tp, k)
+        known = shapely.union_all(view.static_geometries())
+        route = shapely.LineString(pl.route) if len(pl.route) > 1 else None
+        if route is not None and not known.is_empty and pl._route_margin > 0:
+            assert route.distance(known) >= 0.5 * pl._route_margin, k
+            checked += 1
+        if q is None or np.hypot(*(q - tp)) <= sc.capture_radius:
+            break
+        cp = q
+    assert checked > 20
+    assert pl.builds < checked  # graphs were kept across knowledge changes, not rebuilt each time
+
+
 # ----------------------------------------------------------------------------- route
 
 
