@@ -45,6 +45,10 @@ __all__ = ["Geodesic", "hindsight_lower_bound", "outer_reduced", "path_length"]
 
 _TILE_VERTICES = 200  # a united obstacle with more vertices is tiled for the visibility tests
 _EPS = 1e-9
+#: graphs with at most this many vertices answer :meth:`Geodesic.distance` from a table of
+#: all vertex-to-vertex distances (n² visibility tests and n numpy passes once per graph;
+#: then a query is two vectorised visibility tests and O(n) arithmetic instead of an A*)
+_TABLE_VERTICES = 300
 
 
 def path_length(points: np.ndarray | Sequence[Sequence[float]]) -> float:
@@ -160,6 +164,8 @@ class Geodesic:
         if len(self._test):
             shapely.prepare(self._test)
         self._tree = shapely.STRtree(self._test) if len(self._test) else None
+        self._table: np.ndarray | None = None  # vertex-to-vertex distances (see _vertex_table)
+        self._from: tuple[tuple[float, float], np.ndarray] | None = None  # the last source's row
 
     # ----------------------------------------------------------------- graph vertices
     def _vertices(self, pieces: list[Polygon]) -> None:
@@ -320,9 +326,72 @@ class Geodesic:
 
     def distance(self, a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, *,
                  bound: float = math.inf) -> float:
-        """Geodesic distance a → b (``inf`` when unreachable, or longer than ``bound``)."""
+        """Geodesic distance a → b (``inf`` when unreachable, or longer than ``bound``).
+
+        On graphs of at most ``_TABLE_VERTICES`` vertices it is read from the all-pairs table
+        (the same graph, edges and tangency rules as :meth:`shortest_path`'s search, so the
+        same distance up to rounding); many queries from one ``a`` (a meeting-point search)
+        share the source's row.
+        """
+        a = np.asarray(a, dtype=float).reshape(2)
+        b = np.asarray(b, dtype=float).reshape(2)
+        if 0 < len(self.V) <= _TABLE_VERTICES:
+            d = self._table_distance(a, b)
+            return d if d <= bound * (1.0 + 1e-12) + 1e-12 else math.inf
         path = self.shortest_path(a, b, bound=bound)
         return math.inf if path is None else path_length(path)
+
+    def _tangent_pairs(self, x: np.ndarray, cand: np.ndarray) -> np.ndarray:
+        """Whether the segment from each point x[i] to vertex cand[i] is tangent there."""
+        v = self.V[cand]
+        d = v - x
+        s1 = d[:, 0] * (self._A[cand, 1] - v[:, 1]) - d[:, 1] * (self._A[cand, 0] - v[:, 0])
+        s2 = d[:, 0] * (self._B[cand, 1] - v[:, 1]) - d[:, 1] * (self._B[cand, 0] - v[:, 0])
+        return s1 * s2 >= 0.0
+
+    def _vertex_table(self) -> np.ndarray:
+        """All shortest vertex-to-vertex distances over the tangent visibility edges."""
+        if self._table is None:
+            n = len(self.V)
+            i, j = np.triu_indices(n, 1)
+            keep = self._tangent_pairs(self.V[i], j) & self._tangent_pairs(self.V[j], i)
+            i, j = i[keep], j[keep]
+            vis = self.visible(self.V[i], self.V[j])
+            i, j = i[vis], j[vis]
+            w = np.full((n, n), math.inf)
+            np.fill_diagonal(w, 0.0)
+            d = np.hypot(*(self.V[i] - self.V[j]).T)
+            w[i, j] = d
+            w[j, i] = d
+            for k in range(n):  # Floyd–Warshall, one numpy pass per vertex
+                np.minimum(w, w[:, k:k + 1] + w[k:k + 1, :], out=w)
+            self._table = w
+        return self._table
+
+    def _ends(self, x: np.ndarray) -> np.ndarray:
+        """Straight distance from x to each vertex it sees with a tangent arrival (inf else)."""
+        n = len(self.V)
+        all_v = np.arange(n)
+        xs = np.broadcast_to(x, (n, 2))
+        ok = self._tangent_pairs(xs, all_v)
+        out = np.full(n, math.inf)
+        if ok.any():
+            idx = all_v[ok]
+            vis = self.visible(xs[idx], self.V[idx])
+            out[idx[vis]] = np.hypot(*(self.V[idx[vis]] - x).T)
+        return out
+
+    def _table_distance(self, a: np.ndarray, b: np.ndarray) -> float:
+        if not self.free(np.stack([a, b])).all():
+            return math.inf
+        if self.visible(a, b)[0]:
+            return float(np.hypot(*(b - a)))
+        key = (float(a[0]), float(a[1]))
+        if self._from is None or self._from[0] != key:
+            # from a to every vertex: the best first vertex, then the table
+            self._from = (key, np.min(self._ends(a)[:, None] + self._vertex_table(), axis=0))
+        row = self._from[1]
+        return float(np.min(row + self._ends(b)))
 
 
 def hindsight_lower_bound(

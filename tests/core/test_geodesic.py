@@ -110,6 +110,38 @@ def test_tiling_does_not_change_distances(monkeypatch: pytest.MonkeyPatch) -> No
     assert tiled.distance((2.5, 8.0), (4.5, 8.0)) == pytest.approx(2 * math.hypot(0.5, 2.0) + 1.0)
 
 
+@pytest.mark.parametrize("family", ["open", "trap", "busy", "maze"])
+def test_distance_table_equals_the_search(family: str) -> None:
+    # Small graphs answer distance() from an all-pairs table; it must be the A* search's
+    # distance (shortest_path's length) on the same graph, bare and inflated, and agree on
+    # what is unreachable; a bound longer than the distance changes nothing.
+    from planner_core.generators import generate
+
+    rng = np.random.default_rng(11)
+    blocked = 0
+    for doc in generate(family, 2, 5):
+        sc = parse_scenario(doc)
+        r = sc.room
+        for inflate in (0.0, 0.5):
+            g = Geodesic([s.polygon() for s in sc.static_obstacles], (r.xmin, r.ymin, r.xmax, r.ymax),
+                         inflate=inflate, reduce_to=16)
+            assert 0 < g.n_vertices <= G._TABLE_VERTICES
+            pts = np.column_stack([rng.uniform(r.xmin, r.xmax, 40), rng.uniform(r.ymin, r.ymax, 40)])
+            for a in pts[:3]:
+                for b in pts[3:]:
+                    path = g.shortest_path(a, b)
+                    d = g.distance(a, b)
+                    if path is None:
+                        assert d == math.inf
+                        continue
+                    assert d == pytest.approx(G.path_length(path), rel=1e-12, abs=1e-12)
+                    assert g.distance(a, b, bound=d * 1.01 + 1e-9) == pytest.approx(d, rel=1e-12)
+                    if d > 0.0:
+                        assert g.distance(a, b, bound=0.99 * d) == math.inf
+                    blocked += len(path) > 2
+    assert blocked > 0  # the table was used, not only straight lines
+
+
 # ----------------------------------------------------------------- the lower bound (§8)
 
 
