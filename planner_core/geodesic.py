@@ -391,7 +391,26 @@ class Geodesic:
             # from a to every vertex: the best first vertex, then the table
             self._from = (key, np.min(self._ends(a)[:, None] + self._vertex_table(), axis=0))
         row = self._from[1]
-        return float(np.min(row + self._ends(b)))
+        return self._last_leg(row, b)
+
+    def _last_leg(self, row: np.ndarray, b: np.ndarray, batch: int = 8) -> float:
+        """min over the vertices v that b sees (tangent at v) of row[v] + |v − b|.
+
+        The candidates are tried in ascending order of that sum, a few visibility tests at a
+        time: the first one b sees is the minimum, so most queries test a handful of segments.
+        """
+        n = len(self.V)
+        all_v = np.arange(n)
+        total = row + np.hypot(*(self.V - b).T)
+        ok = np.isfinite(total) & self._tangent_pairs(np.broadcast_to(b, (n, 2)), all_v)
+        cand = all_v[ok]
+        cand = cand[np.argsort(total[cand], kind="stable")]
+        for i in range(0, len(cand), batch):
+            part = cand[i:i + batch]
+            vis = self.visible(np.broadcast_to(b, (len(part), 2)), self.V[part])
+            if vis.any():
+                return float(total[part[int(np.argmax(vis))]])
+        return math.inf
 
 
 def hindsight_lower_bound(

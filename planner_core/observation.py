@@ -96,7 +96,8 @@ def estimate_velocity(seen: Sequence[tuple[int, np.ndarray]], lo: np.ndarray, hi
         k1, o1 = seen[-3]
         if k3 - k2 == 1 and k2 - k1 == 1:
             new, vel = reflect_step(o2[None, :], (o2 - o1)[None, :], lo[None, :], hi[None, :], room)
-            if np.allclose(new[0], o3, rtol=0.0, atol=1e-9 * max(1.0, float(np.abs(o3).max()))):
+            # (a plain max-abs test: np.allclose costs more than the rest of this function)
+            if float(np.abs(new[0] - o3).max()) <= 1e-9 * max(1.0, float(np.abs(o3).max())):
                 return np.asarray(vel[0], dtype=float)
     return np.asarray(delta, dtype=float)
 

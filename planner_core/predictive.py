@@ -95,7 +95,8 @@ _FAN = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False)
 
 
 def meeting_point(distance: Any, p: np.ndarray, pts: np.ndarray, step: float, speed: float,
-                  radius: float = 0.0, hint: int | None = None) -> tuple[int, np.ndarray]:
+                  radius: float = 0.0, hint: int | None = None,
+                  upper: Any = None) -> tuple[int, np.ndarray]:
     """(t, T(t)): the earliest predicted position ``pts[t]`` with distance(p, pts[t]) ≤ t·step + radius.
 
     ``distance(p, q, bound)`` is a distance at least the straight line (``inf`` past ``bound``).
@@ -106,6 +107,8 @@ def meeting_point(distance: Any, p: np.ndarray, pts: np.ndarray, step: float, sp
     the answer is the same. If ``hint`` qualifies and ``hint − 1`` falls short by a gap g,
     no index within g / (step + speed) before it can qualify either (the gap changes by at
     most step + speed per index), so only the indices before that window are searched.
+    ``upper(i)``, an upper bound of distance(p, pts[i]) (``inf`` if none), settles whether
+    ``hint`` qualifies without a search when it is within reach.
     """
     t = np.arange(len(pts), dtype=float)
     reach = t * step + radius
@@ -120,7 +123,9 @@ def meeting_point(distance: Any, p: np.ndarray, pts: np.ndarray, step: float, sp
     answer: int | None = None
     if hint is not None and i < hint < len(pts):
         before = hint - 1
-        if euclid[hint] <= reach[hint] + 1e-12 and distance(p, pts[hint], reach[hint] + 1e-9) - reach[hint] <= 1e-9:
+        if euclid[hint] <= reach[hint] + 1e-12 and (
+                (upper is not None and upper(hint) - reach[hint] <= 1e-9)
+                or distance(p, pts[hint], reach[hint] + 1e-9) - reach[hint] <= 1e-9):
             gap = euclid[before] - reach[before]
             if gap <= 1e-12:
                 gap = distance(p, pts[before], reach[before] + skip) - reach[before]
@@ -431,6 +436,9 @@ class PredictivePlanner:
         self._route_margin = 0.0  # the inflation the last route was planned with
         self.builds = 0  # visibility graphs built (diagnostics)
         self._meet_time: int | None = None  # the last meeting point's time (target observations)
+        self._objective: Objective | None = None  # the last move's objective
+        #: (static_version, position, meeting point, route length from there): _upper_bound
+        self._upper: tuple[int, np.ndarray, np.ndarray, float] | None = None
         self.capture_radius = 0.0  # set by make_planner for the chaser
         self.meeting: np.ndarray | None = None  # the last meeting point (diagnostics, tests)
         self.route: np.ndarray | None = None  # the last route (diagnostics, tests)
@@ -538,9 +546,30 @@ class PredictivePlanner:
         now = len(view.target_track) - 1  # pts[0] is the target's observation number ``now``
         hint = None if self._meet_time is None else self._meet_time - now
         t, q = meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, pts, self.step, speed,
-                             self.capture_radius, hint=hint)
+                             self.capture_radius, hint=hint, upper=self._upper_bound(view, p, pts))
         self._meet_time = now + t
         return q
+
+    def _upper_bound(self, view: View, p: np.ndarray, pts: np.ndarray) -> Any:
+        """An upper bound of the geodesic p → pts[i] from the last route, or None.
+
+        When the last move was the route's straight step (so p is on the route) and nothing
+        was learnt since, the rest of that route is a free path from p to the last meeting
+        point m, so D(p, x) ≤ rest + |m − x| for any x that m sees.
+        """
+        u = self._upper
+        if u is None or u[0] != view.static_version or not np.array_equal(u[1], p) or not view.has_static():
+            return None
+        _, _, m, rest = u
+        g = self.graph(view, 0.0)
+
+        def bound(i: int) -> float:
+            x = pts[i]
+            if np.array_equal(x, m):
+                return rest
+            return rest + float(np.hypot(*(x - m))) if g.visible(m, x)[0] else math.inf
+
+        return bound
 
     # ------------------------------------------------------------------ one move
     def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
@@ -553,6 +582,12 @@ class PredictivePlanner:
         self.route = path
         with view.focus(p, self.step + 2.0 * self.want + self.cfg.ds, k, k + DYNAMIC_HORIZON + 1):
             q = self._move(view, p, path, k)
+        obj = self._objective
+        self._upper = None
+        if q is not None and obj is not None and np.array_equal(q, obj.straight):
+            # the rest of the route from q: on to the vertex after the step, then along it
+            self._upper = (view.static_version, q.copy(), np.asarray(path[-1], dtype=float).copy(),
+                           float(np.hypot(*(obj.after - q))) + obj.rest)
         mode = self.mode
         if q is None:
             q, mode = escape(view, p, meet, k, self.step, self.cfg, self._heading), ODA
@@ -583,7 +618,7 @@ class PredictivePlanner:
         return np.asarray(valid_moves(view, p, qs, k, self.cfg.hard_margin) & comfortable(view, qs, k, self.cfg), dtype=bool)
 
     def _move(self, view: View, p: np.ndarray, path: np.ndarray, k: int) -> np.ndarray | None:
-        obj = self.objective(view, p, path, k)
+        obj = self._objective = self.objective(view, p, path, k)
         if self.optimiser:
             q, _ = field_pick(obj, self.config, self.rng, step_completion=self.completion)
             first = [q]
