@@ -394,7 +394,7 @@ class Geodesic:
         return self._last_leg(row, b)
 
     def _last_leg(self, row: np.ndarray, b: np.ndarray, batch: int = 8) -> float:
-        """min over the vertices v that b sees (tangent at v) of row[v] + |v − b|.
+        """The minimum over the vertices v that b sees (tangent at v) of row[v] + |v − b|.
 
         The candidates are tried in ascending order of that sum, a few visibility tests at a
         time: the first one b sees is the minimum, so most queries test a handful of segments.
