@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 
 PLANNER_NAMES: tuple[str, ...] = ("pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility", "ompl", "predictive",
-                                "predictive-step")
+                                "predictive-pso-ba")
 SUITES: tuple[str, ...] = ("paper", "random", "movingai", "barn", "scaling")
 DEFAULT_COUNT = {"paper": 10, "random": 20, "movingai": 3, "barn": 5, "scaling": 3}
 ROW_KEYS = ("suite", "planner", "knowledge", "aim", "runs", "success_rate", "collisions", "median_capture_ratio",

@@ -40,7 +40,7 @@ from planner_core.ompl_planner import OmplPlanner  # noqa: E402  (imports ompl o
 
 PLANNERS.update(baselines.FACTORIES)
 PLANNERS["ompl"] = OmplPlanner  # OMPL RRTConnect; the schema refuses it without the peers extra
-from planner_core import predictive  # noqa: E402  (predictive, predictive-step)
+from planner_core import predictive  # noqa: E402  (predictive, predictive-pso-ba)
 PLANNERS.update(predictive.FACTORIES)
 
 # The compiled kernels each planner uses; compiling is a one-off per process, not run time.

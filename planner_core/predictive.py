@@ -1,5 +1,10 @@
-"""``planner.algorithm = "predictive"``: predict the target, route to the meeting point, pick
-the local waypoint with the paper's PSO–BA over a fitness with conflicting objectives.
+"""``planner.algorithm = "predictive"`` / ``"predictive-pso-ba"``: predict the target, route to
+the meeting point, take the route's straight step (``"predictive"``) or pick the local waypoint
+with the paper's PSO–BA over a fitness with conflicting objectives (``"predictive-pso-ba"``).
+
+Which is the default was measured, side by side on every suite (README, "Does the optimiser
+matter?"): the PSO–BA pick keeps more clearance but catches no sooner and costs more CPU per
+iteration, so ``"predictive"`` is the straight step and the optimiser is the variant.
 
 Every iteration, from the chaser's :class:`~planner_core.observation.View` only:
 
@@ -24,12 +29,12 @@ Every iteration, from the chaser's :class:`~planner_core.observation.View` only:
    the new ones is still the shortest); most pieces a robot senses are off its route.
    The straight step along the route cuts a corner that lies within the step where the chord
    is safe (a full step of chord instead of a step of arc).
-4. **Local waypoint**: the best point of the step disc by the fitness below, chosen by the
-   paper's Algorithm 1 (PSO (9)–(10) over BA's (α, γ), BA (11)–(16) over waypoints; the same
-   draws and update order as :mod:`planner_core.optimiser`, with this fitness in the kernel).
-   Bat 0 of every BA run starts on the route's straight step, so the pick is never worse than
-   it by the fitness. ``"predictive-step"`` (the ablation) takes the route's straight step
-   instead and uses the fitness only to rank the fallback moves.
+4. **Local waypoint**: ``"predictive"`` takes the route's straight step and uses the fitness
+   below only to rank the fallback moves. ``"predictive-pso-ba"`` takes the best point of the
+   step disc by that fitness, chosen by the paper's Algorithm 1 (PSO (9)–(10) over BA's
+   (α, γ), BA (11)–(16) over waypoints; the same draws and update order as
+   :mod:`planner_core.optimiser`, with this fitness in the kernel). Bat 0 of every BA run
+   starts on the route's straight step, so the pick is never worse than it by the fitness.
 5. **Safety**: the pick is emitted only if it passes :func:`~planner_core.repair.valid_moves`
    and keeps ``ds`` from the moving obstacles for 3 iterations
    (:func:`~planner_core.avoidance.comfortable`); else the best such move of a fixed fan
@@ -421,7 +426,7 @@ class PredictivePlanner:
         self.cfg = oda_config(settings)
         self.rng = rng
         self.optimiser = bool(optimiser)
-        self.mode = "predictive" if optimiser else "predictive-step"
+        self.mode = "predictive-pso-ba" if optimiser else "predictive"
         self.config: PsoBaConfig = settings.optimiser_config()
         self.completion = bool(settings.step_completion)
         hm = self.cfg.hard_margin
@@ -659,6 +664,7 @@ def _factory(optimiser: bool) -> Any:
     return make
 
 
-#: planner.algorithm -> factory; "predictive-step" is the ablation without the optimiser
-FACTORIES: dict[str, Any] = {"predictive": _factory(True), "predictive-step": _factory(False)}
-KERNELS: dict[str, Any] = {"predictive": (warm_up,), "predictive-step": (warm_up,)}
+#: planner.algorithm -> factory: "predictive" takes the route's straight step (the default,
+#: measured the better), "predictive-pso-ba" picks the local waypoint by PSO–BA
+FACTORIES: dict[str, Any] = {"predictive": _factory(False), "predictive-pso-ba": _factory(True)}
+KERNELS: dict[str, Any] = {"predictive": (warm_up,), "predictive-pso-ba": (warm_up,)}

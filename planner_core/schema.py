@@ -336,7 +336,7 @@ class PlannerSettings(_Frozen):
     """Every tuning constant of the paper's method (PSO–BA + LS + ODA) for one robot."""
 
     algorithm: Literal["pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility", "ompl", "predictive",
-                       "predictive-step"] = Field(
+                       "predictive-pso-ba", "predictive-step"] = Field(
         "pso-ba",
         description=(
             'Planner: "pso-ba" is the paper\'s PSO–BA + LS + ODA (default). Baselines (ours, '
@@ -347,11 +347,19 @@ class PlannerSettings(_Frozen):
             'the peers extra, planner_core/ompl_planner.py). '
             '"predictive" (planner_core/predictive.py): target prediction '
             'from its observed positions, the earliest reachable meeting point by the geodesic round the known '
-            'obstacles, a route on what the robot knows, the local waypoint by PSO–BA over length, security and '
-            'smoothness; it does its own interception whatever "aim" says. "predictive-step": the same with the '
-            'route\'s straight step instead of PSO–BA (ablation).'
+            'obstacles, a route on what the robot knows, the route\'s straight step (the fallbacks ranked by '
+            'length, security and smoothness); it does its own interception whatever "aim" says. '
+            '"predictive-pso-ba": the same with the local waypoint chosen by the paper\'s PSO–BA over that '
+            'fitness (measured: more clearance, no shorter chases, more CPU; see the README). '
+            '"predictive-step" is read as "predictive" (its name in earlier results).'
         ),
     )
+
+    @field_validator("algorithm", mode="before")
+    @classmethod
+    def _alias(cls, v: object) -> object:
+        # the straight-step planner was "predictive-step" before it became the default
+        return "predictive" if v == "predictive-step" else v
     # fitness (1)–(6)
     w1: _Unit = Field(0.5, description="Weight of the distance objective f1 in (4); w1 + w2 = 1 (5). Ours (paper leaves it open).")
     w2: _Unit = Field(0.5, description="Weight of the angle objective f2 in (4); w1 + w2 = 1 (5). Ours (paper leaves it open).")

@@ -20,7 +20,9 @@ BASELINES = ("pso", "ba", "pure-pursuit", "apf", "visibility", "ompl")
 
 def test_registry_matches_the_schema() -> None:
     literal = typing.get_args(PlannerSettings.model_fields["algorithm"].annotation)
-    assert set(literal) == set(PLANNERS) == {"pso-ba", *BASELINES, "predictive", "predictive-step"}
+    assert set(PLANNERS) == {"pso-ba", *BASELINES, "predictive", "predictive-pso-ba"}
+    assert set(literal) == set(PLANNERS) | {"predictive-step"}  # an alias, read as "predictive"
+    assert PlannerSettings(algorithm="predictive-step").algorithm == "predictive"
 
 
 def test_pso_kernel_matches_the_reference() -> None:

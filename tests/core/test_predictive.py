@@ -1,4 +1,4 @@
-"""The ``predictive`` planner, part by part: prediction, meeting point, route, moving obstacles,
+"""The ``predictive`` planners (the straight step and the PSO–BA pick), part by part: prediction, meeting point, route, moving obstacles,
 the PSO–BA pick over its fitness; and the whole chase (safety by the independent recount,
 determinism, both ``aim`` values)."""
 
@@ -185,7 +185,7 @@ def test_sensors_routes_are_free_of_everything_known_when_used() -> None:
     # now): every route the chaser follows must still keep clear of every obstacle it knows at
     # that iteration. Checked with shapely on the view's own pieces, not with the planner's graph.
     doc = _maze_with_still_target(5)
-    doc["planner"] = {"algorithm": "predictive-step", "knowledge": "sensors"}
+    doc["planner"] = {"algorithm": "predictive", "knowledge": "sensors"}
     sc = parse_scenario(doc)
     from planner_core.observer import Observer
     from planner_core.planners import make_planner
@@ -288,7 +288,7 @@ def _crossing_doc(algorithm: str) -> dict:
     }
 
 
-@pytest.mark.parametrize("algorithm", ["predictive", "predictive-step"])
+@pytest.mark.parametrize("algorithm", ["predictive", "predictive-pso-ba"])
 def test_a_moving_obstacle_crossing_the_route_is_passed_safely(algorithm: str) -> None:
     doc = _crossing_doc(algorithm)
     res = run(parse_scenario(doc)).model_dump(mode="json")
@@ -359,10 +359,11 @@ def test_the_pick_is_never_worse_than_the_straight_step() -> None:
 # ----------------------------------------------------------------------------- the chase
 
 
+@pytest.mark.parametrize("algorithm", ["predictive", "predictive-pso-ba"])
 @pytest.mark.parametrize("family", ["busy", "trap", "maze"])
-def test_chase_is_safe_deterministic_and_a_valid_document(family: str) -> None:
+def test_chase_is_safe_deterministic_and_a_valid_document(family: str, algorithm: str) -> None:
     doc = copy.deepcopy(generate(family, 1, 5)[0])
-    doc["planner"] = {"algorithm": "predictive", "knowledge": "sensors"}
+    doc["planner"] = {"algorithm": algorithm, "knowledge": "sensors"}
     a = run(parse_scenario(doc)).model_dump(mode="json")
     b = run(parse_scenario(doc)).model_dump(mode="json")
     ig.check_document(a)
@@ -378,3 +379,17 @@ def test_both_aims_give_the_same_chase() -> None:
         doc["planner"] = {"algorithm": "predictive", "knowledge": "map", "aim": aim}
         out.append(run(parse_scenario(doc)).trajectories["chaser"])
     assert out[0] == out[1]
+
+
+@pytest.mark.parametrize("algorithm", ["predictive", "predictive-pso-ba"])
+def test_paper_scenario_caught_within_86_iterations_under_sensors(algorithm: str) -> None:
+    # issue 10's acceptance: the paper reports 88, the bound on our layout is 84
+    from planner_core import scenarios
+
+    doc = scenarios.get("paper")
+    doc["planner"] = {"algorithm": algorithm, "knowledge": "sensors"}
+    res = run(parse_scenario(doc)).model_dump(mode="json")
+    assert res["outcome"] == "captured"
+    assert res["capture_iteration"] <= 86
+    assert ig.count_collisions(res, "chaser") == 0
+    assert ig.count_collisions(res, "target") == 0
