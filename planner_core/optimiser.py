@@ -16,7 +16,9 @@ Structure:
 - two interchangeable implementations consume those draws: a numba kernel (the hot path,
   :func:`pso_ba_pick_from_draws`) and a plain-numpy reference built from the per-equation
   functions (:func:`pso_ba_pick_reference`). They perform the same operations in the same order
-  and agree to rounding (the tests assert it).
+  and agree to rounding (the tests assert it). The kernel is also the optimiser of
+  ``predictive-pso-ba`` (:func:`run_kernel` with :data:`FITNESS_ROUTE`, the fitness of
+  :mod:`planner_core.route_fitness`): one Algorithm 1, two objectives.
 
 Choices where the paper is silent (all documented in docs/optimiser_budget.md):
 
@@ -45,6 +47,7 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from .fitness import F2_PER_RADIAN, F2_ZERO_MOVE, fitness
+from .route_fitness import route_fitness
 
 __all__ = [
     "PsoBaConfig",
@@ -430,17 +433,35 @@ def _stretch_to_step(bx: float, by: float, bf: float, px: float, py: float, gx: 
     return bx, by, bf
 
 
+#: what Algorithm 1's kernel maximises: the paper's fitness (1)–(6), or the route-following
+#: fitness of :mod:`planner_core.route_fitness` (``predictive-pso-ba``)
+FITNESS_PAPER = 0
+FITNESS_ROUTE = 1
+
+
+@njit(cache=True)
+def _fitness_of(kind: int, cx: float, cy: float, px: float, py: float, step: float, fa: np.ndarray,
+                field: np.ndarray) -> float:
+    """The kernel's fitness: ``fa`` is (gx, gy, ref, w1, w2, e, floor) for the paper's,
+    :data:`planner_core.route_fitness.PARAMS` for the route's (which also reads ``field``)."""
+    if kind == FITNESS_PAPER:
+        return _fitness_scalar(cx, cy, px, py, fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6])
+    return route_fitness(cx, cy, px, py, step, fa, field)
+
+
 @njit(cache=True)
 def _pso_ba_kernel(
-    px: float, py: float, gx: float, gy: float, step: float, ref: float, goal_in_disc: bool,
-    step_completion: bool,
-    w1: float, w2: float, e: float, floor: float,
+    kind: int, fa: np.ndarray, field: np.ndarray,
+    px: float, py: float, step: float, sx0: float, sy0: float, seeded: bool, completion: bool,
     c1: float, c2: float, inertia: float,
     a_lo: float, a_hi: float, g_lo: float, g_hi: float,
     f_min: float, f_max: float, loudness0: float, r0: float, sigma: float,
     pso_init: np.ndarray, pso_r1: np.ndarray, pso_r2: np.ndarray, bat_init: np.ndarray,
     beta: np.ndarray, pulse: np.ndarray, eps: np.ndarray, loud: np.ndarray,
 ) -> tuple[float, float, float]:
+    """Algorithm 1 over the step disc round (px, py) by the fitness ``kind``. ``seeded``: bat 0
+    of every BA run starts at (sx0, sy0) (the goal within the step; the route's straight step).
+    ``completion``: the step completion of :func:`pso_ba_pick` at the end of every BA run."""
     n_p = pso_init.shape[0]
     i_p = bat_init.shape[0]
     n_b = bat_init.shape[2]
@@ -500,13 +521,12 @@ def _pso_ba_kernel(
                 bv[i, 1] = 0.0
                 bA[i] = loudness0
                 br[i] = r0
-            if goal_in_disc:
-                bx[0, 0] = gx
-                bx[0, 1] = gy
+            if seeded:
+                bx[0, 0] = sx0
+                bx[0, 1] = sy0
             k = 0
             for i in range(n_b):
-                bfit[i] = _fitness_scalar(bx[i, 0], bx[i, 1], px, py, gx, gy, ref,
-                                          w1, w2, e, floor)
+                bfit[i] = _fitness_of(kind, bx[i, 0], bx[i, 1], px, py, step, fa, field)
                 if bfit[i] > bfit[k]:
                     k = i
             sx, sy, s_fit = bx[k, 0], bx[k, 1], bfit[k]
@@ -535,7 +555,7 @@ def _pso_ba_kernel(
                         scale = step / n
                         cx = px + dx * scale
                         cy = py + dy * scale
-                    fc = _fitness_scalar(cx, cy, px, py, gx, gy, ref, w1, w2, e, floor)
+                    fc = _fitness_of(kind, cx, cy, px, py, step, fa, field)
                     if loud[it, j, t, i] < bA[i] and fc > bfit[i]:
                         bx[i, 0] = cx
                         bx[i, 1] = cy
@@ -546,8 +566,19 @@ def _pso_ba_kernel(
                         kx, ky, k_fit = cx, cy, fc
                 if k_fit > s_fit:
                     sx, sy, s_fit = kx, ky, k_fit
-            if step_completion and not goal_in_disc:
-                sx, sy, s_fit = _stretch_to_step(sx, sy, s_fit, px, py, gx, gy, step, ref, w1, w2, e, floor)
+            if completion:
+                # the best point stretched to the full step along its own heading, kept when
+                # its fitness is not worse (ties too: prefer the full step)
+                dx = sx - px
+                dy = sy - py
+                n = math.sqrt(dx * dx + dy * dy)
+                if n > 0.0:
+                    scale = step / n
+                    cx = px + dx * scale
+                    cy = py + dy * scale
+                    fc = _fitness_of(kind, cx, cy, px, py, step, fa, field)
+                    if fc >= s_fit:
+                        sx, sy, s_fit = cx, cy, fc
             # --- end of the BA run: its best bat is the particle's fitness ---
             if s_fit > out_fit:
                 out_x, out_y, out_fit = sx, sy, s_fit
@@ -603,10 +634,26 @@ def pso_ba_pick_from_draws(
     """Algorithm 1 by the numba kernel, consuming pre-drawn random numbers ``draws``."""
     p, g = _check_inputs(position, goal, step, ref_distance)
     c = config
+    inside = _goal_in_disc(p, g, step)
+    fa = np.array([g[0], g[1], ref_distance, c.w1, c.w2, c.e, c.distance_floor], dtype=np.float64)
+    return run_kernel(FITNESS_PAPER, fa, _NO_FIELD, p, step, g if inside else None,
+                      bool(step_completion) and not inside, config, draws)
+
+
+_NO_FIELD = np.zeros((1, 1))
+
+
+def run_kernel(kind: int, fa: NDArray[np.float64], field: NDArray[np.float64], position: FloatArray,
+               step: float, seed: FloatArray | None, completion: bool, config: PsoBaConfig,
+               draws: PsoBaDraws) -> tuple[FloatArray, float]:
+    """Algorithm 1 by the numba kernel over the fitness ``kind`` (:data:`FITNESS_PAPER`,
+    :data:`FITNESS_ROUTE`) with its parameters ``fa`` (and lattice ``field``); ``seed``: the
+    point bat 0 of every BA run starts at."""
+    c = config
+    sx, sy = (float(position[0]), float(position[1])) if seed is None else (float(seed[0]), float(seed[1]))
     x, y, fit = _pso_ba_kernel(
-        float(p[0]), float(p[1]), float(g[0]), float(g[1]), float(step), float(ref_distance),
-        _goal_in_disc(p, g, step), bool(step_completion),
-        float(c.w1), float(c.w2), float(c.e), float(c.distance_floor),
+        int(kind), np.ascontiguousarray(fa, dtype=np.float64), np.ascontiguousarray(field, dtype=np.float64),
+        float(position[0]), float(position[1]), float(step), sx, sy, seed is not None, bool(completion),
         float(c.pso_c1), float(c.pso_c2), float(c.pso_inertia),
         float(c.alpha_min), float(c.alpha_max), float(c.gamma_min), float(c.gamma_max),
         float(c.f_min), float(c.f_max), float(c.loudness), float(c.pulse_rate),

@@ -72,7 +72,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from planner_core import prediction
 from planner_core.avoidance import comfortable, escape
@@ -80,8 +79,9 @@ from planner_core.baselines import advance, leave_disc
 from planner_core.geodesic import Geodesic, path_length
 from planner_core.method import ODA, oda_config
 from planner_core.observation import View
-from planner_core.optimiser import PsoBaConfig, draw_pso_ba
+from planner_core.optimiser import FITNESS_ROUTE, PsoBaConfig, draw_pso_ba, run_kernel
 from planner_core.repair import valid_moves
+from planner_core.route_fitness import route_fitness_many
 
 __all__ = ["FACTORIES", "KERNELS", "PredictivePlanner", "meeting_point", "field_pick", "warm_up"]
 
@@ -158,180 +158,6 @@ def meeting_point(distance: Any, p: np.ndarray, pts: np.ndarray, step: float, sp
 # ============================================================================ fitness and pick
 
 
-@njit(cache=True)
-def _clearance_at(field: np.ndarray, ox: float, oy: float, cell: float, x: float, y: float) -> float:
-    """Bilinear interpolation of the lattice ``field`` (origin ox, oy; spacing cell) at (x, y)."""
-    n = field.shape[0]
-    u = (x - ox) / cell
-    w = (y - oy) / cell
-    u = min(max(u, 0.0), n - 1.000001)
-    w = min(max(w, 0.0), n - 1.000001)
-    i = int(u)
-    j = int(w)
-    fu = u - i
-    fw = w - j
-    return float((1 - fu) * (1 - fw) * field[i, j] + fu * (1 - fw) * field[i + 1, j]
-                 + (1 - fu) * fw * field[i, j + 1] + fu * fw * field[i + 1, j + 1])
-
-
-@njit(cache=True)
-def _fit(cx: float, cy: float, px: float, py: float, step: float, vx: float, vy: float, rest: float,
-         togo: float, hx: float, hy: float, field: np.ndarray, ox: float, oy: float, cell: float,
-         want: float, wl: float, ws: float, wt: float, e: float) -> float:
-    """The predictive fitness (module doc) of waypoint (cx, cy)."""
-    r = math.sqrt((cx - vx) ** 2 + (cy - vy) ** 2) + rest
-    length = max(0.0, r - (togo - step)) / step
-    c = _clearance_at(field, ox, oy, cell, cx, cy)
-    sec = 0.0
-    if c < want:
-        sec = (1.0 - max(c, 0.0) / want) ** 2
-    turn = 0.0
-    mx = cx - px
-    my = cy - py
-    if hx * hx + hy * hy > 0.0 and mx * mx + my * my > 1e-24:
-        turn = abs(math.atan2(hx * my - hy * mx, hx * mx + hy * my)) / math.pi
-    return 1.0 / (wl * length + ws * sec + wt * turn + e)
-
-
-@njit(cache=True)
-def _fit_many(qs: np.ndarray, px: float, py: float, step: float, vx: float, vy: float, rest: float,
-              togo: float, hx: float, hy: float, field: np.ndarray, ox: float, oy: float, cell: float,
-              want: float, wl: float, ws: float, wt: float, e: float) -> np.ndarray:
-    out = np.empty(qs.shape[0])
-    for i in range(qs.shape[0]):
-        out[i] = _fit(qs[i, 0], qs[i, 1], px, py, step, vx, vy, rest, togo, hx, hy, field, ox, oy, cell,
-                      want, wl, ws, wt, e)
-    return out
-
-
-@njit(cache=True)
-def _pso_ba_field_kernel(
-    px: float, py: float, step: float, sx0: float, sy0: float, step_completion: bool,
-    vx: float, vy: float, rest: float, togo: float, hx: float, hy: float,
-    field: np.ndarray, ox: float, oy: float, cell: float, want: float, wl: float, ws: float, wt: float, e: float,
-    c1: float, c2: float, inertia: float, a_lo: float, a_hi: float, g_lo: float, g_hi: float,
-    f_min: float, f_max: float, loudness0: float, r0: float, sigma: float,
-    pso_init: np.ndarray, pso_r1: np.ndarray, pso_r2: np.ndarray, bat_init: np.ndarray,
-    beta: np.ndarray, pulse: np.ndarray, eps: np.ndarray, loud: np.ndarray,
-) -> tuple[float, float, float]:
-    """Algorithm 1 exactly as :func:`planner_core.optimiser._pso_ba_kernel` (same draws, same
-    order), with the predictive fitness and bat 0 of every run on the straight step (sx0, sy0)."""
-    n_p = pso_init.shape[0]
-    i_p = bat_init.shape[0]
-    n_b = bat_init.shape[2]
-    i_b = beta.shape[2]
-    lo = (a_lo, g_lo)
-    hi = (a_hi, g_hi)
-    v_max = (0.5 * (a_hi - a_lo), 0.5 * (g_hi - g_lo))
-    xs = np.empty((n_p, 2))
-    vs = np.zeros((n_p, 2))
-    pbest = np.empty((n_p, 2))
-    pbest_fit = np.full(n_p, -np.inf)
-    for j in range(n_p):
-        for d in range(2):
-            xs[j, d] = lo[d] + (hi[d] - lo[d]) * pso_init[j, d]
-            pbest[j, d] = xs[j, d]
-    gb0 = xs[0, 0]
-    gb1 = xs[0, 1]
-    out_x, out_y, out_fit = sx0, sy0, -np.inf
-    bx = np.empty((n_b, 2))
-    bv = np.empty((n_b, 2))
-    bfit = np.empty(n_b)
-    bA = np.empty(n_b)
-    br = np.empty(n_b)
-    two_pi = 2.0 * math.pi
-    for it in range(i_p):
-        if it > 0:  # (9)-(10)
-            for j in range(n_p):
-                for d in range(2):
-                    gbd = gb0 if d == 0 else gb1
-                    nv = (inertia * vs[j, d] + c1 * pso_r1[it - 1, j, d] * (pbest[j, d] - xs[j, d])
-                          + c2 * pso_r2[it - 1, j, d] * (gbd - xs[j, d]))
-                    nv = min(max(nv, -v_max[d]), v_max[d])
-                    vs[j, d] = nv
-                    xs[j, d] = min(max(xs[j, d] + nv, lo[d]), hi[d])
-        for j in range(n_p):
-            alpha = xs[j, 0]
-            gamma = xs[j, 1]
-            for i in range(n_b):
-                rad = step * math.sqrt(bat_init[it, j, i, 0])
-                ang = two_pi * bat_init[it, j, i, 1]
-                bx[i, 0] = px + rad * math.cos(ang)
-                bx[i, 1] = py + rad * math.sin(ang)
-                bv[i, 0] = 0.0
-                bv[i, 1] = 0.0
-                bA[i] = loudness0
-                br[i] = r0
-            bx[0, 0] = sx0
-            bx[0, 1] = sy0
-            k = 0
-            for i in range(n_b):
-                bfit[i] = _fit(bx[i, 0], bx[i, 1], px, py, step, vx, vy, rest, togo, hx, hy, field, ox, oy, cell,
-                               want, wl, ws, wt, e)
-                if bfit[i] > bfit[k]:
-                    k = i
-            sx, sy, s_fit = bx[k, 0], bx[k, 1], bfit[k]
-            for t in range(i_b):
-                a_sum = 0.0
-                for i in range(n_b):
-                    a_sum += bA[i]
-                walk = sigma * step * (a_sum / n_b)
-                rate_t = r0 * (1.0 - math.exp(-gamma * (t + 1)))
-                kx, ky, k_fit = sx, sy, -np.inf
-                for i in range(n_b):
-                    f = f_min + (f_max - f_min) * beta[it, j, t, i]  # (11)
-                    bv[i, 0] = bv[i, 0] + (bx[i, 0] - sx) * f  # (12)
-                    bv[i, 1] = bv[i, 1] + (bx[i, 1] - sy) * f
-                    if pulse[it, j, t, i] > br[i]:  # (14)
-                        cx = sx + walk * eps[it, j, t, i, 0]
-                        cy = sy + walk * eps[it, j, t, i, 1]
-                    else:  # (13)
-                        cx = bx[i, 0] + bv[i, 0]
-                        cy = bx[i, 1] + bv[i, 1]
-                    dx = cx - px
-                    dy = cy - py
-                    n = math.sqrt(dx * dx + dy * dy)
-                    if n > step:
-                        cx = px + dx * step / n
-                        cy = py + dy * step / n
-                    fc = _fit(cx, cy, px, py, step, vx, vy, rest, togo, hx, hy, field, ox, oy, cell,
-                              want, wl, ws, wt, e)
-                    if loud[it, j, t, i] < bA[i] and fc > bfit[i]:
-                        bx[i, 0] = cx
-                        bx[i, 1] = cy
-                        bfit[i] = fc
-                        bA[i] = alpha * bA[i]  # (15)
-                        br[i] = rate_t  # (16)
-                    if fc > k_fit:
-                        kx, ky, k_fit = cx, cy, fc
-                if k_fit > s_fit:
-                    sx, sy, s_fit = kx, ky, k_fit
-            if step_completion:
-                dx = sx - px
-                dy = sy - py
-                n = math.sqrt(dx * dx + dy * dy)
-                if n > 0.0:
-                    cx = px + dx * step / n
-                    cy = py + dy * step / n
-                    fc = _fit(cx, cy, px, py, step, vx, vy, rest, togo, hx, hy, field, ox, oy, cell,
-                              want, wl, ws, wt, e)
-                    if fc >= s_fit:
-                        sx, sy, s_fit = cx, cy, fc
-            if s_fit > out_fit:
-                out_x, out_y, out_fit = sx, sy, s_fit
-            if s_fit > pbest_fit[j]:
-                pbest[j, 0] = xs[j, 0]
-                pbest[j, 1] = xs[j, 1]
-                pbest_fit[j] = s_fit
-        g = 0
-        for j in range(n_p):
-            if pbest_fit[j] > pbest_fit[g]:
-                g = j
-        gb0 = pbest[g, 0]
-        gb1 = pbest[g, 1]
-    return out_x, out_y, out_fit
-
-
 class Objective:
     """The predictive fitness around one position (its lattice and route terms), for a pick."""
 
@@ -365,30 +191,25 @@ class Objective:
         """The lattice's spacing."""
         return 2.0 * self.step / float(self.field.shape[0] - 1)
 
-    def _args(self) -> tuple[Any, ...]:
-        return (float(self.p[0]), float(self.p[1]), self.step, float(self.after[0]), float(self.after[1]), self.rest,
-                self.togo, float(self.heading[0]), float(self.heading[1]), self.field, float(self.origin[0]),
-                float(self.origin[1]), self.cell, self.want, *map(float, self.weights), self.e)
+    def params(self) -> np.ndarray:
+        """The fitness's parameters, in the slots of :data:`planner_core.route_fitness.PARAMS`."""
+        wl, ws, wt = self.weights
+        return np.array([self.after[0], self.after[1], self.rest, self.togo, self.heading[0], self.heading[1],
+                         self.origin[0], self.origin[1], self.cell, self.want, wl, ws, wt, self.e], dtype=float)
 
     def __call__(self, qs: np.ndarray) -> np.ndarray:
         """Fitness of each waypoint (n, 2)."""
-        return _fit_many(np.ascontiguousarray(np.asarray(qs, dtype=float).reshape(-1, 2)), *self._args())
+        q = np.ascontiguousarray(np.asarray(qs, dtype=float).reshape(-1, 2))
+        return route_fitness_many(q, float(self.p[0]), float(self.p[1]), self.step, self.params(), self.field)
 
 
 def field_pick(obj: Objective, config: PsoBaConfig, rng: np.random.Generator, *,
                step_completion: bool = True) -> tuple[np.ndarray, float]:
-    """Algorithm 1 over the step disc by the objective ``obj``; (waypoint, fitness)."""
-    d = draw_pso_ba(config, rng)
-    c = config
-    px, py, step, vx, vy, rest, togo, hx, hy, field, ox, oy, cell, want, wl, ws, wt, e = obj._args()
-    x, y, f = _pso_ba_field_kernel(
-        px, py, step, float(obj.straight[0]), float(obj.straight[1]), bool(step_completion),
-        vx, vy, rest, togo, hx, hy, field, ox, oy, cell, want, wl, ws, wt, e,
-        float(c.pso_c1), float(c.pso_c2), float(c.pso_inertia), float(c.alpha_min), float(c.alpha_max),
-        float(c.gamma_min), float(c.gamma_max), float(c.f_min), float(c.f_max), float(c.loudness),
-        float(c.pulse_rate), float(c.ba_sigma),
-        d.pso_init, d.pso_r1, d.pso_r2, d.bat_init, d.beta, d.pulse, d.eps, d.loud)
-    return np.array([x, y]), float(f)
+    """Algorithm 1 over the step disc by the objective ``obj``, bat 0 of every BA run on the
+    straight step (:func:`planner_core.optimiser.run_kernel`, the paper's kernel with this
+    fitness); (waypoint, fitness)."""
+    return run_kernel(FITNESS_ROUTE, obj.params(), obj.field, obj.p, obj.step, obj.straight,
+                      bool(step_completion), config, draw_pso_ba(config, rng))
 
 
 def clearance_field(view: View, p: np.ndarray, step: float, k: int, cap: float,
