@@ -414,25 +414,6 @@ def _fitness_scalar(cx: float, cy: float, px: float, py: float, gx: float, gy: f
     return 1.0 / ((w1 * f1 + w2 * f2) + e)
 
 
-@njit(cache=True)
-def _stretch_to_step(bx: float, by: float, bf: float, px: float, py: float, gx: float, gy: float,
-                     step: float, ref: float, w1: float, w2: float, e: float,
-                     floor: float) -> tuple[float, float, float]:
-    """Step completion: the best point stretched to the full step along its own heading, kept
-    when its fitness (6) is not worse (ties too: prefer the full step)."""
-    dx = bx - px
-    dy = by - py
-    n = math.sqrt(dx * dx + dy * dy)
-    if n > 0.0:
-        scale = step / n
-        cx = px + dx * scale
-        cy = py + dy * scale
-        fc = _fitness_scalar(cx, cy, px, py, gx, gy, ref, w1, w2, e, floor)
-        if fc >= bf:
-            return cx, cy, fc
-    return bx, by, bf
-
-
 #: what Algorithm 1's kernel maximises: the paper's fitness (1)–(6), or the route-following
 #: fitness of :mod:`planner_core.route_fitness` (``predictive-pso-ba``)
 FITNESS_PAPER = 0
@@ -447,6 +428,33 @@ def _fitness_of(kind: int, cx: float, cy: float, px: float, py: float, step: flo
     if kind == FITNESS_PAPER:
         return _fitness_scalar(cx, cy, px, py, fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6])
     return route_fitness(cx, cy, px, py, step, fa, field)
+
+
+@njit(cache=True)
+def _complete_step(kind: int, bx: float, by: float, bf: float, px: float, py: float, step: float,
+                   fa: np.ndarray, field: np.ndarray) -> tuple[float, float, float]:
+    """Step completion: the best point stretched to the full step along its own heading, kept
+    when its fitness is not worse (ties too: prefer the full step)."""
+    dx = bx - px
+    dy = by - py
+    n = math.sqrt(dx * dx + dy * dy)
+    if n > 0.0:
+        scale = step / n
+        cx = px + dx * scale
+        cy = py + dy * scale
+        fc = _fitness_of(kind, cx, cy, px, py, step, fa, field)
+        if fc >= bf:
+            return cx, cy, fc
+    return bx, by, bf
+
+
+@njit(cache=True)
+def _stretch_to_step(bx: float, by: float, bf: float, px: float, py: float, gx: float, gy: float,
+                     step: float, ref: float, w1: float, w2: float, e: float,
+                     floor: float) -> tuple[float, float, float]:
+    """Step completion by the paper's fitness (6) (:func:`_complete_step`)."""
+    fa = np.array([gx, gy, ref, w1, w2, e, floor])
+    return _complete_step(FITNESS_PAPER, bx, by, bf, px, py, step, fa, np.zeros((1, 1)))
 
 
 @njit(cache=True)
@@ -567,18 +575,7 @@ def _pso_ba_kernel(
                 if k_fit > s_fit:
                     sx, sy, s_fit = kx, ky, k_fit
             if completion:
-                # the best point stretched to the full step along its own heading, kept when
-                # its fitness is not worse (ties too: prefer the full step)
-                dx = sx - px
-                dy = sy - py
-                n = math.sqrt(dx * dx + dy * dy)
-                if n > 0.0:
-                    scale = step / n
-                    cx = px + dx * scale
-                    cy = py + dy * scale
-                    fc = _fitness_of(kind, cx, cy, px, py, step, fa, field)
-                    if fc >= s_fit:
-                        sx, sy, s_fit = cx, cy, fc
+                sx, sy, s_fit = _complete_step(kind, sx, sy, s_fit, px, py, step, fa, field)
             # --- end of the BA run: its best bat is the particle's fitness ---
             if s_fit > out_fit:
                 out_x, out_y, out_fit = sx, sy, s_fit

@@ -186,16 +186,7 @@ def test_sensors_routes_are_free_of_everything_known_when_used() -> None:
     # that iteration. Checked with shapely on the view's own pieces, not with the planner's graph.
     doc = _maze_with_still_target(5)
     doc["planner"] = {"algorithm": "predictive", "knowledge": "sensors"}
-    sc = parse_scenario(doc)
-    from planner_core.observer import Observer
-    from planner_core.planners import make_planner
-    from planner_core.world import World
-
-    world = World.from_scenario(sc)
-    cp, tp = np.asarray(sc.chaser.start, float), np.asarray(sc.target.start, float)
-    pl = make_planner(sc.planner, sc.chaser.step, cp, tp, np.random.default_rng(0), chaser=True)
-    obs = Observer(world, "sensors", sc.planner.sensing_range, chaser=True)
-    obs.observe(0, cp, tp)
+    sc, pl, obs, cp, tp = _chaser_under_sensors(doc)
     checked = 0
     for k in range(1, 200):
         view = obs.observe(k, cp, tp)
@@ -219,6 +210,22 @@ def _maze_with_still_target(seed: int = 3) -> dict:
     doc = copy.deepcopy(generate("maze", 1, seed)[0])
     doc["target"]["goal"] = list(doc["target"]["start"])  # the target stays where it is
     return doc
+
+
+def _chaser_under_sensors(doc: dict) -> tuple:
+    """The scenario, the chaser's planner and its sensors observer (iteration 0 observed), and
+    the robots' start positions: for stepping a chase by hand."""
+    from planner_core.observer import Observer
+    from planner_core.planners import make_planner
+    from planner_core.world import World
+
+    sc = parse_scenario(doc)
+    world = World.from_scenario(sc)
+    cp, tp = np.asarray(sc.chaser.start, float), np.asarray(sc.target.start, float)
+    pl = make_planner(sc.planner, sc.chaser.step, cp, tp, np.random.default_rng(0), chaser=True)
+    obs = Observer(world, "sensors", sc.planner.sensing_range, chaser=True)
+    obs.observe(0, cp, tp)
+    return sc, pl, obs, cp, tp
 
 
 @pytest.mark.parametrize("knowledge", ["map", "sensors"])
@@ -246,16 +253,7 @@ def test_route_escapes_a_maze_by_replanning_not_wall_following(knowledge: str) -
 def test_sensors_route_is_replanned_as_the_map_grows() -> None:
     doc = _maze_with_still_target()
     doc["planner"] = {"algorithm": "predictive", "knowledge": "sensors"}
-    sc = parse_scenario(doc)
-    from planner_core.observer import Observer
-    from planner_core.planners import make_planner
-    from planner_core.world import World
-
-    world = World.from_scenario(sc)
-    cp, tp = np.asarray(sc.chaser.start, float), np.asarray(sc.target.start, float)
-    pl = make_planner(sc.planner, sc.chaser.step, cp, tp, np.random.default_rng(0), chaser=True)
-    obs = Observer(world, "sensors", sc.planner.sensing_range, chaser=True)
-    obs.observe(0, cp, tp)
+    sc, pl, obs, cp, tp = _chaser_under_sensors(doc)
     routes, versions = [], []
     for k in range(1, 120):
         view = obs.observe(k, cp, tp)
