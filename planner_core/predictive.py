@@ -263,8 +263,9 @@ class PredictivePlanner:
         self.builds = 0  # visibility graphs built (diagnostics)
         self._meet_time: int | None = None  # the last meeting point's time (target observations)
         self._objective: Objective | None = None  # the last move's objective
-        #: (static_version, position, meeting point, route length from there): _upper_bound
-        self._upper: tuple[int, np.ndarray, np.ndarray, float] | None = None
+        #: (the rest of the last route, from the position the last move put us at; its length)
+        self._upper: tuple[np.ndarray, float] | None = None
+        self._onward = np.zeros((0, 2))  # the last objective's route after its straight step
         self.capture_radius = 0.0  # set by make_planner for the chaser
         self.meeting: np.ndarray | None = None  # the last meeting point (diagnostics, tests)
         self.route: np.ndarray | None = None  # the last route (diagnostics, tests)
@@ -379,15 +380,19 @@ class PredictivePlanner:
     def _upper_bound(self, view: View, p: np.ndarray, pts: np.ndarray) -> Any:
         """An upper bound of the geodesic p → pts[i] from the last route, or None.
 
-        When the last move was the route's straight step (so p is on the route) and nothing
-        was learnt since, the rest of that route is a free path from p to the last meeting
-        point m, so D(p, x) ≤ rest + |m − x| for any x that m sees.
+        When the last move was the route's straight step, p is on that route; if the rest of
+        it is still free on the graph the distance is measured on (new knowledge may have
+        closed it), it is a path from p to the last meeting point m, so D(p, x) ≤ its length
+        + |m − x| for any x that m sees.
         """
         u = self._upper
-        if u is None or u[0] != view.static_version or not np.array_equal(u[1], p) or not view.has_static():
+        if u is None or not view.has_static() or not np.array_equal(u[0][0], p):
             return None
-        _, _, m, rest = u
+        onward, rest = u
         g = self.graph(view, 0.0)
+        if len(onward) > 1 and not g.visible(onward[:-1], onward[1:]).all():
+            return None
+        m = onward[-1]
 
         def bound(i: int) -> float:
             x = pts[i]
@@ -412,8 +417,7 @@ class PredictivePlanner:
         self._upper = None
         if q is not None and obj is not None and np.array_equal(q, obj.straight):
             # the rest of the route from q: on to the vertex after the step, then along it
-            self._upper = (view.static_version, q.copy(), np.asarray(path[-1], dtype=float).copy(),
-                           float(np.hypot(*(obj.after - q))) + obj.rest)
+            self._upper = (np.concatenate([q[None, :], self._onward]), float(np.hypot(*(obj.after - q))) + obj.rest)
         mode = self.mode
         if q is None:
             q, mode = escape(view, p, meet, k, self.step, self.cfg, self._heading), ODA
@@ -435,6 +439,7 @@ class PredictivePlanner:
                 straight, i = cut, j
         after = path[i] if i < len(path) else path[-1]
         rest = path_length(path[i:]) if i < len(path) else 0.0
+        self._onward = path[i:] if i < len(path) else path[-1:]  # the route after the step
         def field() -> np.ndarray:
             return clearance_field(view, p, self.step, k, self.want)
 
