@@ -47,6 +47,7 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from .fitness import F2_PER_RADIAN, F2_ZERO_MOVE, fitness
+from .route_fitness import PARAMS as ROUTE_PARAMS
 from .route_fitness import route_fitness
 
 __all__ = [
@@ -418,21 +419,24 @@ def _fitness_scalar(cx: float, cy: float, px: float, py: float, gx: float, gy: f
 #: fitness of :mod:`planner_core.route_fitness` (``predictive-pso-ba``)
 FITNESS_PAPER = 0
 FITNESS_ROUTE = 1
+FITNESS_PARAMS = len(ROUTE_PARAMS)  # the kernel's parameter slots (the paper's fitness uses the first 7)
 
 
-@njit(cache=True)
-def _fitness_of(kind: int, cx: float, cy: float, px: float, py: float, step: float, fa: np.ndarray,
+@njit(cache=True, inline="always")  # inlined into each kernel: no call per evaluation
+def _fitness_of(kind: int, cx: float, cy: float, px: float, py: float, step: float, f: tuple,  # type: ignore[type-arg]
                 field: np.ndarray) -> float:
-    """The kernel's fitness: ``fa`` is (gx, gy, ref, w1, w2, e, floor) for the paper's,
-    :data:`planner_core.route_fitness.PARAMS` for the route's (which also reads ``field``)."""
+    """The kernel's fitness: ``f`` is (gx, gy, ref, w1, w2, e, floor, ...) for the paper's,
+    :data:`planner_core.route_fitness.PARAMS` for the route's (which also reads ``field``).
+    A tuple of scalars, not an array: the kernel unpacks its parameters once, so they stay in
+    registers through its loops."""
     if kind == FITNESS_PAPER:
-        return _fitness_scalar(cx, cy, px, py, fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6])
-    return route_fitness(cx, cy, px, py, step, fa, field)
+        return _fitness_scalar(cx, cy, px, py, f[0], f[1], f[2], f[3], f[4], f[5], f[6])
+    return route_fitness(cx, cy, px, py, step, f, field)
 
 
 @njit(cache=True)
 def _complete_step(kind: int, bx: float, by: float, bf: float, px: float, py: float, step: float,
-                   fa: np.ndarray, field: np.ndarray) -> tuple[float, float, float]:
+                   f: tuple, field: np.ndarray) -> tuple[float, float, float]:  # type: ignore[type-arg]
     """Step completion: the best point stretched to the full step along its own heading, kept
     when its fitness is not worse (ties too: prefer the full step)."""
     dx = bx - px
@@ -442,7 +446,7 @@ def _complete_step(kind: int, bx: float, by: float, bf: float, px: float, py: fl
         scale = step / n
         cx = px + dx * scale
         cy = py + dy * scale
-        fc = _fitness_of(kind, cx, cy, px, py, step, fa, field)
+        fc = _fitness_of(kind, cx, cy, px, py, step, f, field)
         if fc >= bf:
             return cx, cy, fc
     return bx, by, bf
@@ -453,12 +457,12 @@ def _stretch_to_step(bx: float, by: float, bf: float, px: float, py: float, gx: 
                      step: float, ref: float, w1: float, w2: float, e: float,
                      floor: float) -> tuple[float, float, float]:
     """Step completion by the paper's fitness (6) (:func:`_complete_step`)."""
-    fa = np.array([gx, gy, ref, w1, w2, e, floor])
-    return _complete_step(FITNESS_PAPER, bx, by, bf, px, py, step, fa, np.zeros((1, 1)))
+    f = (gx, gy, ref, w1, w2, e, floor, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    return _complete_step(FITNESS_PAPER, bx, by, bf, px, py, step, f, np.zeros((1, 1)))
 
 
-@njit(cache=True)
-def _pso_ba_kernel(
+@njit(cache=True, inline="always")  # inlined into each kernel: no call per evaluation
+def _algorithm1(
     kind: int, fa: np.ndarray, field: np.ndarray,
     px: float, py: float, step: float, sx0: float, sy0: float, seeded: bool, completion: bool,
     c1: float, c2: float, inertia: float,
@@ -470,6 +474,7 @@ def _pso_ba_kernel(
     """Algorithm 1 over the step disc round (px, py) by the fitness ``kind``. ``seeded``: bat 0
     of every BA run starts at (sx0, sy0) (the goal within the step; the route's straight step).
     ``completion``: the step completion of :func:`pso_ba_pick` at the end of every BA run."""
+    fp = (fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13])
     n_p = pso_init.shape[0]
     i_p = bat_init.shape[0]
     n_b = bat_init.shape[2]
@@ -534,7 +539,7 @@ def _pso_ba_kernel(
                 bx[0, 1] = sy0
             k = 0
             for i in range(n_b):
-                bfit[i] = _fitness_of(kind, bx[i, 0], bx[i, 1], px, py, step, fa, field)
+                bfit[i] = _fitness_of(kind, bx[i, 0], bx[i, 1], px, py, step, fp, field)
                 if bfit[i] > bfit[k]:
                     k = i
             sx, sy, s_fit = bx[k, 0], bx[k, 1], bfit[k]
@@ -563,7 +568,7 @@ def _pso_ba_kernel(
                         scale = step / n
                         cx = px + dx * scale
                         cy = py + dy * scale
-                    fc = _fitness_of(kind, cx, cy, px, py, step, fa, field)
+                    fc = _fitness_of(kind, cx, cy, px, py, step, fp, field)
                     if loud[it, j, t, i] < bA[i] and fc > bfit[i]:
                         bx[i, 0] = cx
                         bx[i, 1] = cy
@@ -575,7 +580,7 @@ def _pso_ba_kernel(
                 if k_fit > s_fit:
                     sx, sy, s_fit = kx, ky, k_fit
             if completion:
-                sx, sy, s_fit = _complete_step(kind, sx, sy, s_fit, px, py, step, fa, field)
+                sx, sy, s_fit = _complete_step(kind, sx, sy, s_fit, px, py, step, fp, field)
             # --- end of the BA run: its best bat is the particle's fitness ---
             if s_fit > out_fit:
                 out_x, out_y, out_fit = sx, sy, s_fit
@@ -590,6 +595,36 @@ def _pso_ba_kernel(
         gb0 = pbest[g, 0]
         gb1 = pbest[g, 1]
     return out_x, out_y, out_fit
+
+
+# One compiled kernel per fitness, both from the one body above: inlined with ``kind`` a
+# constant, each evaluates its own fitness with no branch (a shared kernel branching per
+# evaluation cost the paper's pick ~10 %).
+@njit(cache=True)
+def _kernel_paper(fa: np.ndarray, field: np.ndarray, px: float, py: float, step: float, sx0: float, sy0: float,
+                  seeded: bool, completion: bool, c1: float, c2: float, inertia: float, a_lo: float, a_hi: float,
+                  g_lo: float, g_hi: float, f_min: float, f_max: float, loudness0: float, r0: float, sigma: float,
+                  pso_init: np.ndarray, pso_r1: np.ndarray, pso_r2: np.ndarray, bat_init: np.ndarray,
+                  beta: np.ndarray, pulse: np.ndarray, eps: np.ndarray, loud: np.ndarray) -> tuple[float, float, float]:
+    """Algorithm 1 by the paper's fitness (1)–(6)."""
+    return _algorithm1(FITNESS_PAPER, fa, field, px, py, step, sx0, sy0, seeded, completion, c1, c2, inertia,
+                       a_lo, a_hi, g_lo, g_hi, f_min, f_max, loudness0, r0, sigma, pso_init, pso_r1, pso_r2,
+                       bat_init, beta, pulse, eps, loud)
+
+
+@njit(cache=True)
+def _kernel_route(fa: np.ndarray, field: np.ndarray, px: float, py: float, step: float, sx0: float, sy0: float,
+                  seeded: bool, completion: bool, c1: float, c2: float, inertia: float, a_lo: float, a_hi: float,
+                  g_lo: float, g_hi: float, f_min: float, f_max: float, loudness0: float, r0: float, sigma: float,
+                  pso_init: np.ndarray, pso_r1: np.ndarray, pso_r2: np.ndarray, bat_init: np.ndarray,
+                  beta: np.ndarray, pulse: np.ndarray, eps: np.ndarray, loud: np.ndarray) -> tuple[float, float, float]:
+    """Algorithm 1 by the route fitness (:mod:`planner_core.route_fitness`)."""
+    return _algorithm1(FITNESS_ROUTE, fa, field, px, py, step, sx0, sy0, seeded, completion, c1, c2, inertia,
+                       a_lo, a_hi, g_lo, g_hi, f_min, f_max, loudness0, r0, sigma, pso_init, pso_r1, pso_r2,
+                       bat_init, beta, pulse, eps, loud)
+
+
+_KERNELS = {FITNESS_PAPER: _kernel_paper, FITNESS_ROUTE: _kernel_route}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -632,7 +667,8 @@ def pso_ba_pick_from_draws(
     p, g = _check_inputs(position, goal, step, ref_distance)
     c = config
     inside = _goal_in_disc(p, g, step)
-    fa = np.array([g[0], g[1], ref_distance, c.w1, c.w2, c.e, c.distance_floor], dtype=np.float64)
+    fa = np.zeros(FITNESS_PARAMS)
+    fa[:7] = (g[0], g[1], ref_distance, c.w1, c.w2, c.e, c.distance_floor)
     return run_kernel(FITNESS_PAPER, fa, _NO_FIELD, p, step, g if inside else None,
                       bool(step_completion) and not inside, config, draws)
 
@@ -644,12 +680,14 @@ def run_kernel(kind: int, fa: NDArray[np.float64], field: NDArray[np.float64], p
                step: float, seed: FloatArray | None, completion: bool, config: PsoBaConfig,
                draws: PsoBaDraws) -> tuple[FloatArray, float]:
     """Algorithm 1 by the numba kernel over the fitness ``kind`` (:data:`FITNESS_PAPER`,
-    :data:`FITNESS_ROUTE`) with its parameters ``fa`` (and lattice ``field``); ``seed``: the
-    point bat 0 of every BA run starts at."""
+    :data:`FITNESS_ROUTE`) with its ``FITNESS_PARAMS`` parameters ``fa`` (and lattice
+    ``field``); ``seed``: the point bat 0 of every BA run starts at."""
+    if len(fa) != FITNESS_PARAMS:
+        raise ValueError(f"fa: {FITNESS_PARAMS} parameters expected, got {len(fa)}")
     c = config
     sx, sy = (float(position[0]), float(position[1])) if seed is None else (float(seed[0]), float(seed[1]))
-    x, y, fit = _pso_ba_kernel(
-        int(kind), np.ascontiguousarray(fa, dtype=np.float64), np.ascontiguousarray(field, dtype=np.float64),
+    x, y, fit = _KERNELS[int(kind)](
+        np.ascontiguousarray(fa, dtype=np.float64), np.ascontiguousarray(field, dtype=np.float64),
         float(position[0]), float(position[1]), float(step), sx, sy, seed is not None, bool(completion),
         float(c.pso_c1), float(c.pso_c2), float(c.pso_inertia),
         float(c.alpha_min), float(c.alpha_max), float(c.gamma_min), float(c.gamma_max),

@@ -2,7 +2,7 @@
 and smoothness, with conflicting optima (see :mod:`planner_core.predictive`).
 
 Pure numba functions, so that Algorithm 1's one kernel (:mod:`planner_core.optimiser`) can
-evaluate it beside the paper's fitness (1)–(6). The parameters travel as one float array
+evaluate it beside the paper's fitness (1)–(6). The parameters travel as one tuple of floats
 (``PARAMS`` names its slots) and the clearance lattice as a 2-D array.
 """
 
@@ -38,13 +38,14 @@ def clearance_at(field: np.ndarray, ox: float, oy: float, cell: float, x: float,
                  + (1 - fu) * fw * field[i, j + 1] + fu * fw * field[i + 1, j + 1])
 
 
-@njit(cache=True)
-def route_fitness(cx: float, cy: float, px: float, py: float, step: float, fa: np.ndarray,
+@njit(cache=True, inline="always")
+def route_fitness(cx: float, cy: float, px: float, py: float, step: float, f: tuple,  # type: ignore[type-arg]
                   field: np.ndarray) -> float:
     """1 / (w_length · length + w_security · security + w_turn · turn + e) of waypoint (cx, cy)
-    from (px, py): the terms of :mod:`planner_core.predictive`'s module doc."""
-    vx, vy, rest, togo, hx, hy = fa[0], fa[1], fa[2], fa[3], fa[4], fa[5]
-    ox, oy, cell, want, wl, ws, wt, e = fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13]
+    from (px, py): the terms of :mod:`planner_core.predictive`'s module doc. ``f``: the
+    parameters in the slots of :data:`PARAMS`, a tuple (held in registers by a kernel)."""
+    vx, vy, rest, togo, hx, hy = f[0], f[1], f[2], f[3], f[4], f[5]
+    ox, oy, cell, want, wl, ws, wt, e = f[6], f[7], f[8], f[9], f[10], f[11], f[12], f[13]
     r = math.sqrt((cx - vx) ** 2 + (cy - vy) ** 2) + rest
     length = max(0.0, r - (togo - step)) / step
     c = clearance_at(field, ox, oy, cell, cx, cy)
@@ -62,8 +63,9 @@ def route_fitness(cx: float, cy: float, px: float, py: float, step: float, fa: n
 @njit(cache=True)
 def route_fitness_many(qs: np.ndarray, px: float, py: float, step: float, fa: np.ndarray,
                        field: np.ndarray) -> np.ndarray:
-    """:func:`route_fitness` of each waypoint (n, 2)."""
+    """:func:`route_fitness` of each waypoint (n, 2), the parameters ``fa`` an array."""
+    f = (fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13])
     out = np.empty(qs.shape[0])
     for i in range(qs.shape[0]):
-        out[i] = route_fitness(qs[i, 0], qs[i, 1], px, py, step, fa, field)
+        out[i] = route_fitness(qs[i, 0], qs[i, 1], px, py, step, f, field)
     return out
