@@ -12,7 +12,9 @@ same file with each version's interpreter, alternating, e.g.::
     done
 
 Options only the new version knows (``--planner``) are left out of the scenario when not
-given, so the script runs on older checkouts too.
+given, so the script runs on older checkouts too. ``--random N`` measures the bench's first N
+``random`` chases instead and prints the median over them (the bench's own statistic), e.g.
+``--random 24 --planner '{"algorithm": "predictive", "knowledge": "sensors", "aim": "intercept"}'``.
 """
 
 from __future__ import annotations
@@ -41,13 +43,19 @@ def main() -> None:
     ap.add_argument("--label", default="this")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--planner", type=json.loads, default=None, help='e.g. \'{"knowledge": "map"}\'')
+    ap.add_argument("--random", type=int, default=0, help="the first N random chases; print their median")
     args = ap.parse_args()
     from planner_core.schema import parse_scenario
     from planner_core.simulation import run
 
     run(parse_scenario(scenarios_paper()))  # compile the kernels outside the measurement
     out: dict[str, Any] = {"label": args.label}
-    for name, doc in cases():
+    chosen = cases()
+    if args.random:
+        from clients.bench import random_cases
+
+        chosen = [(c.name, c.doc) for c in random_cases(args.random, 0)]
+    for name, doc in chosen:
         d = copy.deepcopy(doc)
         if args.planner:
             d["planner"] = {**d.get("planner", {}), **args.planner}
@@ -60,6 +68,11 @@ def main() -> None:
             best = min(best, (time.process_time() - t) / max(r.iterations, 1))
             iterations = r.iterations
         out[name] = {"iterations": iterations, "cpu_ms_per_iteration": round(1000.0 * best, 3)}
+    if args.random:
+        import statistics
+
+        per = [v["cpu_ms_per_iteration"] for k, v in out.items() if k != "label"]
+        out = {"label": args.label, "random": args.random, "median_cpu_ms_per_iteration": round(statistics.median(per), 3)}
     print(json.dumps(out))
 
 
