@@ -244,7 +244,8 @@ class Geodesic:
         return ok
 
     def _tangent(self, x: np.ndarray, cand: np.ndarray) -> np.ndarray:
-        """Whether the line from x to each candidate vertex is tangent to the obstacle there."""
+        """Whether the line from x (one point, or one per candidate) to each candidate vertex is
+        tangent to the obstacle there."""
         v = self.V[cand]
         d = v - x
         s1 = d[:, 0] * (self._A[cand, 1] - v[:, 1]) - d[:, 1] * (self._A[cand, 0] - v[:, 0])
@@ -341,20 +342,12 @@ class Geodesic:
         path = self.shortest_path(a, b, bound=bound)
         return math.inf if path is None else path_length(path)
 
-    def _tangent_pairs(self, x: np.ndarray, cand: np.ndarray) -> np.ndarray:
-        """Whether the segment from each point x[i] to vertex cand[i] is tangent there."""
-        v = self.V[cand]
-        d = v - x
-        s1 = d[:, 0] * (self._A[cand, 1] - v[:, 1]) - d[:, 1] * (self._A[cand, 0] - v[:, 0])
-        s2 = d[:, 0] * (self._B[cand, 1] - v[:, 1]) - d[:, 1] * (self._B[cand, 0] - v[:, 0])
-        return s1 * s2 >= 0.0
-
     def _vertex_table(self) -> np.ndarray:
         """All shortest vertex-to-vertex distances over the tangent visibility edges."""
         if self._table is None:
             n = len(self.V)
             i, j = np.triu_indices(n, 1)
-            keep = self._tangent_pairs(self.V[i], j) & self._tangent_pairs(self.V[j], i)
+            keep = self._tangent(self.V[i], j) & self._tangent(self.V[j], i)
             i, j = i[keep], j[keep]
             vis = self.visible(self.V[i], self.V[j])
             i, j = i[vis], j[vis]
@@ -373,7 +366,7 @@ class Geodesic:
         n = len(self.V)
         all_v = np.arange(n)
         xs = np.broadcast_to(x, (n, 2))
-        ok = self._tangent_pairs(xs, all_v)
+        ok = self._tangent(xs, all_v)
         out = np.full(n, math.inf)
         if ok.any():
             idx = all_v[ok]
@@ -402,7 +395,7 @@ class Geodesic:
         n = len(self.V)
         all_v = np.arange(n)
         total = row + np.hypot(*(self.V - b).T)
-        ok = np.isfinite(total) & self._tangent_pairs(np.broadcast_to(b, (n, 2)), all_v)
+        ok = np.isfinite(total) & self._tangent(np.broadcast_to(b, (n, 2)), all_v)
         cand = all_v[ok]
         cand = cand[np.argsort(total[cand], kind="stable")]
         for i in range(0, len(cand), batch):
