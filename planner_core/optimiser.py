@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -598,33 +598,23 @@ def _algorithm1(
 
 
 # One compiled kernel per fitness, both from the one body above: inlined with ``kind`` a
-# constant, each evaluates its own fitness with no branch (a shared kernel branching per
-# evaluation cost the paper's pick ~10 %).
-@njit(cache=True)
-def _kernel_paper(fa: np.ndarray, field: np.ndarray, px: float, py: float, step: float, sx0: float, sy0: float,
-                  seeded: bool, completion: bool, c1: float, c2: float, inertia: float, a_lo: float, a_hi: float,
-                  g_lo: float, g_hi: float, f_min: float, f_max: float, loudness0: float, r0: float, sigma: float,
-                  pso_init: np.ndarray, pso_r1: np.ndarray, pso_r2: np.ndarray, bat_init: np.ndarray,
-                  beta: np.ndarray, pulse: np.ndarray, eps: np.ndarray, loud: np.ndarray) -> tuple[float, float, float]:
-    """Algorithm 1 by the paper's fitness (1)–(6)."""
-    return _algorithm1(FITNESS_PAPER, fa, field, px, py, step, sx0, sy0, seeded, completion, c1, c2, inertia,
-                       a_lo, a_hi, g_lo, g_hi, f_min, f_max, loudness0, r0, sigma, pso_init, pso_r1, pso_r2,
-                       bat_init, beta, pulse, eps, loud)
+# constant (a closure cell, part of numba's cache key), each evaluates its own fitness with no
+# branch (a shared kernel branching per evaluation cost the paper's pick ~10 %).
+def _kernel_for(kind: int) -> Any:
+    @njit(cache=True)
+    def kernel(fa: np.ndarray, field: np.ndarray, px: float, py: float, step: float, sx0: float, sy0: float,
+               seeded: bool, completion: bool, c1: float, c2: float, inertia: float, a_lo: float, a_hi: float,
+               g_lo: float, g_hi: float, f_min: float, f_max: float, loudness0: float, r0: float, sigma: float,
+               pso_init: np.ndarray, pso_r1: np.ndarray, pso_r2: np.ndarray, bat_init: np.ndarray,
+               beta: np.ndarray, pulse: np.ndarray, eps: np.ndarray, loud: np.ndarray) -> tuple[float, float, float]:
+        return _algorithm1(kind, fa, field, px, py, step, sx0, sy0, seeded, completion, c1, c2, inertia,
+                           a_lo, a_hi, g_lo, g_hi, f_min, f_max, loudness0, r0, sigma, pso_init, pso_r1, pso_r2,
+                           bat_init, beta, pulse, eps, loud)
+
+    return kernel
 
 
-@njit(cache=True)
-def _kernel_route(fa: np.ndarray, field: np.ndarray, px: float, py: float, step: float, sx0: float, sy0: float,
-                  seeded: bool, completion: bool, c1: float, c2: float, inertia: float, a_lo: float, a_hi: float,
-                  g_lo: float, g_hi: float, f_min: float, f_max: float, loudness0: float, r0: float, sigma: float,
-                  pso_init: np.ndarray, pso_r1: np.ndarray, pso_r2: np.ndarray, bat_init: np.ndarray,
-                  beta: np.ndarray, pulse: np.ndarray, eps: np.ndarray, loud: np.ndarray) -> tuple[float, float, float]:
-    """Algorithm 1 by the route fitness (:mod:`planner_core.route_fitness`)."""
-    return _algorithm1(FITNESS_ROUTE, fa, field, px, py, step, sx0, sy0, seeded, completion, c1, c2, inertia,
-                       a_lo, a_hi, g_lo, g_hi, f_min, f_max, loudness0, r0, sigma, pso_init, pso_r1, pso_r2,
-                       bat_init, beta, pulse, eps, loud)
-
-
-_KERNELS = {FITNESS_PAPER: _kernel_paper, FITNESS_ROUTE: _kernel_route}
+_KERNELS = {FITNESS_PAPER: _kernel_for(FITNESS_PAPER), FITNESS_ROUTE: _kernel_for(FITNESS_ROUTE)}
 
 
 # ---------------------------------------------------------------------------------------------
