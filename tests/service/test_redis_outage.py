@@ -105,7 +105,13 @@ def test_distributed_redis_restart_workers_survive(serve, aof_redis, tmp_path) -
             slow, quick = _submit_and_wait_running(c)
             aof_redis.kill9()
             down = _answers_while_down(c, slow[0])
+            # /readyz reuses its last PING answer for 0.5 s (documented): ask until that has
+            # passed, Redis still down
+            until = time.monotonic() + 1.5
             ready = c.get("/readyz")
+            while ready.status_code != 503 and time.monotonic() < until:
+                time.sleep(0.1)
+                ready = c.get("/readyz")
             time.sleep(1.0)  # Redis stays down a moment longer than a blip
             aof_redis.start()
             assert [r.status_code for r in down] == [503] * len(down), [(r.status_code, r.text) for r in down]
