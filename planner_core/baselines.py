@@ -68,6 +68,8 @@ __all__ = [
     "VisibilityPlanner",
     "advance",
     "head_for_goal",
+    "leave_disc",
+    "route_move",
     "ba_proposer",
     "pso_pick",
     "pso_pick_reference",
@@ -408,6 +410,27 @@ def head_for_goal(view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int, step
     return escape(view, p, goal, k, step, cfg), ODA
 
 
+def route_move(view: Obstacles, p: np.ndarray, path: np.ndarray, k: int, step: float, cfg: Any,
+               want: float) -> tuple[np.ndarray, int] | None:
+    """The route-following planners' move along ``path`` (from p): one step of arc along it,
+    else, when that chord cuts a corner, the stop at the corner; the first that passes
+    ``valid_moves`` and ``comfortable`` and keeps ``want`` from the obstacles (or, nearer
+    than that now, 0.9 of what the robot has), with the index of the path vertex after it.
+    ``None``: neither is safe (a moving obstacle is in the way)."""
+    chord, nxt = advance(path, step)
+    moves = [(chord, nxt)]
+    if len(path) > 2 and nxt > 1:  # the chord cuts a corner: also try stopping at the corner
+        moves.append((path[1].copy(), 2))
+    here = float(view.segment_clearance(p[None, :], p[None, :], k, want, static=True)[0])
+    for q, i in moves:
+        ok = valid_moves(view, p, q, k, cfg.hard_margin)[0] and comfortable(view, q, k, cfg)[0]
+        if ok and not np.array_equal(q, p):
+            ok = view.segment_clearance(p[None, :], q[None, :], k, want)[0] >= min(want, 0.9 * here)
+        if ok:
+            return q, i
+    return None
+
+
 class VisibilityPlanner:
     """Shortest path around the inflated static obstacles, replanned every iteration."""
 
@@ -497,23 +520,13 @@ class VisibilityPlanner:
             # No path around the inflated obstacles (goal or robot inside them): head for the goal.
             return head_for_goal(view, p, goal, k, self.step, cfg, self.mode)
         total = float(np.hypot(*np.diff(path, axis=0).T).sum())
-        chord, nxt = advance(path, self.step)
-        moves = [(chord, nxt)]
-        if len(path) > 2 and nxt > 1:  # the chord cuts a corner: also try stopping at the corner
-            moves.append((path[1].copy(), 2))
-        want = 0.5 * self.margins[0]
-        here = float(view.segment_clearance(p[None, :], p[None, :], k, want, static=True)[0])
-        for q, i in moves:
-            if np.array_equal(q, p):
-                ok = valid_moves(view, p, q, k, cfg.hard_margin)[0] and comfortable(view, q, k, cfg)[0]
-            else:
-                ok = (valid_moves(view, p, q, k, cfg.hard_margin)[0] and comfortable(view, q, k, cfg)[0]
-                      and view.segment_clearance(p[None, :], q[None, :], k, want)[0] >= min(want, 0.9 * here))
-            if ok:
-                self._path = np.concatenate([q[None, :], path[i:]])
-                self._goal = goal.copy()
-                self._len = float(np.hypot(*np.diff(self._path, axis=0).T).sum())
-                return q, self.mode
+        move = route_move(view, p, path, k, self.step, cfg, 0.5 * self.margins[0])
+        if move is not None:
+            q, i = move
+            self._path = np.concatenate([q[None, :], path[i:]])
+            self._goal = goal.copy()
+            self._len = float(np.hypot(*np.diff(self._path, axis=0).T).sum())
+            return q, self.mode
         d = path[1] - p if len(path) > 1 else goal - p
         dist = float(np.hypot(*d))
         if dist > 1e-12:

@@ -366,7 +366,7 @@ class Geodesic:
         n = len(self.V)
         all_v = np.arange(n)
         xs = np.broadcast_to(x, (n, 2))
-        ok = self._tangent(xs, all_v)
+        ok = self._tangent(x, all_v)
         out = np.full(n, math.inf)
         if ok.any():
             idx = all_v[ok]
@@ -395,7 +395,7 @@ class Geodesic:
         n = len(self.V)
         all_v = np.arange(n)
         total = row + np.hypot(*(self.V - b).T)
-        ok = np.isfinite(total) & self._tangent(np.broadcast_to(b, (n, 2)), all_v)
+        ok = np.isfinite(total) & self._tangent(b, all_v)
         cand = all_v[ok]
         cand = cand[np.argsort(total[cand], kind="stable")]
         for i in range(0, len(cand), batch):

@@ -54,12 +54,11 @@ from typing import Any
 import numpy as np
 import shapely
 
-from planner_core.avoidance import comfortable, escape
-from planner_core.baselines import _first_safe, advance, head_for_goal
+from planner_core.avoidance import escape
+from planner_core.baselines import _first_safe, head_for_goal, route_move
 from planner_core.errors import ScenarioError
 from planner_core.method import ODA, oda_config
 from planner_core.observation import View
-from planner_core.repair import valid_moves
 
 __all__ = ["OmplPlanner", "available", "missing_message", "solve"]
 
@@ -129,21 +128,17 @@ def solve(view: View, p: np.ndarray, goal: np.ndarray, k: int, margin: float, it
     def inside(x: float, y: float) -> bool:
         return x0 <= x <= x1 and y0 <= y <= y1
 
-    def state_valid(s: Any) -> bool:
-        x, y = s[0], s[1]
-        if not inside(x, y):
-            return False
-        return tree is None or tree.query(shapely.Point(x, y), "dwithin", margin).size == 0
-
-    def free(q: np.ndarray) -> bool:
-        x, y = float(q[0]), float(q[1])
+    def free(x: float, y: float) -> bool:
         return inside(x, y) and (tree is None or tree.query(shapely.Point(x, y), "dwithin", margin).size == 0)
+
+    def state_valid(s: Any) -> bool:
+        return free(s[0], s[1])
 
     # A start or goal that is not free has no solution, and OMPL's RRTConnect would wait for a
     # valid goal sample (sleeping between tries) without consulting our iteration budget: a
     # hang, not a failed search. An intercept point predicted inside a known obstacle is such
     # a goal.
-    if not (free(p) and free(goal)):
+    if not (free(float(p[0]), float(p[1])) and free(float(goal[0]), float(goal[1]))):
         return None
 
     class Motion(ob.MotionValidator):  # type: ignore[misc]  # ompl ships no type information: its classes are Any; exact: the segment's clearance, not sampled states
@@ -269,21 +264,11 @@ class OmplPlanner:
             return head_for_goal(view, p, goal, k, self.step, cfg, self.mode)
         path, margin = planned
         self._margin = margin
-        chord, nxt = advance(path, self.step)
-        moves = [(chord, nxt)]
-        if len(path) > 2 and nxt > 1:  # the chord cuts a corner: also try stopping at the corner
-            moves.append((path[1].copy(), 2))
-        want = 0.5 * self.margins[0]
-        here = float(view.segment_clearance(p[None, :], p[None, :], k, want, static=True)[0])
-        for q, i in moves:
-            if np.array_equal(q, p):
-                ok = valid_moves(view, p, q, k, cfg.hard_margin)[0] and comfortable(view, q, k, cfg)[0]
-            else:
-                ok = (valid_moves(view, p, q, k, cfg.hard_margin)[0] and comfortable(view, q, k, cfg)[0]
-                      and view.segment_clearance(p[None, :], q[None, :], k, want)[0] >= min(want, 0.9 * here))
-            if ok:
-                self._rest = path[i:].copy()
-                return q, self.mode
+        move = route_move(view, p, path, k, self.step, cfg, 0.5 * self.margins[0])
+        if move is not None:
+            q, i = move
+            self._rest = path[i:].copy()
+            return q, self.mode
         # A moving obstacle is in the way (the plan is free of static ones): sidestep, and keep
         # the plan's vertices so the next iteration can rejoin it if the link is free.
         self._rest = path[1:].copy()

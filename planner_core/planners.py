@@ -64,9 +64,11 @@ def make_planner(settings: Any, step: float, start: np.ndarray, first_goal: np.n
     """The planner named by ``settings.algorithm``, for one robot (the chaser's aimed by
     ``settings.aim``; the target ignores ``aim``)."""
     planner = PLANNERS[settings.algorithm](settings, float(step), start, first_goal, rng)
-    if chaser and getattr(planner, "aims_itself", False):
+    if not chaser:
+        return planner
+    if getattr(planner, "aims_itself", False):
         # it finds its own meeting point (an attribute of such planners, not of the protocol)
         setattr(planner, "capture_radius", float(capture_radius))  # noqa: B010
-    if chaser and getattr(settings, "aim", "target") == "intercept" and not getattr(planner, "aims_itself", False):
+    elif getattr(settings, "aim", "target") == "intercept":
         return Aimed(planner, float(step), float(capture_radius))
     return planner

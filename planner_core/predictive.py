@@ -163,7 +163,8 @@ class Objective:
 
     def __init__(self, p: np.ndarray, step: float, straight: np.ndarray, after: np.ndarray, rest: float,
                  togo: float, heading: np.ndarray | None, field: np.ndarray | Callable[[], np.ndarray], want: float,
-                 weights: tuple[float, float, float] = (W_LENGTH, W_SECURITY, W_TURN), e: float = 1e-3) -> None:
+                 weights: tuple[float, float, float] = (W_LENGTH, W_SECURITY, W_TURN), e: float = 1e-3, *,
+                 onward: np.ndarray | None = None, straight_safe: bool = False) -> None:
         self.p = np.asarray(p, dtype=float)
         self.step = float(step)
         self.straight = np.asarray(straight, dtype=float)
@@ -171,9 +172,12 @@ class Objective:
         self.rest = float(rest)
         self.togo = float(togo)
         self.heading = np.zeros(2) if heading is None else np.asarray(heading, dtype=float)
-        # the lattice is computed when first needed: the straight-step ablation needs it only
+        # the lattice is computed when first needed: the straight-step planner needs it only
         # when the straight step is not safe
-        self._field = field
+        self._field = field if callable(field) else np.ascontiguousarray(field, dtype=float)
+        #: the route after the straight step (``after`` first, ``rest`` long), if known
+        self.onward = onward
+        self.straight_safe = straight_safe  # the straight step already passed the safety checks
         self.origin = self.p - self.step
         self.want = float(want)
         self.weights = weights
@@ -183,8 +187,8 @@ class Objective:
     def field(self) -> np.ndarray:
         """The clearance lattice (see :func:`clearance_field`)."""
         if callable(self._field):
-            self._field = self._field()
-        return np.ascontiguousarray(self._field, dtype=float)
+            self._field = np.ascontiguousarray(self._field(), dtype=float)
+        return self._field
 
     @property
     def cell(self) -> float:
@@ -236,13 +240,13 @@ def clearance_field(view: View, p: np.ndarray, step: float, k: int, cap: float,
 
 
 class PredictivePlanner:
-    """Prediction + meeting point + route + PSO–BA local waypoint (module doc)."""
+    """Prediction + meeting point + route + the straight step or the PSO–BA pick (module doc)."""
 
     aims_itself = True  # does its own interception: never wrapped by planner_core.aim.Aimed
 
     def __init__(self, settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
                  rng: np.random.Generator, *, optimiser: bool = True) -> None:
-        """One robot's predictive planner (``optimiser`` false: the straight-step ablation)."""
+        """One robot's predictive planner (``optimiser``: the PSO–BA pick, ``predictive-pso-ba``)."""
         self.step = float(step)
         self.cfg = oda_config(settings)
         self.rng = rng
@@ -262,10 +266,8 @@ class PredictivePlanner:
         self._route_margin = 0.0  # the inflation the last route was planned with
         self.builds = 0  # visibility graphs built (diagnostics)
         self._meet_time: int | None = None  # the last meeting point's time (target observations)
-        self._objective: Objective | None = None  # the last move's objective
         #: (the rest of the last route, from the position the last move put us at; its length)
         self._upper: tuple[np.ndarray, float] | None = None
-        self._onward = np.zeros((0, 2))  # the last objective's route after its straight step
         self.capture_radius = 0.0  # set by make_planner for the chaser
         self.meeting: np.ndarray | None = None  # the last meeting point (diagnostics, tests)
         self.route: np.ndarray | None = None  # the last route (diagnostics, tests)
@@ -290,13 +292,13 @@ class PredictivePlanner:
         than its inflation to an obstacle known now."""
         if self._built_version == view.static_version or len(path) < 2:
             return False
-        want = max(margin, 2.0 * self.cfg.hard_margin) * 0.9
-        c = view.segment_clearance(path[:-1], path[1:], view.k, want, dynamic=False)
-        return bool(np.any(c < 0.9 * want))
+        need = 0.81 * max(margin, 2.0 * self.cfg.hard_margin)  # the inflation, less rounding slack
+        c = view.segment_clearance(path[:-1], path[1:], view.k, need, dynamic=False)
+        return bool(np.any(c < need))
 
     def graph(self, view: View, margin: float) -> Geodesic:
-        """The visibility graph around the known obstacles inflated by ``margin`` (cached per
-        knowledge version)."""
+        """The visibility graph around the known obstacles inflated by ``margin`` (kept until a
+        route on it meets an obstacle learnt since: :meth:`plan_route`)."""
         g = self._graphs.get(margin)
         if g is None:
             if not self._graphs:
@@ -412,12 +414,12 @@ class PredictivePlanner:
         path = self.plan_route(view, p, meet)
         self.route = path
         with view.focus(p, self.step + 2.0 * self.want + self.cfg.ds, k, k + DYNAMIC_HORIZON + 1):
-            q = self._move(view, p, path, k)
-        obj = self._objective
+            obj = self.objective(view, p, path, k)
+            q = self._move(view, p, path, k, obj)
         self._upper = None
-        if q is not None and obj is not None and np.array_equal(q, obj.straight):
+        if q is not None and obj.onward is not None and np.array_equal(q, obj.straight):
             # the rest of the route from q: on to the vertex after the step, then along it
-            self._upper = (np.concatenate([q[None, :], self._onward]), float(np.hypot(*(obj.after - q))) + obj.rest)
+            self._upper = (np.concatenate([q[None, :], obj.onward]), float(np.hypot(*(obj.after - q))) + obj.rest)
         mode = self.mode
         if q is None:
             q, mode = escape(view, p, meet, k, self.step, self.cfg, self._heading), ODA
@@ -431,28 +433,30 @@ class PredictivePlanner:
         """The local waypoint's fitness: length, security and smoothness along ``path``."""
         togo = path_length(path)
         straight, i = advance(path, self.step)
+        safe = False
         if i > 1:
             # a corner within the step: cut it where the chord is free (a full step of chord
             # gains the arc length the corner costs)
             cut, j = leave_disc(path, self.step)
             if self._ok(view, p, cut[None, :], k)[0]:
-                straight, i = cut, j
-        after = path[i] if i < len(path) else path[-1]
-        rest = path_length(path[i:]) if i < len(path) else 0.0
-        self._onward = path[i:] if i < len(path) else path[-1:]  # the route after the step
+                straight, i, safe = cut, j, True
+        onward = path[i:] if i < len(path) else path[-1:]
+
         def field() -> np.ndarray:
             return clearance_field(view, p, self.step, k, self.want)
 
-        return Objective(p, self.step, straight, after, rest, togo, self._heading, field, self.want)
+        return Objective(p, self.step, straight, onward[0], path_length(onward), togo, self._heading, field,
+                         self.want, onward=onward, straight_safe=safe)
 
     def _ok(self, view: View, p: np.ndarray, qs: np.ndarray, k: int) -> np.ndarray:
         return np.asarray(valid_moves(view, p, qs, k, self.cfg.hard_margin) & comfortable(view, qs, k, self.cfg), dtype=bool)
 
-    def _move(self, view: View, p: np.ndarray, path: np.ndarray, k: int) -> np.ndarray | None:
-        obj = self._objective = self.objective(view, p, path, k)
+    def _move(self, view: View, p: np.ndarray, path: np.ndarray, k: int, obj: Objective) -> np.ndarray | None:
         if self.optimiser:
             q, _ = field_pick(obj, self.config, self.rng, step_completion=self.completion)
             first = [q]
+        elif obj.straight_safe:
+            return obj.straight.copy()  # checked when the corner was cut
         else:
             first = [obj.straight]
             if len(path) > 2 and float(np.hypot(*(path[1] - p))) < self.step:
