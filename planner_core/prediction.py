@@ -10,9 +10,13 @@ obstacles does (the paper's target follows walls, §5.2).
 * speed: the median of the last ``window`` observed step lengths (a half step while following a
   wall is not taken for a stop);
 * heading: the last observed displacement;
-* turn rate: the mean heading change over the window, kept only when the changes agree in sign
-  (a wiggle is not a turn), capped at ``MAX_TURN`` and decaying by ``TURN_DECAY`` per predicted
-  iteration (a turn seen now does not last for ever);
+* turn rate: kept only when the heading changes over the window agree in sign (a wiggle is not
+  a turn). The ratio of successive changes r (their median, in [0, 1]) tells an arc (r ≈ 1)
+  from a target straightening out along a wall (its avoidance halves the turn each iteration,
+  r ≈ ½): the next turn is the last one times r, capped at ``MAX_TURN``, and it shrinks by
+  min(r, ``TURN_DECAY``) per predicted iteration (a turn seen now does not last for ever).
+  Measured on the random suite (map, 60 chases): six captures sooner, none later, than with
+  the window's mean turn decaying by ``TURN_DECAY`` (which over-turns a straightening target);
 * a predicted step blocked by a known obstacle turns by the smallest angle that clears it (in
   15° steps, the side it is already turning first) and goes on that way: it slides along an
   oblique wall and follows a corridor. When that turn exceeds ``MAX_DEFLECTION`` (a corridor's
@@ -23,7 +27,9 @@ obstacles does (the paper's target follows walls, §5.2).
   its old bearing again after each slide and stopped only where both sides needed about the
   same turn (it bets on a branch); 1.58 with no fork rule at all;
 * with fewer than two observations, or a target that has not moved, the target is predicted
-  still.
+  still; but before its first move could be seen (the chaser's first move) the chaser heads
+  where a prior over the target's unknown heading points (:func:`first_aim`), not at the
+  target, since heading straight at it is a bet that it stays.
 
 The rollout is a numba kernel over the known obstacles' edges (:func:`static_edges`), so a
 prediction of a few hundred iterations costs well under a millisecond on the suites' maps.
@@ -41,7 +47,7 @@ from numba import njit
 
 from planner_core.geometry import Room
 
-__all__ = ["Motion", "estimate_motion", "predict", "static_edges", "warm_up"]
+__all__ = ["Motion", "estimate_motion", "first_aim", "predict", "static_edges", "warm_up"]
 
 WINDOW = 5  # observed displacements the motion is estimated over
 MAX_TURN = math.radians(20.0)  # the largest turn rate believed, per iteration
@@ -50,6 +56,10 @@ TURN_DECAY = 0.9  # a predicted turn rate shrinks by this factor per iteration
 #: corridor's end, a junction): which way the target goes is not in its past, so it is
 #: predicted to stop there, where its future branches
 MAX_DEFLECTION = math.radians(50.0)
+#: the first move's prior (:func:`first_aim`): the target's assumed speed as a fraction of the
+#: chaser's step, and the number of headings averaged over
+PRIOR_SPEED = 0.6
+PRIOR_HEADINGS = 72
 _DEFLECTIONS = np.radians([0, 15, -15, 30, -30, 45, -45, 60, -60, 75, -75, 90, -90,
                            105, -105, 120, -120, 135, -135, 150, -150, 165, -165, 180])
 
@@ -62,6 +72,8 @@ class Motion:
     speed: float
     heading: float
     turn: float
+    #: the factor the turn rate shrinks by per iteration (estimated; TURN_DECAY at most)
+    decay: float = TURN_DECAY
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
@@ -81,12 +93,70 @@ def estimate_motion(track: np.ndarray, window: int = WINDOW) -> Motion:
         return Motion(last, 0.0, 0.0, 0.0)
     speed = float(np.median(n[moving]))
     h = np.arctan2(d[moving, 1], d[moving, 0])
-    turn = 0.0
+    turn, decay = 0.0, TURN_DECAY
     if len(h) >= 3:
         dh = _wrap(np.diff(h))
         if np.all(dh > 0) or np.all(dh < 0):
-            turn = float(np.clip(dh.mean(), -MAX_TURN, MAX_TURN))
-    return Motion(last, speed, float(h[-1]), turn)
+            # how the turn changes from one iteration to the next: about 1 on an arc, about ½
+            # where the target straightens out along a wall (its avoidance halves the turn
+            # each iteration); the next turn is the last one times that ratio
+            r = min(max(float(np.median(dh[1:] / dh[:-1])), 0.0), 1.0)
+            decay = min(r, TURN_DECAY)
+            turn = float(np.clip(dh[-1] * r, -MAX_TURN, MAX_TURN))
+    return Motion(last, speed, float(h[-1]), turn, decay)
+
+
+def first_aim(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius: float,
+              speed: float = PRIOR_SPEED, n: int = PRIOR_HEADINGS) -> np.ndarray:
+    """Where to head before the target has been seen to move (the chaser's first move).
+
+    The target's heading is not observed yet. Its goal is equally likely anywhere in the room,
+    so a heading θ is likelier the more room lies that way: weight R(θ)², R the distance from
+    the target to the room's walls along θ (the area of the room's sector that way). For each
+    of ``n`` headings, the straight-line meeting point M(θ) of a target driving that way at
+    ``speed`` × ``step`` (a slower target: one the chaser can catch) with a chaser at ``p``
+    moving ``step`` per iteration (capture within ``radius``), capped where the target would
+    reach the wall. The first step that loses least progress towards the meeting point in
+    expectation points along the weighted mean of the unit vectors p → M(θ) (the loss of a
+    step at angle φ off is step · (1 − cos φ)); returned is the point that far along it as
+    the weighted mean distance p → M(θ). In the middle of a square room this is the target
+    itself; next to a wall it leans into the room.
+    Measured on the random suite (map, 60 chases): two more captures at the hindsight bound,
+    mean capture ratio 1.026 → 1.025, worst 1.32 → 1.29.
+    """
+    p = np.asarray(p, dtype=float)
+    t0 = np.asarray(target, dtype=float)
+    th = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    u = np.stack([np.cos(th), np.sin(th)], axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rx = np.where(u[:, 0] > 1e-12, (room.xmax - t0[0]) / u[:, 0],
+                      np.where(u[:, 0] < -1e-12, (room.xmin - t0[0]) / u[:, 0], np.inf))
+        ry = np.where(u[:, 1] > 1e-12, (room.ymax - t0[1]) / u[:, 1],
+                      np.where(u[:, 1] < -1e-12, (room.ymin - t0[1]) / u[:, 1], np.inf))
+    reach = np.maximum(np.minimum(rx, ry), 0.0)
+    w = reach * reach
+    if not np.any(w > 0.0) or step <= 0.0:
+        return t0.copy()
+    v = speed * step
+    # |t0 + u v t − p| = step · t + radius: a quadratic in t with a < 0 (the target is slower),
+    # so exactly one root is ≥ 0 when the target is not yet captured
+    d = t0 - p
+    a = v * v - step * step
+    b = 2.0 * v * (u @ d) - 2.0 * step * radius
+    c = float(d @ d) - radius * radius
+    t = (-b - np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
+    t = np.clip(t, 0.0, reach / v)
+    m = t0 + u * (v * t)[:, None]
+    dm = m - p
+    dist = np.hypot(*dm.T)
+    ok = dist > 1e-12
+    if not ok.any():
+        return t0.copy()
+    mean = (w[ok, None] * dm[ok] / dist[ok, None]).sum(axis=0)
+    norm = float(np.hypot(*mean))
+    if norm < 1e-12:
+        return t0.copy()
+    return np.asarray(p + mean / norm * float((w * dist).sum() / w.sum()), dtype=float)
 
 
 def static_edges(geoms: Sequence[object]) -> np.ndarray:
@@ -181,7 +251,7 @@ def predict(motion: Motion, horizon: int, room: Room, edges: np.ndarray, margin:
     # demand more than the target has
     return _rollout(float(p[0]), float(p[1]), float(motion.speed), float(motion.heading), float(motion.turn),
                     int(horizon), np.ascontiguousarray(edges, dtype=np.float64), float(margin),
-                    room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, TURN_DECAY, MAX_DEFLECTION)
+                    room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, float(motion.decay), MAX_DEFLECTION)
 
 
 def warm_up() -> None:

@@ -371,6 +371,10 @@ class PredictivePlanner:
         horizon = min(int(math.ceil(2.0 * diag / self.step)) + 1, 4000)
         pts, speed = self.predicted_track(view, horizon)
         if speed <= 0.0:
+            if len(view.target_track) <= 2:
+                # the first move: the target has had no iteration to move yet, so its heading
+                # is not observed; a prior over where it goes, not a bet that it stays
+                return prediction.first_aim(p, pts[0], view.room, self.step, self.capture_radius)
             return np.asarray(pts[0], dtype=float)
         now = len(view.target_track) - 1  # pts[0] is the target's observation number ``now``
         hint = None if self._meet_time is None else self._meet_time - now

@@ -72,6 +72,76 @@ def test_prediction_of_a_turning_target_follows_the_arc() -> None:
     assert P.estimate_motion(wiggle).turn == 0.0
 
 
+def test_prediction_of_a_straightening_target_stops_turning() -> None:
+    # a target straightening out along a wall: each heading change half the last (what the
+    # paper's obstacle avoidance does as it aligns with the wall), 40° in all
+    changes = math.radians(20.0) * 0.5 ** np.arange(14)
+    h = math.radians(90.0) + np.concatenate([[0.0], np.cumsum(changes)])
+    steps = np.stack([np.cos(h), np.sin(h)], axis=1)
+    truth = np.concatenate([[[0.0, 0.0]], np.cumsum(steps, axis=0)])
+    seen, future = truth[:6], truth[6:]
+    m = P.estimate_motion(seen)
+    assert m.decay == pytest.approx(0.5)
+    pts = P.predict(m, len(future), ROOM, np.zeros((0, 4)), 0.5)
+    # the prediction keeps to the true continuation (it stops turning) ...
+    err = np.hypot(*(pts[1:] - future).T)
+    assert err.max() < 0.05
+    # ... where a constant turn rate (the last change, the old window mean or more) runs off it
+    arc = P.predict(P.Motion(m.position, m.speed, m.heading, float(np.diff(h[:6]).mean()), P.TURN_DECAY),
+                    len(future), ROOM, np.zeros((0, 4)), 0.5)
+    assert np.hypot(*(arc[1:] - future).T).max() > 1.0
+
+
+def _direction(v: np.ndarray) -> float:
+    return math.degrees(math.atan2(v[1], v[0]))
+
+
+def test_first_aim_in_the_middle_of_the_room_is_the_target() -> None:
+    # every heading equally likely by symmetry: head straight for the target
+    p, t0 = np.array([-30.0, 0.0]), np.zeros(2)
+    q = P.first_aim(p, t0, ROOM, 1.5, 0.5)
+    assert abs(q[1]) < 1e-9
+    assert q[0] > p[0]
+
+
+def test_first_aim_leans_where_a_goal_anywhere_in_the_room_sends_the_target() -> None:
+    # the target next to the top wall, the chaser level with it on the left: most of the room
+    # (so most goals) lies below, so the first move leans down from the straight line
+    p, t0, step, speed = np.array([-40.0, 45.0]), np.array([0.0, 45.0]), 1.5, P.PRIOR_SPEED
+    q = P.first_aim(p, t0, ROOM, step, 0.5)
+    assert _direction(q - p) < -2.0
+    # independently: goals drawn uniformly over the room, the same straight-line meeting point
+    # for each goal's heading (found by bisection on the time), unit vectors averaged
+    rng = np.random.default_rng(0)
+    goals = rng.uniform(ROOM.xmin, ROOM.xmax, (4000, 2))
+    total = np.zeros(2)
+    for g in goals:
+        u = (g - t0) / np.hypot(*(g - t0))
+        x = (np.array([ROOM.xmax, ROOM.ymax]) - t0) / np.where(u > 0, u, np.inf)
+        y = (np.array([ROOM.xmin, ROOM.ymin]) - t0) / np.where(u < 0, u, -np.inf)
+        wall = min(np.min(np.where(x > 0, x, np.inf)), np.min(np.where(y > 0, y, np.inf)))
+        lo, hi = 0.0, 1e4
+        for _ in range(80):  # the first t with |T(t) − p| ≤ step · t + radius
+            mid = 0.5 * (lo + hi)
+            tm = t0 + u * min(speed * step * mid, wall)
+            lo, hi = (lo, mid) if np.hypot(*(tm - p)) <= step * mid + 0.5 else (mid, hi)
+        m = t0 + u * min(speed * step * hi, wall)
+        total += (m - p) / np.hypot(*(m - p))
+    assert _direction(q - p) == pytest.approx(_direction(total), abs=1.5)
+
+
+def test_first_move_uses_the_prior_and_a_target_seen_staying_is_headed_for() -> None:
+    pl = _planner(1.5)
+    pl.capture_radius = 0.5
+    t0 = np.array([0.0, 45.0])
+    p = (-40.0, 45.0)
+    first = _view([], [(0.0, 45.0)] * 2, p)  # iteration 1: the target has not had a move yet
+    np.testing.assert_allclose(pl.aim(first, np.array(p), t0), P.first_aim(np.array(p), t0, ROOM, 1.5, 0.5))
+    assert abs(pl.aim(first, np.array(p), t0)[1] - 45.0) > 0.5
+    stayed = _view([], [(0.0, 45.0)] * 3, p)  # it had one, and did not move: it is still
+    np.testing.assert_allclose(pl.aim(stayed, np.array(p), t0), t0)
+
+
 def test_prediction_follows_a_corridor_and_stops_at_its_end() -> None:
     # a corridor along x between two walls, closed at x = 20; the target heads 30° into its
     # upper wall
