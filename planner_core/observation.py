@@ -116,7 +116,8 @@ class View(Obstacles):
         self._scan = StaticIndex()
         self._merged: StaticIndex | None = None
         self._known: dict[int, list[object]] = {}  # owner -> its remembered pieces united
-        self._dirty: set[int] = set()
+        self._united: dict[int, object] = {}  # owner -> that union, as one geometry
+        self._fresh: dict[int, list[object]] = {}  # owner -> pieces remembered since its union
         self._known_version = -1
         self._n_static = 0
         self.static_version = 0  # increments whenever the remembered static obstacles change
@@ -144,8 +145,12 @@ class View(Obstacles):
             keep = ~np.isin(self._memory.owners, list(obs.whole))
             if not keep.all():
                 self._memory = StaticIndex(list(self._memory.geoms[keep]), list(self._memory.owners[keep]))
+        for oid in obs.whole:
+            self._united.pop(oid, None)  # its union starts again from the whole obstacle
+            self._fresh.pop(oid, None)
         if obs.remember:
-            self._dirty |= {i for i, _ in obs.remember}
+            for i, g in obs.remember:
+                self._fresh.setdefault(i, []).append(g)
             self._memory.append([g for _, g in obs.remember], [i for i, _ in obs.remember])
             self._n_static = max(self._n_static, 1 + max(i for i, _ in obs.remember))
             self.static_version += 1
@@ -220,15 +225,17 @@ class View(Obstacles):
         then, with ``scan``, the current scan's pieces), for planners that build a map. The
         remembered part changes only with ``static_version``."""
         if self._known_version != self.static_version:
-            owners = self._memory.owners
-            geoms = self._memory.geoms
-            dirty = set(np.unique(owners).tolist()) - set(self._known)
-            dirty |= self._dirty
-            for oid in dirty:
-                parts = geoms[owners == oid]
-                united = parts[0] if len(parts) == 1 else shapely.union_all(parts)
-                self._known[oid] = [q for q in shapely.get_parts(united) if isinstance(q, Polygon) and q.area > 0.0]
-            self._dirty = set()
+            # Incremental: an obstacle's union so far, united with the pieces remembered since
+            # (the same region as uniting all its pieces again, at the cost of the new ones:
+            # a maze wall sensed along a corridor has hundreds of pieces).
+            for oid, fresh in self._fresh.items():
+                prev = self._united.get(oid)
+                parts = fresh if prev is None else [prev, *fresh]
+                united = parts[0] if len(parts) == 1 else shapely.union_all(np.asarray(parts, dtype=object))
+                self._united[oid] = united
+                self._known[oid] = [q for q in shapely.get_parts(np.asarray([united], dtype=object))
+                                    if isinstance(q, Polygon) and q.area > 0.0]
+            self._fresh = {}
             self._known_version = self.static_version
         out = [q for i in sorted(self._known) for q in self._known[i]]
         return out + list(self._scan.geoms) if scan else out

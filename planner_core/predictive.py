@@ -72,11 +72,13 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import shapely
+from shapely.geometry import Polygon
 
 from planner_core import prediction
 from planner_core.avoidance import comfortable, escape
 from planner_core.baselines import advance, leave_disc
-from planner_core.geodesic import Geodesic, path_length
+from planner_core.geodesic import Geodesic, outer_reduced, path_length
 from planner_core.method import ODA, oda_config
 from planner_core.observation import View
 from planner_core.optimiser import FITNESS_ROUTE, PsoBaConfig, draw_pso_ba, run_kernel
@@ -265,6 +267,7 @@ class PredictivePlanner:
         self._last_route: tuple[float, np.ndarray, np.ndarray, float] | None = None  # margin, p, goal, length
         self._route_margin = 0.0  # the inflation the last route was planned with
         self.builds = 0  # visibility graphs built (diagnostics)
+        self._reduced: tuple[tuple[int, int], list[Polygon]] | None = None  # (iteration, version), polygons
         self._meet_time: int | None = None  # the last meeting point's time (target observations)
         #: (the rest of the last route, from the position the last move put us at; its length)
         self._upper: tuple[np.ndarray, float] | None = None
@@ -305,7 +308,14 @@ class PredictivePlanner:
                 self._built_version = view.static_version
             self.builds += 1
             r = view.room
-            g = Geodesic(view.known_obstacles(), (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin, reduce_to=16)
+            key = (view.k, view.static_version)
+            if self._reduced is None or self._reduced[0] != key:
+                # both margins' graphs are built on the same reduced polygons (what the view
+                # knows this iteration, each convex one cut to 16 vertices): reduce them once
+                known = np.asarray(view.known_obstacles(), dtype=object)
+                parts = [q for q in shapely.get_parts(known) if isinstance(q, Polygon) and not q.is_empty]
+                self._reduced = (key, [outer_reduced(q, 16) for q in parts])
+            g = Geodesic(self._reduced[1], (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin)
             self._graphs[margin] = g
         return g
 

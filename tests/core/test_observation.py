@@ -276,6 +276,34 @@ def test_sensors_knowledge_never_exceeds_the_sensed_discs() -> None:
         assert shapely.difference(truth, known).area < 1e-6
 
 
+@pytest.mark.parametrize(("family", "index"), [("maze", 1), ("open", 0)])
+def test_known_obstacles_are_the_union_of_everything_remembered(family: str, index: int) -> None:
+    """The view unites each obstacle's pieces incrementally (its union so far with the pieces
+    remembered since; started again when the obstacle becomes known whole): at every iteration
+    of a chase under sensors, the region it gives is the union of all remembered pieces, redone
+    from scratch, and within the truth (a long maze chase; an open one where an obstacle
+    becomes known whole)."""
+    import planner_core.observer as obs_mod
+
+    doc = _doc(generate(family, index + 1, 3)[index], "predictive")
+    sc = parse_scenario(doc)
+    w = World.from_scenario(sc)
+    eyes = obs_mod.Observer(w, "sensors", sc.planner.sensing_range, chaser=True)
+    path = _paths(doc)[1]
+    truth = shapely.union_all(list(w.static))
+    versions = set()
+    for k, p in enumerate(path):
+        view = eyes.observe(k, p, path[0])
+        known = shapely.union_all(view.known_obstacles(scan=False) or [shapely.Point()])
+        again = shapely.union_all(list(view._memory.geoms) or [shapely.Point()])
+        assert shapely.symmetric_difference(known, again).area < 1e-6 * max(again.area, 1.0)
+        assert shapely.difference(known, truth).area < 1e-6
+        versions.add(view.static_version)
+    assert len(versions) > 20  # knowledge grew many times along the chase
+    if family == "open":
+        assert eyes._whole, "no obstacle became known whole: the case no longer tests that path"
+
+
 def test_moving_obstacles_out_of_range_are_not_in_the_view() -> None:
     import planner_core.observer as obs_mod
 
