@@ -227,9 +227,24 @@ class Geodesic:
     def visible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Whether each segment a[i]→b[i] stays in the room without entering an obstacle."""
         a = np.asarray(a, dtype=float).reshape(-1, 2)
-        b = np.broadcast_to(np.asarray(b, dtype=float).reshape(-1, 2), a.shape)
-        ok = self.in_room(a) & self.in_room(b)
+        b = np.asarray(b, dtype=float).reshape(-1, 2)
+        if b.shape != a.shape:
+            b = np.broadcast_to(b, a.shape)
+        if self.room is None:
+            ok = np.ones(len(a), dtype=bool)
+        else:
+            x0, y0, x1, y1 = self.room
+            ok = ((a[:, 0] >= x0) & (a[:, 0] <= x1) & (a[:, 1] >= y0) & (a[:, 1] <= y1)
+                  & (b[:, 0] >= x0) & (b[:, 0] <= x1) & (b[:, 1] >= y0) & (b[:, 1] <= y1))
         if self._tree is None or not ok.any():
+            return ok
+        if len(a) == 1:
+            # one segment (most calls): the same test without the batch's bookkeeping
+            seg = (shapely.points(a[0]) if a[0, 0] == b[0, 0] and a[0, 1] == b[0, 1]
+                   else shapely.linestrings(np.stack([a[0], b[0]])))
+            hit = self._tree.query(seg, predicate="intersects")
+            if hit.size and not shapely.touches(seg, self._test[hit]).all():
+                ok[0] = False
             return ok
         idx = np.nonzero(ok)[0]
         same = np.all(a[idx] == b[idx], axis=1)
