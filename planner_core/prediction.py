@@ -121,8 +121,10 @@ def first_aim(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius
     step at angle φ off is step · (1 − cos φ)); returned is the point that far along it as
     the weighted mean distance p → M(θ). In the middle of a square room this is the target
     itself; next to a wall it leans into the room.
-    Measured on the random suite (map, 60 chases): two more captures at the hindsight bound,
-    mean capture ratio 1.026 → 1.025, worst 1.32 → 1.29.
+    Measured on the random suite (map, 60 chases, after the turn-decay change): 28 chases at a
+    capture ratio ≤ 1.01 instead of 26, mean 1.026 → 1.025, worst 1.32 → 1.29 (the median
+    unchanged at 1.012); an assumed speed of 0.5 or 0.7 gave the same median and count and a
+    mean within 0.0005 (not tuned further).
     """
     p = np.asarray(p, dtype=float)
     t0 = np.asarray(target, dtype=float)
