@@ -41,7 +41,7 @@ import numpy as np
 import shapely
 from shapely import Polygon
 
-__all__ = ["Geodesic", "hindsight_lower_bound", "outer_reduced", "path_length"]
+__all__ = ["Geodesic", "graph_polygons", "hindsight_lower_bound", "outer_reduced", "path_length"]
 
 _TILE_VERTICES = 200  # a united obstacle with more vertices is tiled for the visibility tests
 _EPS = 1e-9
@@ -101,6 +101,18 @@ def outer_reduced(poly: Polygon, max_vertices: int = 16) -> Polygon:
     return shapely.Polygon(p1 + t[:, None] * d1)
 
 
+def graph_polygons(obstacles: Sequence[Polygon] | Sequence[object], reduce_to: int | None = None) -> list[Polygon]:
+    """The polygons a :class:`Geodesic` is built on: multi-part pieces split, anything without
+    area (a point, a line) dropped (it bounds nothing), each convex polygon with more than
+    ``reduce_to`` vertices replaced by :func:`outer_reduced`. Already such polygons pass
+    through unchanged, so a caller building several graphs on the same obstacles reduces once."""
+    polys = [q for p in obstacles if p is not None for q in shapely.get_parts(p)
+             if isinstance(q, Polygon) and not q.is_empty]
+    if reduce_to is not None:
+        polys = [outer_reduced(p, reduce_to) for p in polys]
+    return polys
+
+
 def _tiles(geom: Polygon, size: float) -> list[Polygon]:
     """``geom`` cut by a square grid of cell ``size`` (lines offset from any round coordinate)."""
     x0, y0, x1, y1 = geom.bounds
@@ -130,11 +142,7 @@ class Geodesic:
         inflate: float = 0.0,
         reduce_to: int | None = None,
     ) -> None:
-        # Multi-part pieces are split; anything without area (a point, a line) bounds nothing.
-        polys = [q for p in obstacles if p is not None for q in shapely.get_parts(p)
-                 if isinstance(q, Polygon) and not q.is_empty]
-        if reduce_to is not None:
-            polys = [outer_reduced(p, reduce_to) for p in polys]
+        polys = graph_polygons(obstacles, reduce_to)
         if inflate > 0.0 and polys:
             polys = list(shapely.buffer(np.asarray(polys, dtype=object), inflate, join_style="mitre", mitre_limit=10.0))
         self.room = None if room is None else tuple(float(v) for v in room)

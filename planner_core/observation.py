@@ -225,9 +225,11 @@ class View(Obstacles):
         then, with ``scan``, the current scan's pieces), for planners that build a map. The
         remembered part changes only with ``static_version``."""
         if self._known_version != self.static_version:
-            # Incremental: an obstacle's union so far, united with the pieces remembered since
-            # (the same region as uniting all its pieces again, at the cost of the new ones:
-            # a maze wall sensed along a corridor has hundreds of pieces).
+            # Incremental: an obstacle's union so far, united with the pieces remembered since.
+            # The same region as uniting all its pieces again (up to the overlay's rounding:
+            # vertices may differ in the last bits), at the cost of one overlay of the union
+            # with the new pieces instead of one of all pieces (a maze wall sensed along a
+            # corridor has hundreds).
             for oid, fresh in self._fresh.items():
                 prev = self._united.get(oid)
                 parts = fresh if prev is None else [prev, *fresh]

@@ -12,8 +12,9 @@ obstacles does (the paper's target follows walls, §5.2).
 * heading: the last observed displacement;
 * turn rate: kept only when the heading changes over the window agree in sign (a wiggle is not
   a turn). The ratio of successive changes r (their median, in [0, 1]) tells an arc (r ≈ 1)
-  from a target straightening out along a wall (its avoidance halves the turn each iteration,
-  r ≈ ½): the next turn is the last one times r, capped at ``MAX_TURN``, and it shrinks by
+  from a target straightening out along a wall (r ≈ ½: the paper's target does that, e.g. in
+  the random suite's open-0005 its heading changes by 12.7°, 6.4°, 3.1°, 1.5° as it lines up
+  with a wall): the next turn is the last one times r, capped at ``MAX_TURN``, and it shrinks by
   min(r, ``TURN_DECAY``) per predicted iteration (a turn seen now does not last for ever).
   Measured on the random suite (map, 60 chases): six captures sooner, none later, than with
   the window's mean turn decaying by ``TURN_DECAY`` (which over-turns a straightening target);
@@ -98,8 +99,8 @@ def estimate_motion(track: np.ndarray, window: int = WINDOW) -> Motion:
         dh = _wrap(np.diff(h))
         if np.all(dh > 0) or np.all(dh < 0):
             # how the turn changes from one iteration to the next: about 1 on an arc, about ½
-            # where the target straightens out along a wall (its avoidance halves the turn
-            # each iteration); the next turn is the last one times that ratio
+            # where the target straightens out along a wall (module doc); the next turn is
+            # the last one times that ratio
             r = min(max(float(np.median(dh[1:] / dh[:-1])), 0.0), 1.0)
             decay = min(r, TURN_DECAY)
             turn = float(np.clip(dh[-1] * r, -MAX_TURN, MAX_TURN))
@@ -119,13 +120,16 @@ def first_aim(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius
     reach the wall. The first step that loses least progress towards the meeting point in
     expectation points along the weighted mean of the unit vectors p → M(θ) (the loss of a
     step at angle φ off is step · (1 − cos φ)); returned is the point that far along it as
-    the weighted mean distance p → M(θ). In the middle of a square room this is the target
-    itself; next to a wall it leans into the room.
+    the weighted mean distance p → M(θ), kept in the room. In the middle of a square room it
+    points at the target (and lies beyond it); next to a wall it leans into the room. It
+    knows no obstacles: the caller checks the point against what it knows.
     Measured on the random suite (map, 60 chases, after the turn-decay change): 28 chases at a
     capture ratio ≤ 1.01 instead of 26, mean 1.026 → 1.025, worst 1.32 → 1.29 (the median
     unchanged at 1.012); an assumed speed of 0.5 or 0.7 gave the same median and count and a
     mean within 0.0005 (not tuned further).
     """
+    if not 0.0 < speed < 1.0:
+        raise ValueError(f"speed: {speed} is not in (0, 1) (a fraction of the chaser's step)")
     p = np.asarray(p, dtype=float)
     t0 = np.asarray(target, dtype=float)
     th = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
@@ -158,7 +162,8 @@ def first_aim(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius
     norm = float(np.hypot(*mean))
     if norm < 1e-12:
         return t0.copy()
-    return np.asarray(p + mean / norm * float((w * dist).sum() / w.sum()), dtype=float)
+    q = p + mean / norm * float((w * dist).sum() / w.sum())
+    return np.array([min(max(q[0], room.xmin), room.xmax), min(max(q[1], room.ymin), room.ymax)])
 
 
 def static_edges(geoms: Sequence[object]) -> np.ndarray:

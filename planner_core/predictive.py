@@ -9,8 +9,10 @@ iteration, so ``"predictive"`` is the straight step and the optimiser is the var
 Every iteration, from the chaser's :class:`~planner_core.observation.View` only:
 
 1. **Prediction** (:mod:`planner_core.prediction`): the target's track from its observed
-   positions (turn rate and velocity over a short window), rolled out along the known obstacles
-   (in a corridor it follows the corridor).
+   positions (turn rate, how fast it fades, and velocity over a short window), rolled out
+   along the known obstacles (in a corridor it follows the corridor). Before the target's
+   first move can be seen (the chaser's first move), the chaser heads where a prior over the
+   target's unknown goal points (:func:`~planner_core.prediction.first_aim`).
 2. **Meeting point**: the earliest predicted position T(t) with D(p, T(t)) ≤ t · step + capture radius, D the
    geodesic around the *known* static obstacles (:class:`~planner_core.geodesic.Geodesic`,
    exact on the obstacles' polygons, circles as circumscribed 16-gons). Straight-line
@@ -72,13 +74,12 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import shapely
-from shapely.geometry import Polygon
+from shapely import Polygon
 
 from planner_core import prediction
 from planner_core.avoidance import comfortable, escape
 from planner_core.baselines import advance, leave_disc
-from planner_core.geodesic import Geodesic, outer_reduced, path_length
+from planner_core.geodesic import Geodesic, graph_polygons, path_length
 from planner_core.method import ODA, oda_config
 from planner_core.observation import View
 from planner_core.optimiser import FITNESS_ROUTE, PsoBaConfig, draw_pso_ba, run_kernel
@@ -310,11 +311,9 @@ class PredictivePlanner:
             r = view.room
             key = (view.k, view.static_version)
             if self._reduced is None or self._reduced[0] != key:
-                # both margins' graphs are built on the same reduced polygons (what the view
-                # knows this iteration, each convex one cut to 16 vertices): reduce them once
-                known = np.asarray(view.known_obstacles(), dtype=object)
-                parts = [q for q in shapely.get_parts(known) if isinstance(q, Polygon) and not q.is_empty]
-                self._reduced = (key, [outer_reduced(q, 16) for q in parts])
+                # every margin's graph (and the distance graph's) is built on the same reduced
+                # polygons, what the view knows this iteration: reduce them once per iteration
+                self._reduced = (key, graph_polygons(view.known_obstacles(), 16))
             g = Geodesic(self._reduced[1], (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin)
             self._graphs[margin] = g
         return g
@@ -383,8 +382,11 @@ class PredictivePlanner:
         if speed <= 0.0:
             if len(view.target_track) <= 2:
                 # the first move: the target has had no iteration to move yet, so its heading
-                # is not observed; a prior over where it goes, not a bet that it stays
-                return prediction.first_aim(p, pts[0], view.room, self.step, self.capture_radius)
+                # is not observed; a prior over where it goes, not a bet that it stays (unless
+                # that point is inside a known obstacle: then the target itself)
+                q = prediction.first_aim(p, pts[0], view.room, self.step, self.capture_radius)
+                if not view.has_static() or self.graph(view, 0.0).free(q[None, :])[0]:
+                    return q
             return np.asarray(pts[0], dtype=float)
         now = len(view.target_track) - 1  # pts[0] is the target's observation number ``now``
         hint = None if self._meet_time is None else self._meet_time - now

@@ -276,13 +276,14 @@ def test_sensors_knowledge_never_exceeds_the_sensed_discs() -> None:
         assert shapely.difference(truth, known).area < 1e-6
 
 
-@pytest.mark.parametrize(("family", "index"), [("maze", 1), ("open", 0)])
-def test_known_obstacles_are_the_union_of_everything_remembered(family: str, index: int) -> None:
+@pytest.mark.parametrize(("family", "index", "every"), [("maze", 1, 1), ("maze", 1, 7), ("open", 0, 1), ("open", 0, 5)])
+def test_known_obstacles_are_the_union_of_everything_remembered(family: str, index: int, every: int) -> None:
     """The view unites each obstacle's pieces incrementally (its union so far with the pieces
-    remembered since; started again when the obstacle becomes known whole): at every iteration
-    of a chase under sensors, the region it gives is the union of all remembered pieces, redone
-    from scratch, and within the truth (a long maze chase; an open one where an obstacle
-    becomes known whole)."""
+    remembered since; started again when the obstacle becomes known whole): asked every
+    ``every`` iterations of a chase under sensors (planners ask only when they rebuild, so
+    several observations pile up in between), each obstacle's region is the union of its
+    remembered pieces, redone from scratch, and within the truth (a long maze chase; an open
+    one where an obstacle is remembered in pieces and then becomes known whole)."""
     import planner_core.observer as obs_mod
 
     doc = _doc(generate(family, index + 1, 3)[index], "predictive")
@@ -291,17 +292,26 @@ def test_known_obstacles_are_the_union_of_everything_remembered(family: str, ind
     eyes = obs_mod.Observer(w, "sensors", sc.planner.sensing_range, chaser=True)
     path = _paths(doc)[1]
     truth = shapely.union_all(list(w.static))
-    versions = set()
+    versions, pieces_then_whole, count = set(), False, {}
     for k, p in enumerate(path):
         view = eyes.observe(k, p, path[0])
-        known = shapely.union_all(view.known_obstacles(scan=False) or [shapely.Point()])
-        again = shapely.union_all(list(view._memory.geoms) or [shapely.Point()])
-        assert shapely.symmetric_difference(known, again).area < 1e-6 * max(again.area, 1.0)
-        assert shapely.difference(known, truth).area < 1e-6
+        owners = view._memory.owners
+        now = {i: int((owners == i).sum()) for i in np.unique(owners).tolist()}
+        # memory only grows, but for an obstacle becoming whole: its pieces give way to it
+        pieces_then_whole |= any(n < count.get(i, 0) for i, n in now.items())
+        count = now
+        if k % every:
+            continue
+        view.known_obstacles(scan=False)
+        for oid in np.unique(owners).tolist():
+            mine = shapely.union_all(view._known.get(oid) or [shapely.Point()])
+            again = shapely.union_all(list(view._memory.geoms[owners == oid]))
+            assert shapely.symmetric_difference(mine, again).area < 1e-6 * max(again.area, 1.0), (k, oid)
+            assert shapely.difference(mine, truth).area < 1e-6
         versions.add(view.static_version)
-    assert len(versions) > 20  # knowledge grew many times along the chase
+    assert len(versions) > 4  # knowledge grew many times along the chase
     if family == "open":
-        assert eyes._whole, "no obstacle became known whole: the case no longer tests that path"
+        assert pieces_then_whole, "no obstacle was known in pieces and then whole: the restart is untested"
 
 
 def test_moving_obstacles_out_of_range_are_not_in_the_view() -> None:

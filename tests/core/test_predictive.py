@@ -86,8 +86,9 @@ def test_prediction_of_a_straightening_target_stops_turning() -> None:
     # the prediction keeps to the true continuation (it stops turning) ...
     err = np.hypot(*(pts[1:] - future).T)
     assert err.max() < 0.05
-    # ... where a constant turn rate (the last change, the old window mean or more) runs off it
-    arc = P.predict(P.Motion(m.position, m.speed, m.heading, float(np.diff(h[:6]).mean()), P.TURN_DECAY),
+    # ... where the old estimate (the window's mean turn, decaying by TURN_DECAY) runs off it
+    seen_headings = h[:5]  # the 5 displacements of ``seen``
+    arc = P.predict(P.Motion(m.position, m.speed, m.heading, float(np.diff(seen_headings).mean()), P.TURN_DECAY),
                     len(future), ROOM, np.zeros((0, 4)), 0.5)
     assert np.hypot(*(arc[1:] - future).T).max() > 1.0
 
@@ -96,12 +97,15 @@ def _direction(v: np.ndarray) -> float:
     return math.degrees(math.atan2(v[1], v[0]))
 
 
-def test_first_aim_in_the_middle_of_the_room_is_the_target() -> None:
-    # every heading equally likely by symmetry: head straight for the target
+def test_first_aim_in_the_middle_of_the_room_points_at_the_target() -> None:
+    # the room is symmetric about the line through chaser and target: head along it, and as
+    # far as the meeting points are on average (beyond the target: it will have moved)
     p, t0 = np.array([-30.0, 0.0]), np.zeros(2)
     q = P.first_aim(p, t0, ROOM, 1.5, 0.5)
     assert abs(q[1]) < 1e-9
-    assert q[0] > p[0]
+    assert q[0] > t0[0]
+    with pytest.raises(ValueError, match="speed"):
+        P.first_aim(p, t0, ROOM, 1.5, 0.5, speed=1.0)
 
 
 def test_first_aim_leans_where_a_goal_anywhere_in_the_room_sends_the_target() -> None:
@@ -140,6 +144,13 @@ def test_first_move_uses_the_prior_and_a_target_seen_staying_is_headed_for() -> 
     assert abs(pl.aim(first, np.array(p), t0)[1] - 45.0) > 0.5
     stayed = _view([], [(0.0, 45.0)] * 3, p)  # it had one, and did not move: it is still
     np.testing.assert_allclose(pl.aim(stayed, np.array(p), t0), t0)
+    # a prior pointing into a known obstacle is not headed for: the target is
+    q = P.first_aim(np.array(p), t0, ROOM, 1.5, 0.5)
+    wall = shapely.Point(q).buffer(3.0)
+    walled = _view([wall], [(0.0, 45.0)] * 2, p)
+    pl2 = _planner(1.5)
+    pl2.capture_radius = 0.5
+    np.testing.assert_allclose(pl2.aim(walled, np.array(p), t0), t0)
 
 
 def test_prediction_follows_a_corridor_and_stops_at_its_end() -> None:
