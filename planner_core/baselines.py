@@ -48,7 +48,7 @@ from numba import njit
 
 from planner_core.avoidance import comfortable, escape
 from planner_core.fitness import fitness
-from planner_core.geodesic import Geodesic
+from planner_core.geodesic import Geodesic, graph_polygons
 from planner_core.method import ODA, Proposer, RobotPlanner, oda_config
 from planner_core.optimiser import (
     PsoBaConfig,
@@ -68,6 +68,7 @@ __all__ = [
     "VisibilityPlanner",
     "advance",
     "head_for_goal",
+    "KnownPolygons",
     "leave_disc",
     "route_move",
     "ba_proposer",
@@ -410,6 +411,23 @@ def head_for_goal(view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int, step
     return escape(view, p, goal, k, step, cfg), ODA
 
 
+class KnownPolygons:
+    """A view's known obstacles as the polygons a graph is built on
+    (:func:`~planner_core.geodesic.graph_polygons`, convex ones cut to 16 vertices), reduced
+    once per iteration and knowledge version: every graph a planner builds in one iteration
+    (one per inflation, and the distance graph) shares them."""
+
+    def __init__(self) -> None:
+        self._key: tuple[int, int] | None = None
+        self._polygons: list[Any] = []
+
+    def __call__(self, view: View) -> list[Any]:
+        key = (view.k, view.static_version)  # the scan changes with k, the memory with the version
+        if key != self._key:
+            self._key, self._polygons = key, graph_polygons(view.known_obstacles(), 16)
+        return self._polygons
+
+
 def route_move(view: Obstacles, p: np.ndarray, path: np.ndarray, k: int, step: float, cfg: Any,
                want: float) -> tuple[np.ndarray, int] | None:
     """The route-following planners' move along ``path`` (from p): one step of arc along it,
@@ -447,6 +465,7 @@ class VisibilityPlanner:
         self._version = -1  # the view's static_version the graphs were built on
         self._built_k = -1  # the iteration whose view the graphs were built on
         self._graphs: dict[float, Geodesic] = {}
+        self._known = KnownPolygons()
         self._path: np.ndarray | None = None  # the last plan, from the position it put us at
         self._goal: np.ndarray | None = None
         self._len = math.inf
@@ -457,7 +476,7 @@ class VisibilityPlanner:
         if g is None:
             self._built_k = view.k
             r = view.room
-            g = Geodesic(view.known_obstacles(), (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin, reduce_to=16)
+            g = Geodesic(self._known(view), (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin)
             self._graphs[margin] = g
         return g
 

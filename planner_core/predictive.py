@@ -74,12 +74,11 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from shapely import Polygon
 
 from planner_core import prediction
 from planner_core.avoidance import comfortable, escape
-from planner_core.baselines import advance, leave_disc
-from planner_core.geodesic import Geodesic, graph_polygons, path_length
+from planner_core.baselines import KnownPolygons, advance, leave_disc
+from planner_core.geodesic import Geodesic, path_length
 from planner_core.method import ODA, oda_config
 from planner_core.observation import View
 from planner_core.optimiser import FITNESS_ROUTE, PsoBaConfig, draw_pso_ba, run_kernel
@@ -268,7 +267,7 @@ class PredictivePlanner:
         self._last_route: tuple[float, np.ndarray, np.ndarray, float] | None = None  # margin, p, goal, length
         self._route_margin = 0.0  # the inflation the last route was planned with
         self.builds = 0  # visibility graphs built (diagnostics)
-        self._reduced: tuple[tuple[int, int], list[Polygon]] | None = None  # (iteration, version), polygons
+        self._known = KnownPolygons()  # what the graphs are built on, reduced once per iteration
         self._meet_time: int | None = None  # the last meeting point's time (target observations)
         #: (the rest of the last route, from the position the last move put us at; its length)
         self._upper: tuple[np.ndarray, float] | None = None
@@ -309,12 +308,7 @@ class PredictivePlanner:
                 self._built_version = view.static_version
             self.builds += 1
             r = view.room
-            key = (view.k, view.static_version)
-            if self._reduced is None or self._reduced[0] != key:
-                # every margin's graph (and the distance graph's) is built on the same reduced
-                # polygons, what the view knows this iteration: reduce them once per iteration
-                self._reduced = (key, graph_polygons(view.known_obstacles(), 16))
-            g = Geodesic(self._reduced[1], (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin)
+            g = Geodesic(self._known(view), (r.xmin, r.ymin, r.xmax, r.ymax), inflate=margin)
             self._graphs[margin] = g
         return g
 
