@@ -377,11 +377,9 @@ def score(case: Case, planner: str, result: dict[str, Any]) -> dict[str, Any]:
 
 
 def _init_worker() -> None:
-    from planner_core.baselines import warm_up as warm_baselines
-    from planner_core.optimiser import warm_up
+    from planner_core.planners import warm_up
 
-    warm_up()
-    warm_baselines()
+    warm_up()  # every planner's kernels and the geodesics', before any run is timed
 
 
 def _run_one(case: Case, planner: str, repeat: int = 1) -> dict[str, Any]:

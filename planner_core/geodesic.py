@@ -5,16 +5,19 @@ A shortest path among polygonal obstacles in a convex room is a polyline that be
 each of its segments is *tangent* at the vertices it joins (both neighbours of the vertex lie on
 the same side of the segment's line). :class:`Geodesic` keeps exactly those vertices and
 searches the resulting reduced visibility graph with A* (Euclidean heuristic), testing an
-edge's visibility only when the search wants it, in vectorised batches. So a query costs
-O(expanded nodes × vertices) cheap numpy work plus the visibility tests of the edges that
-could improve the search, not the O(V²) of a full visibility graph.
+edge's visibility only when the search wants it, in batches, by a compiled kernel
+(:mod:`planner_core.segment_visibility`). So a query costs O(expanded nodes × vertices) cheap
+numpy work plus the visibility tests of the edges that could improve the search, not the
+O(V²) of a full visibility graph.
 
 Geometry:
 
 * the obstacles are united (touching or overlapping ones merge) and clipped to the room;
 * an edge is *visible* when both ends are in the room (the room is convex) and the segment
   does not enter the interior of an obstacle: running along an edge or through a vertex is
-  allowed (the geodesic is an infimum, so grazing is fine for a bound);
+  allowed (the geodesic is an infimum, so grazing is fine for a bound), and so is dipping
+  less than a billionth of the coordinates' scale into one (a tangent edge that rounding
+  puts inside its own vertex);
 * ``inflate > 0`` first grows every obstacle by that distance with mitred joins (which
   contain the round buffer, so a path around the inflated obstacles keeps at least
   ``inflate`` from the real ones); :func:`outer_reduced` can first replace many-vertex convex
@@ -40,6 +43,8 @@ from collections.abc import Sequence
 import numpy as np
 import shapely
 from shapely import Polygon
+
+from planner_core import segment_visibility
 
 __all__ = ["Geodesic", "graph_polygons", "hindsight_lower_bound", "outer_reduced", "path_length"]
 
@@ -168,10 +173,10 @@ class Geodesic:
                 test.extend(_tiles(g, size))
             else:
                 test.append(g)
-        self._test = np.asarray(test, dtype=object)
-        if len(self._test):
-            shapely.prepare(self._test)
-        self._tree = shapely.STRtree(self._test) if len(self._test) else None
+        self._test = np.asarray(test, dtype=object)  # the polygons the visibility tests use
+        self._packed = segment_visibility.pack(self._test)
+        self._tree = shapely.STRtree(self._test) if len(self._test) else None  # for free()
+        self._tol = segment_visibility.tolerance(scale)
         self._table: np.ndarray | None = None  # vertex-to-vertex distances (see _vertex_table)
         self._from: tuple[tuple[float, float], np.ndarray] | None = None  # the last source's row
 
@@ -221,7 +226,13 @@ class Geodesic:
         return (pts[:, 0] >= x0) & (pts[:, 0] <= x1) & (pts[:, 1] >= y0) & (pts[:, 1] <= y1)
 
     def free(self, pts: np.ndarray) -> np.ndarray:
-        """Whether each point is in the room and not inside (the interior of) an obstacle."""
+        """Whether each point is in the room and not inside (the interior of) an obstacle.
+
+        Exact (shapely's predicates), unlike :meth:`visible`'s tolerance: a search starts only
+        from a point outside every obstacle, so that the tangent tests at its first vertex
+        hold (a robot kept at exactly the inflation from an obstacle is a rounding error
+        inside it or outside; inside, no line from it is tangent to that obstacle).
+        """
         pts = np.asarray(pts, dtype=float).reshape(-1, 2)
         ok = self.in_room(pts)
         if self._tree is not None and len(pts):
@@ -233,7 +244,8 @@ class Geodesic:
         return ok
 
     def visible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Whether each segment a[i]→b[i] stays in the room without entering an obstacle."""
+        """Whether each segment a[i]→b[i] stays in the room without entering an obstacle
+        (by more than a billionth of the coordinates' scale: :mod:`planner_core.segment_visibility`)."""
         a = np.asarray(a, dtype=float).reshape(-1, 2)
         b = np.asarray(b, dtype=float).reshape(-1, 2)
         if b.shape != a.shape:
@@ -244,26 +256,9 @@ class Geodesic:
             x0, y0, x1, y1 = self.room
             ok = ((a[:, 0] >= x0) & (a[:, 0] <= x1) & (a[:, 1] >= y0) & (a[:, 1] <= y1)
                   & (b[:, 0] >= x0) & (b[:, 0] <= x1) & (b[:, 1] >= y0) & (b[:, 1] <= y1))
-        if self._tree is None or not ok.any():
+        if not len(self._test) or not ok.any():
             return ok
-        if len(a) == 1:
-            # one segment (most calls): the same test without the batch's bookkeeping
-            seg = (shapely.points(a[0]) if a[0, 0] == b[0, 0] and a[0, 1] == b[0, 1]
-                   else shapely.linestrings(np.stack([a[0], b[0]])))
-            hit = self._tree.query(seg, predicate="intersects")
-            if hit.size and not shapely.touches(seg, self._test[hit]).all():
-                ok[0] = False
-            return ok
-        idx = np.nonzero(ok)[0]
-        same = np.all(a[idx] == b[idx], axis=1)
-        segs = np.empty(len(idx), dtype=object)
-        segs[~same] = shapely.linestrings(np.stack([a[idx][~same], b[idx][~same]], axis=1))
-        if same.any():
-            segs[same] = shapely.points(a[idx][same])
-        qi, oi = self._tree.query(segs, predicate="intersects")
-        if qi.size:
-            blocked = ~shapely.touches(segs[qi], self._test[oi])
-            ok[idx[np.unique(qi[blocked])]] = False
+        ok &= ~segment_visibility.segments_enter(a, b, self._packed, self._tol)
         return ok
 
     def _tangent(self, x: np.ndarray, cand: np.ndarray) -> np.ndarray:

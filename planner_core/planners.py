@@ -35,7 +35,7 @@ PLANNERS: dict[str, Factory] = {
 }
 
 from planner_core import baselines  # noqa: E402  (pso, ba, pure-pursuit, apf, visibility)
-from planner_core import optimiser  # noqa: E402
+from planner_core import optimiser, segment_visibility  # noqa: E402
 from planner_core.ompl_planner import OmplPlanner  # noqa: E402  (imports ompl only when used)
 
 PLANNERS.update(baselines.FACTORIES)
@@ -53,7 +53,9 @@ _KERNELS: dict[str, tuple[Callable[[], None], ...]] = {
 
 
 def warm_up(algorithms: set[str] | None = None) -> None:
-    """Compile (or load from numba's on-disk cache) the kernels of these planners (all: None)."""
+    """Compile (or load from numba's on-disk cache) the kernels of these planners (all: None),
+    and the geodesics' (several planners use them, and every run's hindsight bound, spec §8)."""
+    segment_visibility.warm_up()
     for name in sorted(PLANNERS if algorithms is None else algorithms):
         for kernel in _KERNELS.get(name, ()):
             kernel()

@@ -119,13 +119,12 @@ def run_worker(url: str, *, settings: Settings | None = None, burst: bool = Fals
     """Run a worker on the queue at ``url`` until SIGTERM (or, ``burst``, the queue is empty)."""
     settings = settings or get_settings()
     logs.setup(settings.log_level)
-    from planner_core.optimiser import warm_up
+    from planner_core.planners import warm_up
 
-    warm_up()  # JIT once here; every forked work-horse inherits the compiled code
+    # JIT (or load from numba's cache) every planner's kernels and the geodesics' once here:
+    # every forked work-horse inherits the compiled code instead of loading it per job
+    warm_up()
     import planner_core.simulation  # noqa: F401  (imported once, before the forks)
-    from planner_core.baselines import warm_up as warm_baselines
-
-    warm_baselines()  # the baselines' kernels too: a sweep batch of apf runs would load them per fork
     import service.sweep_tasks  # noqa: F401  (and what a sweep batch needs: scoring, geodesics)
     import planner_core.scoring, planner_core.geodesic  # noqa: F401,E401
     import gc

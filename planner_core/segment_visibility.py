@@ -1,0 +1,173 @@
+"""Whether segments enter the interior of polygons: compiled tests for :class:`~planner_core.geodesic.Geodesic`.
+
+The visibility graph's edges run *through* obstacle vertices and *along* obstacle edges by
+construction (a shortest path is tangent where it bends), so the test that matters is whether
+the open segment meets an obstacle's open interior, not whether it meets the obstacle. The
+shapely spelling of that is ``intersects & ~touches``; it is exact, and it cost a graph ~20 µs
+per segment (most of a replanning chaser's visibility work went to building line strings and
+querying a tree). These kernels answer the same question over flat edge arrays:
+
+* :func:`pack` turns polygons (holes allowed) into one edge array, each polygon's edges a
+  contiguous run, with the polygons' bounding boxes;
+* a segment a→b is split at every parameter t where it meets a non-parallel edge (a crossing,
+  or a vertex on it: where the boundary turns); between two such points the open piece does
+  not cross the boundary, so it is wholly inside or wholly outside and its midpoint decides;
+* a point is *inside* when the even–odd rule says so and it is farther than ``tol`` from
+  every edge.
+
+So the semantics is "enters the interior by more than ``tol``": a segment grazing a vertex or
+running along an edge is visible, as with shapely; one that dips less than ``tol`` (a
+billionth of the coordinates' scale, :func:`tolerance`) into a corner is also visible, where
+shapely's exact predicates would block it. Planners check every move they emit against the
+real obstacles with their own clearance tests, so this only decides which routes are
+searched, never whether a move is safe.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import shapely
+from numba import njit
+
+__all__ = ["Packed", "pack", "points_inside", "segments_enter", "tolerance", "warm_up"]
+
+Packed = tuple[np.ndarray, np.ndarray, np.ndarray]  # boxes (P, 4), starts (P + 1,), edges (E, 4)
+
+
+def tolerance(scale: float) -> float:
+    """The distance under which a point counts as on a boundary, for coordinates of ``scale``."""
+    return 1e-9 * max(1.0, float(scale))
+
+
+def pack(polygons: Sequence[object]) -> Packed:
+    """The polygons as flat arrays: bounding boxes (x0, y0, x1, y1), the first edge of each
+    polygon (and one past the last), and every ring's edges (x0, y0, x1, y1)."""
+    geoms = np.asarray(list(polygons), dtype=object)
+    if not len(geoms):
+        return np.zeros((0, 4)), np.zeros(1, dtype=np.int64), np.zeros((0, 4))
+    rings, poly_of = shapely.get_rings(geoms, return_index=True)
+    coords, ring_of = shapely.get_coordinates(rings, return_index=True)
+    same = ring_of[1:] == ring_of[:-1]  # consecutive points of one (closed) ring: an edge
+    edges = np.ascontiguousarray(np.concatenate([coords[:-1][same], coords[1:][same]], axis=1))
+    edge_poly = poly_of[ring_of[:-1][same]]
+    starts = np.searchsorted(edge_poly, np.arange(len(geoms) + 1)).astype(np.int64)
+    boxes = np.ascontiguousarray(shapely.bounds(geoms), dtype=np.float64)
+    return boxes, starts, edges
+
+
+@njit(cache=True)
+def _inside(x: float, y: float, edges: np.ndarray, lo: int, hi: int, tol: float) -> bool:
+    """Even–odd rule over edges lo..hi, and farther than ``tol`` from all of them."""
+    odd = False
+    t2 = tol * tol
+    for e in range(lo, hi):
+        ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+        dx, dy = bx - ax, by - ay
+        L = dx * dx + dy * dy
+        u = 0.0
+        if L > 0.0:
+            u = ((x - ax) * dx + (y - ay) * dy) / L
+            u = min(1.0, max(0.0, u))
+        ex, ey = ax + u * dx - x, ay + u * dy - y
+        if ex * ex + ey * ey <= t2:
+            return False  # on the boundary
+        if (ay > y) != (by > y):
+            if x < ax + (y - ay) * dx / dy:
+                odd = not odd
+    return odd
+
+
+@njit(cache=True)
+def _enters(ax: float, ay: float, bx: float, by: float, boxes: np.ndarray, starts: np.ndarray,
+            edges: np.ndarray, tol: float) -> bool:
+    """Whether the open segment a→b enters some polygon's interior by more than ``tol``."""
+    dx, dy = bx - ax, by - ay
+    L2 = dx * dx + dy * dy
+    L = np.sqrt(L2)
+    sx0, sx1 = min(ax, bx) - tol, max(ax, bx) + tol
+    sy0, sy1 = min(ay, by) - tol, max(ay, by) + tol
+    for i in range(boxes.shape[0]):
+        if boxes[i, 0] > sx1 or boxes[i, 2] < sx0 or boxes[i, 1] > sy1 or boxes[i, 3] < sy0:
+            continue
+        lo, hi = starts[i], starts[i + 1]
+        if L2 == 0.0:
+            if _inside(ax, ay, edges, lo, hi, tol):
+                return True
+            continue
+        ts = np.empty(hi - lo + 2)  # 0, 1 and at most one contact per edge
+        n = 0
+        ts[n] = 0.0
+        n += 1
+        ts[n] = 1.0
+        n += 1
+        for e in range(lo, hi):
+            px, py, qx, qy = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+            wx, wy = px - ax, py - ay
+            ex, ey = qx - px, qy - py
+            den = dx * ey - dy * ex
+            if abs(den) <= 1e-12 * L * np.sqrt(ex * ex + ey * ey):
+                # parallel: no contact of its own (where a collinear overlap ends, the ring
+                # turns: the next non-parallel edge, met at its end, is the contact)
+                continue
+            t = (wx * ey - wy * ex) / den
+            s = (wx * dy - wy * dx) / den
+            if 0.0 < t < 1.0 and -1e-12 <= s <= 1.0 + 1e-12:
+                ts[n] = t
+                n += 1
+        ts = np.sort(ts[:n])
+        for j in range(n - 1):
+            t0, t1 = ts[j], ts[j + 1]
+            if (t1 - t0) * L <= tol:
+                continue
+            m = 0.5 * (t0 + t1)
+            if _inside(ax + m * dx, ay + m * dy, edges, lo, hi, tol):
+                return True
+    return False
+
+
+@njit(cache=True)
+def _segments_enter(a: np.ndarray, b: np.ndarray, boxes: np.ndarray, starts: np.ndarray,
+                    edges: np.ndarray, tol: float) -> np.ndarray:
+    out = np.zeros(a.shape[0], dtype=np.bool_)
+    for k in range(a.shape[0]):
+        out[k] = _enters(a[k, 0], a[k, 1], b[k, 0], b[k, 1], boxes, starts, edges, tol)
+    return out
+
+
+@njit(cache=True)
+def _points_inside(pts: np.ndarray, boxes: np.ndarray, starts: np.ndarray, edges: np.ndarray,
+                   tol: float) -> np.ndarray:
+    out = np.zeros(pts.shape[0], dtype=np.bool_)
+    for k in range(pts.shape[0]):
+        x, y = pts[k, 0], pts[k, 1]
+        for i in range(boxes.shape[0]):
+            if boxes[i, 0] > x or boxes[i, 2] < x or boxes[i, 1] > y or boxes[i, 3] < y:
+                continue
+            if _inside(x, y, edges, starts[i], starts[i + 1], tol):
+                out[k] = True
+                break
+    return out
+
+
+def segments_enter(a: np.ndarray, b: np.ndarray, packed: Packed, tol: float) -> np.ndarray:
+    """For each segment a[i]→b[i] ((n, 2) each), whether it enters a packed polygon's
+    interior by more than ``tol`` (a point segment: whether the point is inside)."""
+    boxes, starts, edges = packed
+    return _segments_enter(np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64),
+                           boxes, starts, edges, float(tol))
+
+
+def points_inside(pts: np.ndarray, packed: Packed, tol: float) -> np.ndarray:
+    """For each point ((n, 2)), whether it is inside a packed polygon, farther than ``tol``
+    from its boundary."""
+    boxes, starts, edges = packed
+    return _points_inside(np.ascontiguousarray(pts, dtype=np.float64), boxes, starts, edges, float(tol))
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's on-disk cache) the kernels."""
+    packed = pack([shapely.box(0.0, 0.0, 1.0, 1.0)])
+    segments_enter(np.array([[-1.0, 0.5]]), np.array([[2.0, 0.5]]), packed, 1e-9)
+    points_inside(np.array([[0.5, 0.5]]), packed, 1e-9)

@@ -1,0 +1,95 @@
+"""The compiled segment tests against shapely's exact predicates (``intersects & ~touches``).
+
+Where the geometry is exactly representable (integer coordinates: every vertex, crossing and
+midpoint the tests meet is exact) the kernel must agree with shapely on every segment,
+including those through vertices and along edges, which is what a visibility graph asks.
+On random floating-point geometry they must agree too (grazes within the tolerance do not
+happen by chance); the tolerance itself is pinned by a segment dipping into a corner.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+import shapely
+
+from planner_core import segment_visibility as sv
+
+TOL = sv.tolerance(10.0)
+
+
+def _shapely_enters(polys: list[shapely.Polygon], a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.zeros(len(a), dtype=bool)
+    for i in range(len(a)):
+        seg = shapely.points(a[i]) if np.array_equal(a[i], b[i]) else shapely.linestrings([a[i], b[i]])
+        out[i] = any(shapely.intersects(seg, p) and not shapely.touches(seg, p) for p in polys)
+    return out
+
+
+def _integer_world() -> list[shapely.Polygon]:
+    u = shapely.Polygon([(1, 1), (6, 1), (6, 5), (5, 5), (5, 2), (2, 2), (2, 5), (1, 5)])  # a U
+    ring = shapely.box(7, 1, 10, 4).difference(shapely.box(8, 2, 9, 3))  # a square with a hole
+    return [u, ring, shapely.box(3, 6, 4, 9), shapely.Polygon([(6, 6), (9, 6), (6, 9)])]
+
+
+def test_integer_geometry_agrees_on_every_segment_between_lattice_points() -> None:
+    polys = _integer_world()
+    packed = sv.pack(polys)
+    pts = np.array(list(itertools.product(range(0, 11), range(0, 10))), dtype=float)
+    i, j = np.triu_indices(len(pts), 0)  # includes a == b: the point tests
+    a, b = pts[i], pts[j]
+    got = sv.segments_enter(a, b, packed, TOL)
+    want = _shapely_enters(polys, a, b)
+    assert got.sum() > 1000 and (~got).sum() > 1000  # both answers are well represented
+    bad = np.nonzero(got != want)[0]
+    assert not bad.size, [(a[k].tolist(), b[k].tolist(), bool(got[k])) for k in bad[:5]]
+
+
+def test_random_geometry_agrees() -> None:
+    rng = np.random.default_rng(7)
+    polys = [shapely.Point(rng.uniform(0, 10, 2)).buffer(rng.uniform(0.3, 1.5), quad_segs=int(rng.integers(1, 8)))
+             for _ in range(6)]
+    polys.append(shapely.Polygon(rng.uniform(0, 10, (3, 2))))
+    polys.append(shapely.box(2.1, 2.2, 7.3, 7.4).difference(shapely.box(3.3, 3.2, 6.1, 6.3)))
+    polys = [p for p in polys if p.is_valid and p.area > 0]
+    packed = sv.pack(polys)
+    a, b = rng.uniform(-1, 11, (3000, 2)), rng.uniform(-1, 11, (3000, 2))
+    b[:200] = a[:200] + rng.normal(0, 0.05, (200, 2))  # short ones, many wholly inside or outside
+    got = sv.segments_enter(a, b, packed, TOL)
+    assert np.array_equal(got, _shapely_enters(polys, a, b))
+    # segments between the polygons' own vertices (tangent edges, chords, edges themselves)
+    v = shapely.get_coordinates(np.asarray(polys, dtype=object))
+    i, j = np.triu_indices(len(v), 1)
+    got = sv.segments_enter(v[i], v[j], packed, TOL)
+    want = _shapely_enters(polys, v[i], v[j])
+    # shapely's exact answer may block a chord that only rounds into a polygon (the
+    # tolerance's point); never the other way, and only for a handful of such chords
+    assert not np.any(got & ~want)
+    assert np.count_nonzero(want & ~got) <= 0.002 * len(i)
+
+
+def test_points_inside_agrees_with_contains_properly() -> None:
+    polys = _integer_world()
+    packed = sv.pack(polys)
+    rng = np.random.default_rng(3)
+    pts = np.concatenate([rng.uniform(0, 11, (2000, 2)),
+                          np.array(list(itertools.product(np.arange(0, 11, 0.5), np.arange(0, 10, 0.5))))])
+    want = np.array([any(shapely.contains_properly(p, shapely.points(q)) for p in polys) for q in pts])
+    assert np.array_equal(sv.points_inside(pts, packed, TOL), want)
+
+
+@pytest.mark.parametrize(("dip", "blocked"), [(1e-12, False), (1e-3, True)])
+def test_the_tolerance_is_how_deep_a_segment_may_graze(dip: float, blocked: bool) -> None:
+    packed = sv.pack([shapely.box(0.0, 0.0, 1.0, 1.0)])
+    # a segment across the corner (1, 1), passing ``dip`` inside it (perpendicular depth)
+    d = dip * np.sqrt(2.0)
+    a, b = np.array([[2.0 - d, 0.0]]), np.array([[0.0, 2.0 - d]])
+    assert sv.segments_enter(a, b, packed, TOL)[0] == blocked
+
+
+def test_no_polygons_blocks_nothing() -> None:
+    packed = sv.pack([])
+    assert not sv.segments_enter(np.zeros((3, 2)), np.ones((3, 2)), packed, TOL).any()
+    assert not sv.points_inside(np.zeros((3, 2)), packed, TOL).any()
