@@ -119,6 +119,7 @@ class View(Obstacles):
         self._united: dict[int, object] = {}  # owner -> that union, as one geometry
         self._fresh: dict[int, list[object]] = {}  # owner -> pieces remembered since its union
         self._known_version = -1
+        self._simplify_tol = 1e-9 * max(1.0, *(abs(v) for v in room.bounds))
         self._n_static = 0
         self.static_version = 0  # increments whenever the remembered static obstacles change
         self._positions: list[np.ndarray] = []
@@ -234,6 +235,12 @@ class View(Obstacles):
                 prev = self._united.get(oid)
                 parts = fresh if prev is None else [prev, *fresh]
                 united = parts[0] if len(parts) == 1 else shapely.union_all(np.asarray(parts, dtype=object))
+                if len(parts) > 1:
+                    # Without the vertices the overlay leaves on straight edges (where the
+                    # range discs' rims cut them: three in four of a sensed maze wall's
+                    # vertices), which every map built on it would carry; a billionth of the
+                    # room's scale moves no boundary measurably.
+                    united = shapely.simplify(united, self._simplify_tol)
                 self._united[oid] = united
                 self._known[oid] = [q for q in shapely.get_parts(np.asarray([united], dtype=object))
                                     if isinstance(q, Polygon) and q.area > 0.0]
