@@ -151,6 +151,7 @@ class Geodesic:
         if inflate > 0.0 and polys:
             polys = list(shapely.buffer(np.asarray(polys, dtype=object), inflate, join_style="mitre", mitre_limit=10.0))
         self.room = None if room is None else tuple(float(v) for v in room)
+        self._room = None if room is None else np.asarray(self.room)
         self.inflate = float(inflate)
         united = shapely.union_all(np.asarray(polys, dtype=object)) if polys else shapely.Polygon()
         if self.room is not None and not united.is_empty:
@@ -245,21 +246,9 @@ class Geodesic:
 
     def visible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Whether each segment a[i]→b[i] stays in the room without entering an obstacle
-        (by more than a billionth of the coordinates' scale: :mod:`planner_core.segment_visibility`)."""
-        a = np.asarray(a, dtype=float).reshape(-1, 2)
-        b = np.asarray(b, dtype=float).reshape(-1, 2)
-        if b.shape != a.shape:
-            b = np.broadcast_to(b, a.shape)
-        if self.room is None:
-            ok = np.ones(len(a), dtype=bool)
-        else:
-            x0, y0, x1, y1 = self.room
-            ok = ((a[:, 0] >= x0) & (a[:, 0] <= x1) & (a[:, 1] >= y0) & (a[:, 1] <= y1)
-                  & (b[:, 0] >= x0) & (b[:, 0] <= x1) & (b[:, 1] >= y0) & (b[:, 1] <= y1))
-        if not len(self._test) or not ok.any():
-            return ok
-        ok &= ~segment_visibility.segments_enter(a, b, self._packed, self._tol)
-        return ok
+        (by more than a billionth of the coordinates' scale: :mod:`planner_core.segment_visibility`).
+        One of a and b may be a single point: the segments from (or to) it."""
+        return segment_visibility.visible(a, b, self._packed, self._tol, self._room)
 
     def _tangent(self, x: np.ndarray, cand: np.ndarray) -> np.ndarray:
         """Whether the line from x (one point, or one per candidate) to each candidate vertex is
@@ -328,7 +317,7 @@ class Geodesic:
             targets = np.concatenate([cand, [goal]]) if try_goal else cand
             if not targets.size:
                 continue
-            vis = self.visible(np.broadcast_to(px, (len(targets), 2)), pos[targets])
+            vis = self.visible(px, pos[targets])
             dists = np.concatenate([dist, [h[x]]]) if try_goal else dist
             for w, dw in zip(targets[vis], dists[vis]):
                 ng = gx + dw
@@ -383,12 +372,11 @@ class Geodesic:
         """Straight distance from x to each vertex it sees with a tangent arrival (inf else)."""
         n = len(self.V)
         all_v = np.arange(n)
-        xs = np.broadcast_to(x, (n, 2))
         ok = self._tangent(x, all_v)
         out = np.full(n, math.inf)
         if ok.any():
             idx = all_v[ok]
-            vis = self.visible(xs[idx], self.V[idx])
+            vis = self.visible(x, self.V[idx])
             out[idx[vis]] = np.hypot(*(self.V[idx[vis]] - x).T)
         return out
 
@@ -418,7 +406,7 @@ class Geodesic:
         cand = cand[np.argsort(total[cand], kind="stable")]
         for i in range(0, len(cand), batch):
             part = cand[i:i + batch]
-            vis = self.visible(np.broadcast_to(b, (len(part), 2)), self.V[part])
+            vis = self.visible(b, self.V[part])
             if vis.any():
                 return float(total[part[int(np.argmax(vis))]])
         return math.inf

@@ -81,6 +81,14 @@ def _wrap(a: np.ndarray) -> np.ndarray:
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
+def _median(x: np.ndarray) -> float:
+    """``np.median`` of a few finite values (the same number: the middle one, or the two
+    middle ones' sum halved), without its overhead (most of an estimate's cost)."""
+    v = sorted(x.tolist())
+    m = len(v) // 2
+    return float(v[m]) if len(v) % 2 else (v[m - 1] + v[m]) / 2.0
+
+
 def estimate_motion(track: np.ndarray, window: int = WINDOW) -> Motion:
     """CTRV estimate from the last ``window`` displacements of ``track`` (see module doc)."""
     track = np.asarray(track, dtype=float).reshape(-1, 2)
@@ -92,7 +100,7 @@ def estimate_motion(track: np.ndarray, window: int = WINDOW) -> Motion:
     moving = n > 1e-12
     if not moving[-1]:
         return Motion(last, 0.0, 0.0, 0.0)
-    speed = float(np.median(n[moving]))
+    speed = _median(n[moving])
     h = np.arctan2(d[moving, 1], d[moving, 0])
     turn, decay = 0.0, TURN_DECAY
     if len(h) >= 3:
@@ -101,7 +109,7 @@ def estimate_motion(track: np.ndarray, window: int = WINDOW) -> Motion:
             # how the turn changes from one iteration to the next: about 1 on an arc, about ½
             # where the target straightens out along a wall (module doc); the next turn is
             # the last one times that ratio
-            r = min(max(float(np.median(dh[1:] / dh[:-1])), 0.0), 1.0)
+            r = min(max(_median(dh[1:] / dh[:-1]), 0.0), 1.0)
             decay = min(r, TURN_DECAY)
             turn = float(np.clip(dh[-1] * r, -MAX_TURN, MAX_TURN))
     return Motion(last, speed, float(h[-1]), turn, decay)

@@ -31,7 +31,7 @@ import numpy as np
 import shapely
 from numba import njit
 
-__all__ = ["Packed", "pack", "points_inside", "segments_enter", "tolerance", "warm_up"]
+__all__ = ["Packed", "pack", "tolerance", "visible", "warm_up"]
 
 Packed = tuple[np.ndarray, np.ndarray, np.ndarray]  # boxes (P, 4), starts (P + 1,), edges (E, 4)
 
@@ -128,46 +128,44 @@ def _enters(ax: float, ay: float, bx: float, by: float, boxes: np.ndarray, start
 
 
 @njit(cache=True)
-def _segments_enter(a: np.ndarray, b: np.ndarray, boxes: np.ndarray, starts: np.ndarray,
-                    edges: np.ndarray, tol: float) -> np.ndarray:
-    out = np.zeros(a.shape[0], dtype=np.bool_)
-    for k in range(a.shape[0]):
-        out[k] = _enters(a[k, 0], a[k, 1], b[k, 0], b[k, 1], boxes, starts, edges, tol)
+def _visible(a: np.ndarray, b: np.ndarray, boxes: np.ndarray, starts: np.ndarray, edges: np.ndarray,
+             tol: float, room: np.ndarray) -> np.ndarray:
+    n = max(a.shape[0], b.shape[0])
+    out = np.zeros(n, dtype=np.bool_)
+    for k in range(n):
+        ia, ib = min(k, a.shape[0] - 1), min(k, b.shape[0] - 1)  # one point: against every other
+        ax, ay, bx, by = a[ia, 0], a[ia, 1], b[ib, 0], b[ib, 1]
+        if room.shape[0] and not (room[0] <= ax <= room[2] and room[1] <= ay <= room[3]
+                                  and room[0] <= bx <= room[2] and room[1] <= by <= room[3]):
+            continue
+        out[k] = not _enters(ax, ay, bx, by, boxes, starts, edges, tol)
     return out
 
 
-@njit(cache=True)
-def _points_inside(pts: np.ndarray, boxes: np.ndarray, starts: np.ndarray, edges: np.ndarray,
-                   tol: float) -> np.ndarray:
-    out = np.zeros(pts.shape[0], dtype=np.bool_)
-    for k in range(pts.shape[0]):
-        x, y = pts[k, 0], pts[k, 1]
-        for i in range(boxes.shape[0]):
-            if boxes[i, 0] > x or boxes[i, 2] < x or boxes[i, 1] > y or boxes[i, 3] < y:
-                continue
-            if _inside(x, y, edges, starts[i], starts[i + 1], tol):
-                out[k] = True
-                break
-    return out
+_NO_ROOM = np.zeros(0)
 
 
-def segments_enter(a: np.ndarray, b: np.ndarray, packed: Packed, tol: float) -> np.ndarray:
-    """For each segment a[i]→b[i] ((n, 2) each), whether it enters a packed polygon's
-    interior by more than ``tol`` (a point segment: whether the point is inside)."""
+def visible(a: np.ndarray, b: np.ndarray, packed: Packed, tol: float,
+            room: np.ndarray | None = None) -> np.ndarray:
+    """For each segment a[i]→b[i] ((n, 2) each, or one of them (1, 2): from or to that one
+    point), whether it keeps both ends in ``room`` (x0, y0, x1, y1; convex, so the segment is
+    in it too) and enters no packed polygon's interior by more than ``tol`` (a point segment:
+    whether the point is not inside)."""
     boxes, starts, edges = packed
-    return _segments_enter(np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64),
-                           boxes, starts, edges, float(tol))
-
-
-def points_inside(pts: np.ndarray, packed: Packed, tol: float) -> np.ndarray:
-    """For each point ((n, 2)), whether it is inside a packed polygon, farther than ``tol``
-    from its boundary."""
-    boxes, starts, edges = packed
-    return _points_inside(np.ascontiguousarray(pts, dtype=np.float64), boxes, starts, edges, float(tol))
+    a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 2)
+    b = np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 2)
+    if len(a) != len(b) and min(len(a), len(b)) != 1:
+        raise ValueError(f"a and b: {len(a)} and {len(b)} points (equal counts, or one point)")
+    return _visible(a, b, boxes, starts, edges, float(tol), _NO_ROOM if room is None else room)
 
 
 def warm_up() -> None:
     """Compile (or load from numba's on-disk cache) the kernels."""
-    packed = pack([shapely.box(0.0, 0.0, 1.0, 1.0)])
-    segments_enter(np.array([[-1.0, 0.5]]), np.array([[2.0, 0.5]]), packed, 1e-9)
-    points_inside(np.array([[0.5, 0.5]]), packed, 1e-9)
+    global _warm
+    if not _warm:
+        visible(np.array([[-1.0, 0.5]]), np.array([[2.0, 0.5]]), pack([shapely.box(0.0, 0.0, 1.0, 1.0)]), 1e-9,
+                np.array([-2.0, -2.0, 2.0, 2.0]))
+        _warm = True
+
+
+_warm = False

@@ -40,7 +40,7 @@ def test_integer_geometry_agrees_on_every_segment_between_lattice_points() -> No
     pts = np.array(list(itertools.product(range(0, 11), range(0, 10))), dtype=float)
     i, j = np.triu_indices(len(pts), 0)  # includes a == b: the point tests
     a, b = pts[i], pts[j]
-    got = sv.segments_enter(a, b, packed, TOL)
+    got = ~sv.visible(a, b, packed, TOL)
     want = _shapely_enters(polys, a, b)
     assert got.sum() > 1000 and (~got).sum() > 1000  # both answers are well represented
     bad = np.nonzero(got != want)[0]
@@ -57,12 +57,12 @@ def test_random_geometry_agrees() -> None:
     packed = sv.pack(polys)
     a, b = rng.uniform(-1, 11, (3000, 2)), rng.uniform(-1, 11, (3000, 2))
     b[:200] = a[:200] + rng.normal(0, 0.05, (200, 2))  # short ones, many wholly inside or outside
-    got = sv.segments_enter(a, b, packed, TOL)
+    got = ~sv.visible(a, b, packed, TOL)
     assert np.array_equal(got, _shapely_enters(polys, a, b))
     # segments between the polygons' own vertices (tangent edges, chords, edges themselves)
     v = shapely.get_coordinates(np.asarray(polys, dtype=object))
     i, j = np.triu_indices(len(v), 1)
-    got = sv.segments_enter(v[i], v[j], packed, TOL)
+    got = ~sv.visible(v[i], v[j], packed, TOL)
     want = _shapely_enters(polys, v[i], v[j])
     # shapely's exact answer may block a chord that only rounds into a polygon (the
     # tolerance's point); never the other way, and only for a handful of such chords
@@ -70,14 +70,26 @@ def test_random_geometry_agrees() -> None:
     assert np.count_nonzero(want & ~got) <= 0.002 * len(i)
 
 
-def test_points_inside_agrees_with_contains_properly() -> None:
+def test_points_agree_with_contains_properly() -> None:
     polys = _integer_world()
     packed = sv.pack(polys)
     rng = np.random.default_rng(3)
     pts = np.concatenate([rng.uniform(0, 11, (2000, 2)),
                           np.array(list(itertools.product(np.arange(0, 11, 0.5), np.arange(0, 10, 0.5))))])
     want = np.array([any(shapely.contains_properly(p, shapely.points(q)) for p in polys) for q in pts])
-    assert np.array_equal(sv.points_inside(pts, packed, TOL), want)
+    assert np.array_equal(~sv.visible(pts, pts, packed, TOL), want)
+
+
+def test_the_room_and_one_point_against_many() -> None:
+    packed = sv.pack([shapely.box(4.0, 4.0, 6.0, 6.0)])
+    room = np.array([0.0, 0.0, 10.0, 10.0])
+    a = np.array([[1.0, 5.0]])
+    b = np.array([[9.0, 5.0], [1.0, 9.0], [1.0, 11.0], [1.0, 10.0]])  # through the box, clear, out, on the wall
+    assert sv.visible(a, b, packed, TOL, room).tolist() == [False, True, False, True]
+    assert sv.visible(b, a, packed, TOL, room).tolist() == [False, True, False, True]
+    assert sv.visible(a, b[2:3], packed, TOL).tolist() == [True]  # no room: only the obstacles
+    with pytest.raises(ValueError, match="a and b"):
+        sv.visible(np.zeros((2, 2)), np.zeros((3, 2)), packed, TOL)
 
 
 @pytest.mark.parametrize(("dip", "blocked"), [(1e-12, False), (1e-3, True)])
@@ -86,10 +98,9 @@ def test_the_tolerance_is_how_deep_a_segment_may_graze(dip: float, blocked: bool
     # a segment across the corner (1, 1), passing ``dip`` inside it (perpendicular depth)
     d = dip * np.sqrt(2.0)
     a, b = np.array([[2.0 - d, 0.0]]), np.array([[0.0, 2.0 - d]])
-    assert sv.segments_enter(a, b, packed, TOL)[0] == blocked
+    assert ~sv.visible(a, b, packed, TOL)[0] == blocked
 
 
 def test_no_polygons_blocks_nothing() -> None:
     packed = sv.pack([])
-    assert not sv.segments_enter(np.zeros((3, 2)), np.ones((3, 2)), packed, TOL).any()
-    assert not sv.points_inside(np.zeros((3, 2)), packed, TOL).any()
+    assert sv.visible(np.zeros((3, 2)), np.ones((3, 2)), packed, TOL).all()
