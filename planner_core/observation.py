@@ -234,13 +234,13 @@ class View(Obstacles):
             for oid, fresh in self._fresh.items():
                 prev = self._united.get(oid)
                 parts = fresh if prev is None else [prev, *fresh]
-                united = parts[0] if len(parts) == 1 else shapely.union_all(np.asarray(parts, dtype=object))
+                united: object = parts[0]
                 if len(parts) > 1:
                     # Without the vertices the overlay leaves on straight edges (where the
                     # range discs' rims cut them: three in four of a sensed maze wall's
                     # vertices), which every map built on it would carry; a billionth of the
                     # room's scale moves no boundary measurably.
-                    united = shapely.simplify(united, self._simplify_tol)
+                    united = shapely.simplify(shapely.union_all(np.asarray(parts, dtype=object)), self._simplify_tol)
                 self._united[oid] = united
                 self._known[oid] = [q for q in shapely.get_parts(np.asarray([united], dtype=object))
                                     if isinstance(q, Polygon) and q.area > 0.0]
