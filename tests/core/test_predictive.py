@@ -261,6 +261,33 @@ def test_corner_cut_is_a_full_step_on_the_route() -> None:
     assert i2 == 2
 
 
+def test_a_corner_whose_chord_is_blocked_is_rounded_with_a_full_step() -> None:
+    """Round the end of a wall: the chord to where the route leaves the step's disc passes
+    closer to the wall's end than the hard margin, so neither it nor stopping at the corner
+    is the move; a full step past the corner as close as is safe gets further."""
+    wall = shapely.box(-20.0, -1.0, 0.0, 0.0)
+    target = (0.5, -20.0)  # seen standing still, below the wall
+    p = np.array([-0.8, 0.5])  # on the top of the wall's inflation, the corner 1.3 ahead
+    view = _view([wall], [target] * 3, tuple(p))
+    planner = PR.PredictivePlanner(PlannerSettings(algorithm="predictive"), 1.5, p, p, np.random.default_rng(0),
+                                   optimiser=False)
+    q, _ = planner.plan(view, p, np.zeros(2), 2)
+    path = planner.route
+    np.testing.assert_allclose(path[1], [0.5, 0.5], atol=1e-6)  # the route turns at the corner
+    from planner_core.baselines import advance, leave_disc
+
+    cut, _ = leave_disc(path, 1.5)
+    hm = planner.cfg.hard_margin
+    assert shapely.LineString([p, cut]).distance(wall) < hm  # the chord is not safe
+    assert math.hypot(*(q - p)) == pytest.approx(1.5, abs=1e-9)  # a full step
+    assert shapely.LineString([p, q]).distance(wall) >= hm - 1e-12  # and a safe one
+    arc, _ = advance(path, 1.5)
+    here = shapely.Point(target)
+    # q sees the target, so this is its distance to go; the corner and the arc-length step are further
+    assert shapely.LineString([q, target]).distance(wall) > 0.0
+    assert here.distance(shapely.Point(q)) < min(here.distance(shapely.Point(arc)), here.distance(shapely.Point(path[1]))) - 0.2
+
+
 def test_sensors_routes_are_free_of_everything_known_when_used() -> None:
     # The graphs are rebuilt lazily under "sensors" (only when the route meets what is known
     # now): every route the chaser follows must still keep clear of every obstacle it knows at
