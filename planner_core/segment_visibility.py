@@ -9,9 +9,9 @@ querying a tree). These kernels answer the same question over flat edge arrays:
 
 * :func:`pack` turns polygons (holes allowed) into one edge array, each polygon's edges a
   contiguous run, with the polygons' bounding boxes;
-* a segment a→b is split at every parameter t where it meets a non-parallel edge (a crossing,
-  or a vertex on it: where the boundary turns); between two such points the open piece does
-  not cross the boundary, so it is wholly inside or wholly outside and its midpoint decides;
+* a segment a→b is split at every parameter t where it crosses an edge and where a vertex
+  lies on it (within ``tol``); between two such points the open piece does not cross the
+  boundary, so it is wholly inside or wholly outside and its midpoint decides;
 * a point is *inside* when the even–odd rule says so and it is farther than ``tol`` from
   every edge.
 
@@ -43,8 +43,10 @@ def tolerance(scale: float) -> float:
 
 def pack(polygons: Sequence[object]) -> Packed:
     """The polygons as flat arrays: bounding boxes (x0, y0, x1, y1), the first edge of each
-    polygon (and one past the last), and every ring's edges (x0, y0, x1, y1)."""
-    geoms = np.asarray(list(polygons), dtype=object)
+    polygon (and one past the last), and every ring's edges (x0, y0, x1, y1). Multi-part
+    geometries are split into their parts; parts without area (points, lines) are dropped."""
+    geoms = np.asarray([q for g in polygons for q in shapely.get_parts(g)
+                        if isinstance(q, shapely.Polygon) and not q.is_empty], dtype=object)
     if not len(geoms):
         return np.zeros((0, 4)), np.zeros(1, dtype=np.int64), np.zeros((0, 4))
     rings, poly_of = shapely.get_rings(geoms, return_index=True)
@@ -96,7 +98,7 @@ def _enters(ax: float, ay: float, bx: float, by: float, boxes: np.ndarray, start
             if _inside(ax, ay, edges, lo, hi, tol):
                 return True
             continue
-        ts = np.empty(hi - lo + 2)  # 0, 1 and at most one contact per edge
+        ts = np.empty(2 * (hi - lo) + 2)  # 0, 1 and at most two contacts per edge
         n = 0
         ts[n] = 0.0
         n += 1
@@ -105,12 +107,17 @@ def _enters(ax: float, ay: float, bx: float, by: float, boxes: np.ndarray, start
         for e in range(lo, hi):
             px, py, qx, qy = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
             wx, wy = px - ax, py - ay
+            # the edge's start (each vertex once) within tol of the segment: a contact where
+            # it projects. A segment running a rounding error inside an edge meets the
+            # boundary nowhere else where the ring turns away from it at a reflex vertex.
+            along = (wx * dx + wy * dy) / L2
+            if 0.0 < along < 1.0 and abs(wx * dy - wy * dx) <= tol * L:
+                ts[n] = along
+                n += 1
             ex, ey = qx - px, qy - py
             den = dx * ey - dy * ex
             if abs(den) <= 1e-12 * L * np.sqrt(ex * ex + ey * ey):
-                # parallel: no contact of its own (where a collinear overlap ends, the ring
-                # turns: the next non-parallel edge, met at its end, is the contact)
-                continue
+                continue  # parallel: its ends are vertices, contacts above when on the segment
             t = (wx * ey - wy * ex) / den
             s = (wx * dy - wy * dx) / den
             if 0.0 < t < 1.0 and -1e-12 <= s <= 1.0 + 1e-12:
@@ -119,8 +126,8 @@ def _enters(ax: float, ay: float, bx: float, by: float, boxes: np.ndarray, start
         ts = np.sort(ts[:n])
         for j in range(n - 1):
             t0, t1 = ts[j], ts[j + 1]
-            if (t1 - t0) * L <= tol:
-                continue
+            if n > 2 and (t1 - t0) * L <= tol:
+                continue  # a piece this short between contacts only grazes (a whole segment is tested)
             m = 0.5 * (t0 + t1)
             if _inside(ax + m * dx, ay + m * dy, edges, lo, hi, tol):
                 return True

@@ -47,6 +47,41 @@ def test_integer_geometry_agrees_on_every_segment_between_lattice_points() -> No
     assert not bad.size, [(a[k].tolist(), b[k].tolist(), bool(got[k])) for k in bad[:5]]
 
 
+@pytest.mark.parametrize("shift", [1e-12, -1e-12, 3e-10, -3e-10])
+def test_a_rounding_error_off_the_lattice_changes_nothing(shift: float) -> None:
+    """Every lattice segment moved sideways by much less than the tolerance gets the exact
+    answer of the segment it came from: running a hair inside an edge and on past a reflex
+    vertex into the wall is blocked, grazing a hair inside a corner is not."""
+    polys = _integer_world()
+    packed = sv.pack(polys)
+    pts = np.array(list(itertools.product(range(0, 11), range(0, 10))), dtype=float)
+    i, j = np.triu_indices(len(pts), 1)
+    a, b = pts[i], pts[j]
+    d = b - a
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1) / np.hypot(*d.T)[:, None]
+    got = ~sv.visible(a + shift * n, b + shift * n, packed, TOL)
+    want = _shapely_enters(polys, a, b)
+    bad = np.nonzero(got != want)[0]
+    assert not bad.size, [(a[k].tolist(), b[k].tolist(), bool(got[k])) for k in bad[:5]]
+
+
+def test_hairline_cases_the_review_found() -> None:
+    # along an edge a hair inside, then past the reflex vertex (3, 0) deep into the polygon
+    step = shapely.Polygon([(0, 0), (3, 0), (3, -1), (4, -1), (4, 1), (0, 1)])
+    assert ~sv.visible(np.array([[-1.0, 1e-10]]), np.array([[5.0, 1e-10]]), sv.pack([step]), TOL)[0]
+    # the same along a hole's edge
+    holed = shapely.Polygon(shapely.box(0, 0, 10, 10).exterior.coords, [shapely.box(2, 2, 6, 4).exterior.coords])
+    assert ~sv.visible(np.array([[2.0, 2 - 1e-10]]), np.array([[7.0, 2 - 1e-10]]), sv.pack([holed]), TOL)[0]
+    # a notch whose tip is a hair off the segment's middle: four units of it are inside
+    notch = shapely.Polygon([(0, 0), (4, 0), (4, 4), (2.5, 4), (2, 2 + 1e-10), (1.5, 4), (0, 4)])
+    assert ~sv.visible(np.array([[-1.0, 2.0]]), np.array([[5.0, 2.0]]), sv.pack([notch]), TOL)[0]
+    # a segment shorter than the tolerance, deep inside
+    assert ~sv.visible(np.array([[0.5, 0.5]]), np.array([[0.5, 0.5 + 1e-10]]), sv.pack([shapely.box(0, 0, 1, 1)]), TOL)[0]
+    # a multi-part obstacle blocks with every part
+    two = shapely.MultiPolygon([shapely.box(0, 0, 1, 1), shapely.box(2, 0, 3, 1)])
+    assert ~sv.visible(np.array([[1.5, -1.0]]), np.array([[2.5, 0.5]]), sv.pack([two]), TOL)[0]
+
+
 def test_random_geometry_agrees() -> None:
     rng = np.random.default_rng(7)
     polys = [shapely.Point(rng.uniform(0, 10, 2)).buffer(rng.uniform(0.3, 1.5), quad_segs=int(rng.integers(1, 8)))
@@ -65,9 +100,15 @@ def test_random_geometry_agrees() -> None:
     got = ~sv.visible(v[i], v[j], packed, TOL)
     want = _shapely_enters(polys, v[i], v[j])
     # shapely's exact answer may block a chord that only rounds into a polygon (the
-    # tolerance's point); never the other way, and only for a handful of such chords
+    # tolerance's point); never the other way, and only for a handful of such chords, each
+    # of which misses every polygon shrunk by a millionth
     assert not np.any(got & ~want)
-    assert np.count_nonzero(want & ~got) <= 0.002 * len(i)
+    graze = np.nonzero(want & ~got)[0]
+    assert len(graze) <= 0.002 * len(i)
+    shrunk = [p.buffer(-1e-6) for p in polys]
+    for k in graze:
+        seg = shapely.LineString([v[i[k]], v[j[k]]])
+        assert not any(seg.intersects(p) for p in shrunk), (v[i[k]].tolist(), v[j[k]].tolist())
 
 
 def test_points_agree_with_contains_properly() -> None:
