@@ -45,8 +45,8 @@ def pack(polygons: Sequence[object]) -> Packed:
     """The polygons as flat arrays: bounding boxes (x0, y0, x1, y1), the first edge of each
     polygon (and one past the last), and every ring's edges (x0, y0, x1, y1). Multi-part
     geometries are split into their parts; parts without area (points, lines) are dropped."""
-    geoms = np.asarray([q for g in polygons for q in shapely.get_parts(g)
-                        if isinstance(q, shapely.Polygon) and not q.is_empty], dtype=object)
+    parts = shapely.get_parts(np.asarray(list(polygons), dtype=object))
+    geoms = np.asarray([q for q in parts if isinstance(q, shapely.Polygon) and not q.is_empty], dtype=object)
     if not len(geoms):
         return np.zeros((0, 4)), np.zeros(1, dtype=np.int64), np.zeros((0, 4))
     rings, poly_of = shapely.get_rings(geoms, return_index=True)
