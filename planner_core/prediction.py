@@ -47,6 +47,7 @@ import shapely
 from numba import njit
 
 from planner_core.geometry import Room
+from planner_core.segment_visibility import seg_dist2
 
 __all__ = ["Motion", "estimate_motion", "first_aim", "predict", "static_edges", "warm_up"]
 
@@ -185,18 +186,6 @@ def static_edges(geoms: Sequence[object]) -> np.ndarray:
 
 
 @njit(cache=True)
-def _seg_dist2(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
-    dx, dy = bx - ax, by - ay
-    L = dx * dx + dy * dy
-    t = 0.0
-    if L > 0.0:
-        t = ((px - ax) * dx + (py - ay) * dy) / L
-        t = min(1.0, max(0.0, t))
-    ex, ey = ax + t * dx - px, ay + t * dy - py
-    return ex * ex + ey * ey
-
-
-@njit(cache=True)
 def _crosses(ax: float, ay: float, bx: float, by: float, cx: float, cy: float, dx: float, dy: float) -> bool:
     d1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
     d2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
@@ -218,7 +207,7 @@ def _clear(x: float, y: float, nx: float, ny: float, edges: np.ndarray, margin: 
         if (min(ax, bx) > max(x, nx) + margin or max(ax, bx) < min(x, nx) - margin
                 or min(ay, by) > max(y, ny) + margin or max(ay, by) < min(y, ny) - margin):
             continue
-        if _seg_dist2(nx, ny, ax, ay, bx, by) < m2 or _crosses(x, y, nx, ny, ax, ay, bx, by):
+        if seg_dist2(nx, ny, ax, ay, bx, by) < m2 or _crosses(x, y, nx, ny, ax, ay, bx, by):
             return False
     return True
 

@@ -31,7 +31,7 @@ import numpy as np
 import shapely
 from numba import njit
 
-__all__ = ["Packed", "pack", "tolerance", "visible", "warm_up"]
+__all__ = ["Packed", "pack", "seg_dist2", "tolerance", "visible", "warm_up"]
 
 Packed = tuple[np.ndarray, np.ndarray, np.ndarray]  # boxes (P, 4), starts (P + 1,), edges (E, 4)
 
@@ -60,23 +60,29 @@ def pack(polygons: Sequence[object]) -> Packed:
 
 
 @njit(cache=True)
+def seg_dist2(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    """Squared distance from the point (px, py) to the segment (ax, ay)→(bx, by)."""
+    dx, dy = bx - ax, by - ay
+    L = dx * dx + dy * dy
+    t = 0.0
+    if L > 0.0:
+        t = ((px - ax) * dx + (py - ay) * dy) / L
+        t = min(1.0, max(0.0, t))
+    ex, ey = ax + t * dx - px, ay + t * dy - py
+    return ex * ex + ey * ey
+
+
+@njit(cache=True)
 def _inside(x: float, y: float, edges: np.ndarray, lo: int, hi: int, tol: float) -> bool:
     """Even–odd rule over edges lo..hi, and farther than ``tol`` from all of them."""
     odd = False
     t2 = tol * tol
     for e in range(lo, hi):
         ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
-        dx, dy = bx - ax, by - ay
-        L = dx * dx + dy * dy
-        u = 0.0
-        if L > 0.0:
-            u = ((x - ax) * dx + (y - ay) * dy) / L
-            u = min(1.0, max(0.0, u))
-        ex, ey = ax + u * dx - x, ay + u * dy - y
-        if ex * ex + ey * ey <= t2:
+        if seg_dist2(x, y, ax, ay, bx, by) <= t2:
             return False  # on the boundary
         if (ay > y) != (by > y):
-            if x < ax + (y - ay) * dx / dy:
+            if x < ax + (y - ay) * (bx - ax) / (by - ay):
                 odd = not odd
     return odd
 
