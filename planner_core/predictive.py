@@ -23,8 +23,14 @@ Every iteration, from the chaser's :class:`~planner_core.observation.View` only:
    before it does not, rules out a window of earlier times by the same bound (fewer searches,
    the same answer).
 3. **Route**: the shortest path to the meeting point around the known static obstacles
-   inflated by ``visibility_margin`` (then by 2 × ``hard_margin``, then not at all, when the
-   robot or the point is inside the inflation). Under ``"sensors"`` the unknown is assumed
+   inflated by ``visibility_margin`` under ``"sensors"`` and by 0.6 × ``visibility_margin``
+   under ``"map"`` (then by 2 × ``hard_margin``, then not at all, when the robot or the point
+   is inside the inflation). The whole map known, a closer route loses less round each
+   corner (measured on the random suite, ``map``, 0.3 instead of 0.5: 7 chases sooner, 1
+   later; on two other seeds of it 8 and 1, 9 and 0); under ``"sensors"`` what is known of
+   an obstacle ends where a range disc did, the rest of it may lie just beyond, and a closer
+   route runs into it more often (the same change there: 6 sooner and 12 later, 8 and 6).
+   The security objective still asks for 2 × ``visibility_margin`` of clearance. Under ``"sensors"`` the unknown is assumed
    free and the route is replanned on the growing map: a maze is escaped by replanning, not
    by following walls. The graphs are rebuilt only when the route found on them runs into an
    obstacle learnt since (a shortest path among fewer obstacles that is still free among
@@ -94,6 +100,9 @@ __all__ = ["FACTORIES", "KERNELS", "PredictivePlanner", "meeting_point", "field_
 W_LENGTH = 1.0  # length objective: one step of lost progress costs 1
 W_SECURITY = 0.5  # security objective: standing on an obstacle costs half a lost step
 W_TURN = 0.1  # smoothness: reversing costs a tenth of a lost step
+#: under ``"map"`` the route is planned round the obstacles inflated by this share of
+#: ``visibility_margin`` (module doc, item 3)
+MAP_ROUTE_SHARE = 0.6
 DYNAMIC_HORIZON = 5  # iterations of the moving obstacles' predicted positions the fitness sees
 LATTICE = 13  # clearance samples per side of the step disc's square
 PREDICTION_MARGIN = 0.5  # distance (× its speed) the predicted target keeps from known obstacles
@@ -261,8 +270,12 @@ class PredictivePlanner:
         self.config: PsoBaConfig = settings.optimiser_config()
         self.completion = bool(settings.step_completion)
         hm = self.cfg.hard_margin
-        self.margins = (max(float(settings.visibility_margin), 2.0 * hm), 2.0 * hm, 0.0)
-        self.want = 2.0 * self.margins[0]
+        margin = max(float(settings.visibility_margin), 2.0 * hm)
+        self.want = 2.0 * margin  # the clearance the security objective asks for
+        if getattr(settings, "knowledge", "map") == "map":
+            # the whole obstacle is known: plan closer (module doc, item 3)
+            margin = max(MAP_ROUTE_SHARE * margin, 2.0 * hm)
+        self.margins = (margin, 2.0 * hm, 0.0)
         self._version = -1
         self._built_version = -1  # the view's static_version the graphs were built on
         self._graphs: dict[float, Geodesic] = {}

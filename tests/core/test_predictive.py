@@ -261,6 +261,22 @@ def test_corner_cut_is_a_full_step_on_the_route() -> None:
     assert i2 == 2
 
 
+@pytest.mark.parametrize(("knowledge", "kept"), [("map", 0.3), ("sensors", 0.5)])
+def test_the_route_keeps_less_from_a_wholly_known_map(knowledge: str, kept: float) -> None:
+    """Under "map" the route is planned round obstacles inflated by 0.6 × visibility_margin
+    (0.3), under "sensors" by all of it (0.5): what a robot has sensed of an obstacle may not
+    be all of it. Measured by shapely's distance from the route to the box."""
+    box = shapely.box(-5.0, -5.0, 5.0, 5.0)
+    p, target = np.array([-20.0, 0.0]), (20.0, 0.0)
+    view = _view([box], [target] * 3, tuple(p), knowledge=knowledge)
+    settings = PlannerSettings(algorithm="predictive", knowledge=knowledge)
+    planner = PR.PredictivePlanner(settings, 1.5, p, p, np.random.default_rng(0), optimiser=False)
+    planner.plan(view, p, np.zeros(2), 2)
+    route = shapely.LineString(planner.route)
+    assert route.distance(box) == pytest.approx(kept, abs=1e-6)
+    assert planner.want == pytest.approx(1.0)  # the clearance the fitness asks for is the same
+
+
 def test_a_corner_whose_chord_is_blocked_is_rounded_with_a_full_step() -> None:
     """Round the end of a wall: the chord to where the route leaves the step's disc passes
     closer to the wall's end than the hard margin, so neither it nor stopping at the corner
