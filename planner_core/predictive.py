@@ -41,12 +41,19 @@ Every iteration, from the chaser's :class:`~planner_core.observation.View` only:
    close to the chord as is safe, if that gets further along the route than the step of arc
    (measured: random ``map``, maze-0004 77 instead of 78; ``sensors``, three chases one
    iteration sooner; none later).
-4. **Local waypoint**: ``"predictive"`` takes the route's straight step and uses the fitness
-   below only to rank the fallback moves. ``"predictive-pso-ba"`` takes the best point of the
-   step disc by that fitness, chosen by the paper's Algorithm 1 (PSO (9)–(10) over BA's
-   (α, γ), BA (11)–(16) over waypoints; the same draws and update order as
+4. **Local waypoint**: ``"predictive-pso-ba"`` takes the best point of the step disc by the
+   fitness below, chosen by the paper's Algorithm 1 (PSO (9)–(10) over BA's (α, γ), BA
+   (11)–(16) over waypoints; the same draws and update order as
    :mod:`planner_core.optimiser`, with this fitness in the kernel). Bat 0 of every BA run
    starts on the route's straight step, so the pick is never worse than it by the fitness.
+   ``"predictive"`` does the same only where the objectives conflict, a moving obstacle
+   coming within a step plus the wanted clearance over the fitness's horizon
+   (:meth:`PredictivePlanner.near_moving`); elsewhere it takes the route's straight step (the
+   best length, and clear of everything static by the route's inflation), the fitness only
+   ranking the fallback moves. Measured on the random suite (60 chases; it changes only
+   chases with moving obstacles near the chaser): ``sensors`` busy-0003 66 → 65, ``map``
+   busy-0003 and open-0012 one iteration sooner, none later; on two other seeds of the suite
+   one chase of 240 runs later (busy-0011, ``sensors``, 89 → 91), none sooner.
 5. **Safety**: the pick is emitted only if it passes :func:`~planner_core.repair.valid_moves`
    and keeps ``ds`` from the moving obstacles for 3 iterations
    (:func:`~planner_core.avoidance.comfortable`); else the best such move of a fixed fan
@@ -509,8 +516,18 @@ class PredictivePlanner:
     def _ok(self, view: View, p: np.ndarray, qs: np.ndarray, k: int) -> np.ndarray:
         return np.asarray(valid_moves(view, p, qs, k, self.cfg.hard_margin) & comfortable(view, qs, k, self.cfg), dtype=bool)
 
+    def near_moving(self, view: View, p: np.ndarray, k: int) -> bool:
+        """Whether a moving obstacle comes within a step plus the wanted clearance of p over
+        the fitness's horizon (as the robot predicts it): where length and security conflict."""
+        if not view.n_dynamic:
+            return False
+        reach = self.step + self.want
+        pt = p[None, :]
+        return any(float(view.dynamic_point_clearance(pt, kk, reach)[0]) < reach
+                   for kk in range(k + 1, k + 1 + DYNAMIC_HORIZON))
+
     def _move(self, view: View, p: np.ndarray, path: np.ndarray, k: int, obj: Objective) -> np.ndarray | None:
-        if self.optimiser:
+        if self.optimiser or self.near_moving(view, p, k):
             q, _ = field_pick(obj, self.config, self.rng, step_completion=self.completion)
             first = [q]
         elif obj.straight_safe:

@@ -440,7 +440,9 @@ class PlannerSettings(_Frozen):
         5.0, description='"apf": distance beyond which an obstacle does not repel (rho0). Ours.'
     )
     visibility_margin: PositiveLength = Field(
-        0.5, description='"visibility", "ompl": inflation of the static obstacles around which the path is planned (at least 2 x hard_margin is used). Ours.'
+        0.5, description=('"visibility", "ompl": inflation of the static obstacles around which the path is planned '
+                          '(at least 2 x hard_margin is used); "predictive", "predictive-pso-ba": the same under '
+                          'knowledge "sensors", 0.6 x it under "map", and half the clearance their fitness wants. Ours.')
     )
     ompl_iterations: Annotated[int, Strict(), Field(ge=1, le=100_000)] = Field(
         2000, description='"ompl": RRTConnect iterations per search (the budget of one replanning; a count, never wall time, so runs are deterministic). Ours.'

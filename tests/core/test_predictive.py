@@ -417,8 +417,8 @@ def test_a_moving_obstacle_crossing_the_route_is_passed_safely(algorithm: str) -
     assert res["outcome"] == "captured"
     assert ig.count_collisions(res, "chaser") == 0
     c = np.asarray(res["trajectories"]["chaser"])
-    offs = np.asarray(res["dynamic_obstacle_offsets"])  # (iterations + 1, 1, 2)
-    centre = np.array([20.0, -20.0]) + offs[:, 0, :]
+    offs = np.asarray(res["dynamic_obstacle_offsets"])  # (obstacles, iterations + 1, 2)
+    centre = np.array([20.0, -20.0]) + offs[0]
     gap = np.hypot(*(c - centre).T) - 3.0
     assert gap.min() > 0.0
     # it neither waited long behind it nor went far round: 39 iterations in a straight line
@@ -429,6 +429,49 @@ def test_a_moving_obstacle_crossing_the_route_is_passed_safely(algorithm: str) -
     free_res = run(parse_scenario(free))
     assert free_res.capture_iteration == 39
     assert not np.allclose(np.asarray(free_res.trajectories["chaser"])[:30], c[:30])
+
+
+def test_the_default_uses_the_optimiser_only_near_moving_obstacles(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``predictive`` picks by PSO–BA exactly where a moving obstacle comes within a step plus
+    the wanted clearance over the next 5 iterations, checked against where the obstacle
+    really is (its recorded offsets, a circle: exact distances); the straight step elsewhere."""
+    calls: list[tuple[int, np.ndarray, bool]] = []
+    near_moving = PR.PredictivePlanner.near_moving
+
+    def spy(self: PR.PredictivePlanner, view: View, p: np.ndarray, k: int) -> bool:
+        out = near_moving(self, view, p, k)
+        calls.append((k, p.copy(), out))
+        return out
+
+    picks: list[int] = []
+    field_pick = PR.field_pick
+
+    def spy_pick(*a: object, **kw: object) -> object:
+        picks.append(1)
+        return field_pick(*a, **kw)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(PR.PredictivePlanner, "near_moving", spy)
+    monkeypatch.setattr(PR, "field_pick", spy_pick)
+    from planner_core.planners import warm_up
+
+    warm_up({"predictive", "pso-ba"})  # what a run warms first (the chaser's and the target's kernels)
+    warming = len(picks)
+    picks.clear()
+    res = run(parse_scenario(_crossing_doc("predictive"))).model_dump(mode="json")
+    del picks[:warming]  # the run's own warm-up
+    offs = np.asarray(res["dynamic_obstacle_offsets"])[0]  # (iterations + 1, 2)
+    reach = 1.0 + 2.0 * 0.5  # the step + 2 × visibility_margin
+    checked = 0
+    for k, p, near in calls:
+        if k + 6 > len(offs):
+            continue  # the run ended before that horizon (the robot predicts on; we cannot check)
+        centres = np.array([20.0, -20.0]) + offs[k + 1:k + 6]
+        gap = float(np.min(np.hypot(*(centres - p).T))) - 3.0
+        if abs(gap - reach) > 0.05:  # the obstacle is a circumscribed polygon: not at the border
+            assert near == (gap < reach), (k, gap)
+            checked += 1
+    assert checked > 30
+    assert 0 < sum(near for _, _, near in calls) == len(picks) < len(calls)
 
 
 # ----------------------------------------------------------------------------- the pick
