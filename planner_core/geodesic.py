@@ -160,7 +160,7 @@ class Geodesic:
         # vertices a rounding error apart, whose tangent tests then fail both ways and cut
         # the graph); 1e-9 of the coordinates' scale moves no vertex measurably.
         scale = max(1.0, float(np.abs(shapely.get_coordinates(united)).max())) if not united.is_empty else 1.0
-        united = shapely.simplify(united, 1e-9 * scale)
+        united = shapely.simplify(united, segment_visibility.tolerance(scale))
         self.united = united
         pieces = [g for g in getattr(united, "geoms", [united]) if isinstance(g, Polygon) and not g.is_empty]
         self.pieces = pieces

@@ -38,6 +38,7 @@ import shapely
 from shapely import Polygon
 
 from planner_core.geometry import Obstacles, Room, StaticIndex, reflect_step
+from planner_core.segment_visibility import tolerance
 
 __all__ = ["DynamicSighting", "Observation", "View", "estimate_velocity"]
 
@@ -119,7 +120,7 @@ class View(Obstacles):
         self._united: dict[int, object] = {}  # owner -> that union, as one geometry
         self._fresh: dict[int, list[object]] = {}  # owner -> pieces remembered since its union
         self._known_version = -1
-        self._simplify_tol = 1e-9 * max(1.0, *(abs(v) for v in room.bounds))
+        self._simplify_tol = tolerance(max(abs(v) for v in room.bounds))
         self._n_static = 0
         self.static_version = 0  # increments whenever the remembered static obstacles change
         self._positions: list[np.ndarray] = []

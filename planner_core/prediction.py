@@ -43,11 +43,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import shapely
 from numba import njit
 
 from planner_core.geometry import Room
-from planner_core.segment_visibility import seg_dist2
+from planner_core.segment_visibility import pack, seg_dist2
 
 __all__ = ["Motion", "estimate_motion", "first_aim", "predict", "static_edges", "warm_up"]
 
@@ -177,12 +176,7 @@ def first_aim(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius
 
 def static_edges(geoms: Sequence[object]) -> np.ndarray:
     """Every edge of the known static obstacles' rings, (n, 4) as x0, y0, x1, y1."""
-    if not len(geoms):
-        return np.zeros((0, 4))
-    rings = shapely.get_rings(np.asarray(list(geoms), dtype=object))
-    coords, idx = shapely.get_coordinates(rings, return_index=True)
-    same = idx[1:] == idx[:-1]
-    return np.concatenate([coords[:-1][same], coords[1:][same]], axis=1)
+    return pack(geoms)[2]
 
 
 @njit(cache=True)

@@ -1,10 +1,13 @@
 """``planner.algorithm = "predictive"`` / ``"predictive-pso-ba"``: predict the target, route to
-the meeting point, take the route's straight step (``"predictive"``) or pick the local waypoint
-with the paper's PSO–BA over a fitness with conflicting objectives (``"predictive-pso-ba"``).
+the meeting point, take the route's straight step (``"predictive"``, except near moving
+obstacles) or pick the local waypoint with the paper's PSO–BA over a fitness with conflicting
+objectives (``"predictive-pso-ba"``, and ``"predictive"`` near moving obstacles).
 
 Which is the default was measured, side by side on every suite (README, "Does the optimiser
-matter?"): the PSO–BA pick keeps more clearance but catches no sooner and costs more CPU per
-iteration, so ``"predictive"`` is the straight step and the optimiser is the variant.
+matter?"): on every move the PSO–BA pick keeps more clearance but catches no sooner and costs
+more CPU per iteration, so ``"predictive"`` takes the straight step and uses the optimiser
+only where the objectives conflict, near moving obstacles (item 4); the optimiser on every
+move is the variant.
 
 Every iteration, from the chaser's :class:`~planner_core.observation.View` only:
 
@@ -30,9 +33,9 @@ Every iteration, from the chaser's :class:`~planner_core.observation.View` only:
    later; on two other seeds of it 8 and 1, 9 and 0); under ``"sensors"`` what is known of
    an obstacle ends where a range disc did, the rest of it may lie just beyond, and a closer
    route runs into it more often (the same change there: 6 sooner and 12 later, 8 and 6).
-   The security objective still asks for 2 × ``visibility_margin`` of clearance. Under ``"sensors"`` the unknown is assumed
-   free and the route is replanned on the growing map: a maze is escaped by replanning, not
-   by following walls. The graphs are rebuilt only when the route found on them runs into an
+   The security objective still asks for 2 × ``visibility_margin`` of clearance. Under
+   ``"sensors"`` the unknown is assumed free and the route is replanned on the growing map: a
+   maze is escaped by replanning, not by following walls. The graphs are rebuilt only when the route found on them runs into an
    obstacle learnt since (a shortest path among fewer obstacles that is still free among
    the new ones is still the shortest); most pieces a robot senses are off its route.
    The straight step along the route cuts a corner that lies within the step where the chord

@@ -37,7 +37,9 @@ Packed = tuple[np.ndarray, np.ndarray, np.ndarray]  # boxes (P, 4), starts (P + 
 
 
 def tolerance(scale: float) -> float:
-    """The distance under which a point counts as on a boundary, for coordinates of ``scale``."""
+    """The distance under which a point counts as on a boundary, for coordinates of ``scale``
+    (also what the geodesics and the views simplify united obstacles by: it moves no vertex
+    measurably)."""
     return 1e-9 * max(1.0, float(scale))
 
 

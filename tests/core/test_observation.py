@@ -145,8 +145,9 @@ def test_under_map_visibility_detours_before_sensing() -> None:
     assert not np.array_equal(base[1][: k + 1], blocked[1][: k + 1])
 
 
-def test_a_moving_obstacle_changes_nothing_before_it_is_sensed() -> None:
-    doc = _doc(generate("open", 1, 11)[0], "visibility")
+@pytest.mark.parametrize("algorithm", ["visibility", "predictive"])
+def test_a_moving_obstacle_changes_nothing_before_it_is_sensed(algorithm: str) -> None:
+    doc = _doc(generate("open", 1, 11)[0], algorithm)
     doc["max_iterations"] = 400
     base = _paths(doc)
     chaser = base[1]
