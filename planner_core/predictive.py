@@ -25,6 +25,16 @@ Every iteration, from the chaser's :class:`~planner_core.observation.View` only:
    The last iteration's meeting time is tried first and, when it still holds and the time
    before it does not, rules out a window of earlier times by the same bound (fewer searches,
    the same answer).
+   **Stop hedge** (under ``"map"``): the target drives to a goal the chaser does not know, and
+   a quarter of the random suite's chases end with it standing at its goal; the meeting
+   point bets that it is still driving then. Where every point of the predicted track up to
+   the meeting point is in sight, the chaser heads for the one (of 24) that loses least in
+   expectation over where the target stops (:func:`hedge`; the goal uniform over the room,
+   so ahead on its track with density ∝ distance from where it was first seen). Measured on
+   the random suite, ``map``, 60 chases × 6 seeds: 35 sooner, 16 later (26 iterations in
+   sum), the median ≤ 1.01 on 4 seeds instead of 3; a flat density instead: 39 sooner, 25
+   later. Under ``"sensors"`` it changed as many sooner as later (the nearer aims run into
+   obstacles not yet seen), so it is not used there.
 3. **Route**: the shortest path to the meeting point around the known static obstacles
    inflated by ``visibility_margin`` under ``"sensors"`` and by 0.6 × ``visibility_margin``
    under ``"map"`` (then by 2 × ``hard_margin``, then not at all, when the robot or the point
@@ -105,7 +115,8 @@ from planner_core.optimiser import FITNESS_ROUTE, PsoBaConfig, draw_pso_ba, run_
 from planner_core.repair import valid_moves
 from planner_core.route_fitness import route_fitness_many
 
-__all__ = ["FACTORIES", "KERNELS", "PredictivePlanner", "meeting_point", "field_pick", "warm_up"]
+__all__ = ["FACTORIES", "KERNELS", "PredictivePlanner", "field_pick", "hedge", "hedge_candidates", "meeting_point",
+           "stop_mass", "warm_up"]
 
 W_LENGTH = 1.0  # length objective: one step of lost progress costs 1
 W_SECURITY = 0.5  # security objective: standing on an obstacle costs half a lost step
@@ -116,6 +127,9 @@ MAP_ROUTE_SHARE = 0.6
 DYNAMIC_HORIZON = 5  # iterations of the moving obstacles' predicted positions the fitness sees
 LATTICE = 13  # clearance samples per side of the step disc's square
 PREDICTION_MARGIN = 0.5  # distance (× its speed) the predicted target keeps from known obstacles
+#: the stop hedge (:func:`hedge`, used under ``"map"``): candidate aims along the predicted
+#: track up to the meeting point
+HEDGE_CANDIDATES = 24
 _MAX_GEODESICS = 24  # geodesic searches per meeting-point search before settling
 _BOUNDED_SKIP = 8  # iterations of slack a bounded search allows past the one it tests
 _FAN = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False)
@@ -178,6 +192,64 @@ def meeting_point(distance: Any, p: np.ndarray, pts: np.ndarray, step: float, sp
     if answer is not None and i >= stop:
         return answer, pts[answer].copy()
     return len(pts) - 1, pts[-1].copy()
+
+
+def hedge_candidates(t: int, n: int = HEDGE_CANDIDATES) -> np.ndarray:
+    """Indices 1 … t of the predicted track, at most ``n`` of them evenly spread, t last."""
+    if t < 1:
+        return np.zeros(0, dtype=int)
+    j = np.unique(np.round(np.linspace(0.0, float(t), n + 1)).astype(int))
+    return j[j > 0]
+
+
+def stop_mass(s: np.ndarray, candidates: np.ndarray, d0: float) -> np.ndarray:
+    """The prior chance that the target's goal (where it stops) is nearest each candidate.
+
+    ``s``: arc length along the predicted track from the target's position now (``s[0] = 0``,
+    one value per predicted position, the last where the prediction ends); ``d0``: how far
+    the target is from where it was first seen. Its goal is equally likely anywhere in the
+    room (the prior of :func:`~planner_core.prediction.first_aim`) and lies ahead on its
+    track, so the chance it is within ds of the point at distance r from where the target
+    started grows as r (the area of a thin sector there): density ∝ (d0 + s). Candidate J[i]
+    takes the mass of (s[J[i − 1]], s[J[i]]] (J[−1] = 0); the last candidate (the meeting
+    point) also takes the rest of the track, where the target is met on its way.
+    """
+    j = np.asarray(candidates, dtype=int)
+    if not j.size:
+        return np.zeros(0)
+    lo = np.concatenate([[0], j[:-1]])
+    w = ((d0 + s[j]) ** 2 - (d0 + s[lo]) ** 2) / 2.0
+    w[-1] += ((d0 + s[-1]) ** 2 - (d0 + s[j[-1]]) ** 2) / 2.0
+    return np.asarray(w, dtype=float)
+
+
+def hedge(p: np.ndarray, pts: np.ndarray, t: int, d0: float, candidates: np.ndarray) -> int:
+    """The index of ``pts`` to head for, hedging the meeting point ``pts[t]`` against the
+    target stopping before it (its goal is ahead, where is not known).
+
+    Under the hypothesis that the target stops at a candidate pts[j] (j < t) the chaser must
+    go there; that it goes on past the meeting time, to pts[t]. A step at angle φ off the
+    direction a hypothesis wants costs step · (1 − cos φ) under it, to first order, so the
+    step losing least in expectation points along the mean of the hypotheses' unit
+    directions, weighted by :func:`stop_mass`; returned is the candidate whose direction is
+    nearest that mean. Straight-line directions: the caller uses it only where every
+    candidate is in sight of p (where the routes bend round an obstacle, a first leg says
+    little about the loss past the corner; measured on the random suite, ``map``, 60 chases
+    × 6 seeds: hedging over the routes' first legs made the mazes 207 iterations later in
+    sum, the in-sight rule 4 sooner).
+    """
+    j = np.asarray(candidates, dtype=int)
+    if not j.size:
+        return int(t)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    w = stop_mass(s, j, float(d0))
+    d = pts[j] - p
+    n = np.hypot(*d.T)
+    e = np.where(n[:, None] > 1e-12, d / np.maximum(n, 1e-12)[:, None], 0.0)
+    mean = (w[:, None] * e).sum(axis=0)
+    if not np.hypot(*mean) > 1e-12:
+        return int(t)
+    return int(j[int(np.argmax(e @ mean))])
 
 
 # ============================================================================ fitness and pick
@@ -286,6 +358,9 @@ class PredictivePlanner:
             # the whole obstacle is known: plan closer (module doc, item 3)
             margin = max(MAP_ROUTE_SHARE * margin, 2.0 * hm)
         self.margins = (margin, 2.0 * hm, 0.0)
+        #: hedge the meeting point against the target stopping short of it (:func:`hedge`):
+        #: under "map" only (module doc, item 2)
+        self.hedged = getattr(settings, "knowledge", "map") == "map"
         self._version = -1
         self._built_version = -1  # the view's static_version the graphs were built on
         self._graphs: dict[float, Geodesic] = {}
@@ -414,7 +489,17 @@ class PredictivePlanner:
         t, q = meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, pts, self.step, speed,
                              self.capture_radius, hint=hint, upper=self._upper_bound(view, p, pts))
         self._meet_time = now + t
+        if self.hedged and t >= 2:
+            q = self._hedge(view, p, pts, t, q)
         return q
+
+    def _hedge(self, view: View, p: np.ndarray, pts: np.ndarray, t: int, q: np.ndarray) -> np.ndarray:
+        """The stop hedge's aim (:func:`hedge`) when every candidate is in sight, else ``q``."""
+        j = hedge_candidates(t)
+        if view.has_static() and not self.graph(view, 0.0).visible(p, pts[j]).all():
+            return q
+        d0 = float(np.hypot(*(pts[0] - view.target_track[0])))
+        return np.array(pts[hedge(p, pts, t, d0, j)], dtype=float)
 
     def _upper_bound(self, view: View, p: np.ndarray, pts: np.ndarray) -> Any:
         """An upper bound of the geodesic p → pts[i] from the last route, or None.

@@ -243,6 +243,94 @@ def test_meeting_point_hint_never_changes_the_answer() -> None:
     assert tried >= 10
 
 
+# ----------------------------------------------------------------------------- the stop hedge
+
+
+def test_stop_mass_is_the_uniform_goal_prior_along_the_track() -> None:
+    # Checked by a Riemann sum: density ∝ (d0 + s) over the track's arc length, each sample
+    # to the first candidate at or past it, the rest of the track to the last candidate.
+    rng = np.random.default_rng(3)
+    pts = np.cumsum(np.concatenate([[[0.0, 0.0]], rng.uniform(-1, 1, (40, 2))]), axis=0)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    d0 = 7.5
+    cand = PR.hedge_candidates(25, 8)
+    assert cand[-1] == 25 and len(cand) == 8 and np.all(np.diff(cand) > 0) and cand[0] > 0
+    x = np.linspace(0.0, s[-1], 400001)[:-1] + s[-1] / 800000  # midpoints
+    dens = (d0 + x) * (s[-1] / 400000)
+    owner = np.minimum(np.searchsorted(s[cand], x, side="left"), len(cand) - 1)
+    want = np.bincount(owner, weights=dens, minlength=len(cand))
+    np.testing.assert_allclose(PR.stop_mass(s, cand, d0), want, rtol=1e-4)  # a bin edge splits a sample
+
+
+def _chase_a_stopping_target(p0: tuple[float, float], stop: float, hedged: bool, v: float = 1.0,
+                             step: float = 2.0, first_seen: float = -10.0, end: float = 100.0,
+                             radius: float = 1.0) -> int:
+    """The capture iteration of a chaser at ``p0`` heading each iteration for the meeting point
+    (or, ``hedged``, the stop hedge's pick) of a target driving +x from the origin at ``v``
+    that stops at x = ``stop`` (first seen at x = ``first_seen``; its predicted track ends at
+    x = ``end``, where the room does); a target seen not to move is headed for."""
+    p = np.array(p0, dtype=float)
+    x = 0.0
+    for k in range(1, 400):
+        nx = min(x + v, stop)
+        moved, x = nx > x + 1e-12, nx
+        target = np.array([x, 0.0])
+        if np.hypot(*(target - p)) <= radius:
+            return k
+        q = target
+        if moved:
+            pts = np.stack([np.minimum(x + np.arange(200.0) * v, end), np.zeros(200)], axis=1)
+            t, q = PR.meeting_point(lambda a, b, bound: float(np.hypot(*(b - a))), p, pts, step, v, radius)
+            if hedged and t >= 2:
+                q = pts[PR.hedge(p, pts, t, x - first_seen, PR.hedge_candidates(t))]
+        d = q - p
+        p = q.copy() if np.hypot(*d) <= step else p + step * d / np.hypot(*d)
+        if np.hypot(*(target - p)) <= radius:
+            return k
+    return 400
+
+
+def test_hedge_catches_a_target_stopping_at_an_unknown_goal_sooner_on_average() -> None:
+    # Closed loop, as the planner runs it (re-planned every iteration on what has been seen):
+    # a target whose goal, where it stops, is anywhere on its track, with the prior's density
+    # (∝ distance from where it was first seen). Averaged over 100 stops, the hedge catches it
+    # sooner than heading for the meeting point, and sooner more often than later.
+    stops = np.linspace(0.5, 100.0, 100)
+    w = stops + 10.0
+    for p0 in [(-20.0, -60.0), (0.0, -60.0)]:
+        meet = np.array([_chase_a_stopping_target(p0, s, False) for s in stops])
+        hedged = np.array([_chase_a_stopping_target(p0, s, True) for s in stops])
+        assert (w * hedged).sum() / w.sum() < (w * meet).sum() / w.sum() - 0.01
+        assert (hedged < meet).sum() >= 3 and (hedged < meet).sum() > (hedged > meet).sum()
+
+
+def test_hedge_is_used_under_map_only_and_only_in_sight() -> None:
+    track = [(-3.0, 0.0), (-2.0, 0.0), (-1.0, 0.0), (0.0, 0.0)]
+    p = np.array([-20.0, -40.0])  # behind the target
+    meet = {}
+    for knowledge in ("map", "sensors"):
+        pl = _planner(2.0, knowledge=knowledge)
+        view = _view([], track, tuple(p), knowledge)
+        pl._sync(view)
+        meet[knowledge] = (pl.aim(view, p, np.zeros(2)), pl._meet_time)
+    # the same meeting time; under "sensors" the aim is the meeting point, under "map" a
+    # point of the predicted track before it (hedged against a stop)
+    assert meet["map"][1] == meet["sensors"][1]
+    t = meet["sensors"][1] - (len(track) - 1)
+    np.testing.assert_allclose(meet["sensors"][0], [t, 0.0], atol=1e-9)
+    assert abs(meet["map"][0][1]) < 1e-9 and 0.0 < meet["map"][0][0] < t - 0.5
+    # a known obstacle hiding part of the track from the chaser: no hedge (its directions
+    # are straight lines), the meeting point
+    wall = shapely.box(-3.0, -12.0, 1.0, -10.0)
+    assert not shapely.LineString([p, (6.0, 0.0)]).disjoint(wall)
+    pl = _planner(2.0, knowledge="map")
+    view = _view([wall], track, tuple(p), "map")
+    pl._sync(view)
+    hid = pl.aim(view, p, np.zeros(2))
+    t2 = pl._meet_time - (len(track) - 1)
+    np.testing.assert_allclose(hid, [t2, 0.0], atol=1e-9)
+
+
 def test_corner_cut_is_a_full_step_on_the_route() -> None:
     from planner_core.baselines import advance, leave_disc
 
