@@ -27,14 +27,17 @@ Every iteration, from the chaser's :class:`~planner_core.observation.View` only:
    the same answer).
    **Stop hedge** (under ``"map"``): the target drives to a goal the chaser does not know, and
    a quarter of the random suite's chases end with it standing at its goal; the meeting
-   point bets that it is still driving then. Where every point of the predicted track up to
-   the meeting point is in sight, the chaser heads for the one (of 24) that loses least in
-   expectation over where the target stops (:func:`hedge`; the goal uniform over the room,
-   so ahead on its track with density ∝ distance from where it was first seen). Measured on
-   the random suite, ``map``, 60 chases × 6 seeds: 35 sooner, 16 later (26 iterations in
-   sum), the median ≤ 1.01 on 4 seeds instead of 3; a flat density instead: 39 sooner, 25
-   later. Under ``"sensors"`` it changed as many sooner as later (the nearer aims run into
-   obstacles not yet seen), so it is not used there.
+   point bets that it is still driving then. Where every candidate (24 points of the
+   predicted track up to the meeting point) is in sight, the chaser heads for the one that
+   loses least in expectation over where the target stops (:func:`hedge`; the goal uniform
+   over the room, so ahead on its track with density ∝ distance from where it was first
+   seen, and no further than where its straight line from there leaves the room). Measured
+   on the random suite, ``map``, 60 chases × 6 seeds, against the meeting point: 44 chases
+   sooner, 21 later (37 iterations in sum); the median ≤ 1.01 on 3 seeds before and after
+   (0, 3 and 4 before; 0, 1 and 3 after). Without the room limit: 35 sooner, 16 later; a flat density
+   instead of the prior (without the limit): 39 sooner, 25 later. Under ``"sensors"`` it
+   changed as many sooner as later (the nearer aims run into obstacles not yet seen), so it
+   is not used there.
 3. **Route**: the shortest path to the meeting point around the known static obstacles
    inflated by ``visibility_margin`` under ``"sensors"`` and by 0.6 × ``visibility_margin``
    under ``"map"`` (then by 2 × ``hard_margin``, then not at all, when the robot or the point
@@ -116,7 +119,7 @@ from planner_core.repair import valid_moves
 from planner_core.route_fitness import route_fitness_many
 
 __all__ = ["FACTORIES", "KERNELS", "PredictivePlanner", "field_pick", "hedge", "hedge_candidates", "meeting_point",
-           "stop_mass", "warm_up"]
+           "exit_distance", "stop_mass", "warm_up"]
 
 W_LENGTH = 1.0  # length objective: one step of lost progress costs 1
 W_SECURITY = 0.5  # security objective: standing on an obstacle costs half a lost step
@@ -203,16 +206,21 @@ def hedge_candidates(t: int, n: int = HEDGE_CANDIDATES) -> np.ndarray:
 
 
 def stop_mass(s: np.ndarray, candidates: np.ndarray, d0: float) -> np.ndarray:
-    """The prior chance that the target's goal (where it stops) is nearest each candidate.
+    """The prior chance that the target's goal (where it stops) lies on each candidate's
+    stretch of its predicted track.
 
     ``s``: arc length along the predicted track from the target's position now (``s[0] = 0``,
-    one value per predicted position, the last where the prediction ends); ``d0``: how far
-    the target is from where it was first seen. Its goal is equally likely anywhere in the
-    room (the prior of :func:`~planner_core.prediction.first_aim`) and lies ahead on its
-    track, so the chance it is within ds of the point at distance r from where the target
-    started grows as r (the area of a thin sector there): density ∝ (d0 + s). Candidate J[i]
-    takes the mass of (s[J[i − 1]], s[J[i]]] (J[−1] = 0); the last candidate (the meeting
-    point) also takes the rest of the track, where the target is met on its way.
+    one value per predicted position, the last where the goal can be at the furthest:
+    :func:`hedge` clips it there); ``d0``: how far the target is from where it was first
+    seen. Its goal is equally likely anywhere in the room (the prior of
+    :func:`~planner_core.prediction.first_aim`) and lies ahead on its track, so the chance it
+    is within ds of the point at distance r from where the target started grows as r (the
+    area of a thin sector there): density ∝ (d0 + s). Candidate J[i] takes the stretch
+    (s[J[i − 1]], s[J[i]]] (J[−1] = 0), the first candidate at or past a stop: a target
+    stopping between two candidates is still driving when the chaser passes the earlier one,
+    so the later one is where the chaser must go (to the nearest track point that covers it);
+    the last candidate (the meeting point) also takes the rest of the track, where the target
+    is met on its way.
     """
     j = np.asarray(candidates, dtype=int)
     if not j.size:
@@ -223,9 +231,27 @@ def stop_mass(s: np.ndarray, candidates: np.ndarray, d0: float) -> np.ndarray:
     return np.asarray(w, dtype=float)
 
 
-def hedge(p: np.ndarray, pts: np.ndarray, t: int, d0: float, candidates: np.ndarray) -> int:
+def exit_distance(room: Any, a: np.ndarray, u: np.ndarray) -> float:
+    """How far the ray from ``a`` (in the room) along the unit ``u`` runs before it leaves the room."""
+    out = math.inf
+    for k, lo, hi in ((0, room.xmin, room.xmax), (1, room.ymin, room.ymax)):
+        if u[k] > 1e-12:
+            out = min(out, (hi - a[k]) / u[k])
+        elif u[k] < -1e-12:
+            out = min(out, (lo - a[k]) / u[k])
+    return max(float(out), 0.0)
+
+
+def hedge(p: np.ndarray, pts: np.ndarray, t: int, d0: float, candidates: np.ndarray,
+          reach: float = math.inf) -> int:
     """The index of ``pts`` to head for, hedging the meeting point ``pts[t]`` against the
     target stopping before it (its goal is ahead, where is not known).
+
+    ``reach``: the furthest along the track (arc length from ``pts[0]``) the goal can be;
+    the planner passes where the target's straight line from where it was first seen
+    through where it is now leaves the room (the goal is in the room; the predicted track
+    may go on along the walls). Measured on the random suite, ``map``, 60 chases × 6 seeds,
+    against no such limit: 16 chases sooner, 7 later.
 
     Under the hypothesis that the target stops at a candidate pts[j] (j < t) the chaser must
     go there; that it goes on past the meeting time, to pts[t]. A step at angle φ off the
@@ -241,7 +267,7 @@ def hedge(p: np.ndarray, pts: np.ndarray, t: int, d0: float, candidates: np.ndar
     j = np.asarray(candidates, dtype=int)
     if not j.size:
         return int(t)
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    s = np.minimum(np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]), reach)
     w = stop_mass(s, j, float(d0))
     d = pts[j] - p
     n = np.hypot(*d.T)
@@ -374,7 +400,8 @@ class PredictivePlanner:
         #: (the rest of the last route, from the position the last move put us at; its length)
         self._upper: tuple[np.ndarray, float] | None = None
         self.capture_radius = 0.0  # set by make_planner for the chaser
-        self.meeting: np.ndarray | None = None  # the last meeting point (diagnostics, tests)
+        #: the last aim: the meeting point, or the stop hedge's pick (diagnostics, tests)
+        self.meeting: np.ndarray | None = None
         self.route: np.ndarray | None = None  # the last route (diagnostics, tests)
 
     # ------------------------------------------------------------------ what the robot knows
@@ -494,12 +521,15 @@ class PredictivePlanner:
         return q
 
     def _hedge(self, view: View, p: np.ndarray, pts: np.ndarray, t: int, q: np.ndarray) -> np.ndarray:
-        """The stop hedge's aim (:func:`hedge`) when every candidate is in sight, else ``q``."""
+        """The stop hedge's aim (:func:`hedge`) when every candidate is in sight of p (the
+        points of the track between candidates are not tested), else ``q``."""
         j = hedge_candidates(t)
         if view.has_static() and not self.graph(view, 0.0).visible(p, pts[j]).all():
             return q
-        d0 = float(np.hypot(*(pts[0] - view.target_track[0])))
-        return np.array(pts[hedge(p, pts, t, d0, j)], dtype=float)
+        first = view.target_track[0]
+        d0 = float(np.hypot(*(pts[0] - first)))
+        reach = exit_distance(view.room, first, (pts[0] - first) / d0) - d0 if d0 > 1e-9 else math.inf
+        return np.array(pts[hedge(p, pts, t, d0, j, max(reach, 0.0))], dtype=float)
 
     def _upper_bound(self, view: View, p: np.ndarray, pts: np.ndarray) -> Any:
         """An upper bound of the geodesic p → pts[i] from the last route, or None.

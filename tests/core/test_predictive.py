@@ -262,6 +262,45 @@ def test_stop_mass_is_the_uniform_goal_prior_along_the_track() -> None:
     np.testing.assert_allclose(PR.stop_mass(s, cand, d0), want, rtol=1e-4)  # a bin edge splits a sample
 
 
+def test_hedge_picks_the_least_expected_first_order_loss_under_its_prior() -> None:
+    # Brute force, written apart from the code: stops sampled finely along the track up to
+    # ``reach`` with density ∝ (d0 + s), each sending the chaser to the first candidate at or
+    # past it, the rest of the track to the meeting point; the expected first-order loss
+    # 1 − e · e_c of heading for each candidate c. The pick is its minimiser, for a prior
+    # near the chaser's start, a flat one (d0 huge) and one cut short by the room (reach):
+    # three different picks, so each part of the prior decides.
+    pts = np.stack([np.minimum(np.arange(150.0), 100.0), np.zeros(150)], axis=1)
+    p = np.array([-20.0, -40.0])
+    t, _ = PR.meeting_point(lambda a, b, bound: float(np.hypot(*(b - a))), p, pts, 2.0, 1.0)
+    cand = PR.hedge_candidates(t)
+    picks = set()
+    for d0, reach in [(0.0, math.inf), (1e6, math.inf), (0.0, 12.0)]:
+        end = min(100.0, reach)
+        x = np.linspace(0.0, end, 200001)[1:]
+        w = d0 + x
+        goes_to = cand[np.minimum(np.searchsorted(cand.astype(float), x - 1e-12), len(cand) - 1)]
+        goes_to = np.where(x > t, t, goes_to)
+        e = (pts[cand] - p) / np.hypot(*(pts[cand] - p).T)[:, None]
+        hyp = (pts[goes_to] - p) / np.hypot(*(pts[goes_to] - p).T)[:, None]
+        loss = [float((w * (1.0 - hyp @ ec)).sum()) for ec in e]
+        want = int(cand[int(np.argmin(loss))])
+        got = PR.hedge(p, pts, t, d0, cand, reach)
+        assert got == want, (d0, reach, got, want)
+        picks.add(got)
+    assert len(picks) == 3
+
+
+def test_exit_distance_is_where_the_ray_leaves_the_room() -> None:
+    a = np.array([10.0, -20.0])
+    for ang in np.linspace(0.0, 2.0 * np.pi, 37):
+        u = np.array([math.cos(ang), math.sin(ang)])
+        d = PR.exit_distance(ROOM, a, u)
+        q = a + d * u
+        # on the room's boundary (shapely), and every point before it inside
+        assert shapely.box(ROOM.xmin, ROOM.ymin, ROOM.xmax, ROOM.ymax).exterior.distance(shapely.Point(q)) < 1e-9
+        assert shapely.box(ROOM.xmin, ROOM.ymin, ROOM.xmax, ROOM.ymax).contains(shapely.Point(a + 0.999 * d * u))
+
+
 def _chase_a_stopping_target(p0: tuple[float, float], stop: float, hedged: bool, v: float = 1.0,
                              step: float = 2.0, first_seen: float = -10.0, end: float = 100.0,
                              radius: float = 1.0) -> int:
