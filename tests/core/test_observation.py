@@ -183,6 +183,41 @@ def test_a_moving_obstacle_changes_nothing_before_it_is_sensed(algorithm: str) -
         assert np.array_equal(a[:first], b[:first])
 
 
+# ------------------------------------------------------------------ the target's goal
+
+
+@pytest.mark.parametrize("knowledge", ["sensors", "map"])
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_the_targets_goal_changes_nothing_before_its_track_does(algorithm: str, knowledge: str) -> None:
+    # The chaser sees the target's positions, never its goal (the stop hedge of "predictive"
+    # weighs where the target may stop without it). Moving the goal on along the same line
+    # leaves the target's track the same for a while; up to the first observation that
+    # differs, the chaser's moves must be the same bit for bit.
+    doc = _doc(generate("open", 1, 11)[0], algorithm, knowledge, "intercept")
+    doc["max_iterations"] = 400
+    # a target stepping straight at its goal: the same track for either goal until the nearer
+    # one is reached (the paper's fitness normalises by the distance to the goal)
+    doc["target_planner"]["algorithm"] = "pure-pursuit"
+    start, goal = np.array(doc["target"]["start"], float), np.array(doc["target"]["goal"], float)
+    room = doc["room"]
+    u = (goal - start) / np.hypot(*(goal - start))
+    ex = min((room["xmax"] - 2 - goal[0]) / u[0] if u[0] > 0 else (room["xmin"] + 2 - goal[0]) / u[0] if u[0] < 0 else math.inf,
+             (room["ymax"] - 2 - goal[1]) / u[1] if u[1] > 0 else (room["ymin"] + 2 - goal[1]) / u[1] if u[1] < 0 else math.inf)
+    assert ex > 5.0
+    further = copy.deepcopy(doc)
+    further["target"]["goal"] = (goal + 0.8 * ex * u).tolist()
+    base, moved = _paths(doc), _paths(further)
+    n = min(len(base[0]), len(moved[0]))
+    differ = np.nonzero(np.any(base[0][:n] != moved[0][:n], axis=1))[0]
+    first = int(differ[0]) if differ.size else n  # the first target position that differs
+    assert first > 10, first
+    # chaser position j is decided from target observations 0 .. j - 1
+    assert np.array_equal(base[1][:first + 1], moved[1][:first + 1])
+    assert base[3][:first] == moved[3][:first]
+    # ... and once the track shows it (the nearer goal reached), the chase does change
+    assert first < n and not np.array_equal(base[1], moved[1])
+
+
 # ------------------------------------------------------------------ structure
 
 
