@@ -48,7 +48,7 @@ from numba import njit
 from planner_core.geometry import Room
 from planner_core.segment_visibility import pack, seg_dist2
 
-__all__ = ["Motion", "estimate_motion", "first_aim", "predict", "static_edges", "warm_up"]
+__all__ = ["Motion", "estimate_motion", "first_aim", "predict", "room_exit", "static_edges", "warm_up"]
 
 WINDOW = 5  # observed displacements the motion is estimated over
 MAX_TURN = math.radians(20.0)  # the largest turn rate believed, per iteration
@@ -142,12 +142,7 @@ def first_aim(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius
     t0 = np.asarray(target, dtype=float)
     th = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
     u = np.stack([np.cos(th), np.sin(th)], axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rx = np.where(u[:, 0] > 1e-12, (room.xmax - t0[0]) / u[:, 0],
-                      np.where(u[:, 0] < -1e-12, (room.xmin - t0[0]) / u[:, 0], np.inf))
-        ry = np.where(u[:, 1] > 1e-12, (room.ymax - t0[1]) / u[:, 1],
-                      np.where(u[:, 1] < -1e-12, (room.ymin - t0[1]) / u[:, 1], np.inf))
-    reach = np.maximum(np.minimum(rx, ry), 0.0)
+    reach = room_exit(room, t0, u)
     w = reach * reach
     if not np.any(w > 0.0) or step <= 0.0:
         return t0.copy()
@@ -172,6 +167,18 @@ def first_aim(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius
         return t0.copy()
     q = p + mean / norm * float((w * dist).sum() / w.sum())
     return np.array([min(max(q[0], room.xmin), room.xmax), min(max(q[1], room.ymin), room.ymax)])
+
+
+def room_exit(room: Room, a: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """How far each ray from ``a`` (in the room) along the unit vectors ``u`` ((n, 2)) runs
+    before it leaves the room, (n,)."""
+    u = np.asarray(u, dtype=float).reshape(-1, 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rx = np.where(u[:, 0] > 1e-12, (room.xmax - a[0]) / u[:, 0],
+                      np.where(u[:, 0] < -1e-12, (room.xmin - a[0]) / u[:, 0], np.inf))
+        ry = np.where(u[:, 1] > 1e-12, (room.ymax - a[1]) / u[:, 1],
+                      np.where(u[:, 1] < -1e-12, (room.ymin - a[1]) / u[:, 1], np.inf))
+    return np.asarray(np.maximum(np.minimum(rx, ry), 0.0), dtype=float)
 
 
 def static_edges(geoms: Sequence[object]) -> np.ndarray:

@@ -119,7 +119,7 @@ from planner_core.repair import valid_moves
 from planner_core.route_fitness import route_fitness_many
 
 __all__ = ["FACTORIES", "KERNELS", "PredictivePlanner", "field_pick", "hedge", "hedge_candidates", "meeting_point",
-           "exit_distance", "stop_mass", "warm_up"]
+           "stop_mass", "warm_up"]
 
 W_LENGTH = 1.0  # length objective: one step of lost progress costs 1
 W_SECURITY = 0.5  # security objective: standing on an obstacle costs half a lost step
@@ -229,17 +229,6 @@ def stop_mass(s: np.ndarray, candidates: np.ndarray, d0: float) -> np.ndarray:
     w = ((d0 + s[j]) ** 2 - (d0 + s[lo]) ** 2) / 2.0
     w[-1] += ((d0 + s[-1]) ** 2 - (d0 + s[j[-1]]) ** 2) / 2.0
     return np.asarray(w, dtype=float)
-
-
-def exit_distance(room: Any, a: np.ndarray, u: np.ndarray) -> float:
-    """How far the ray from ``a`` (in the room) along the unit ``u`` runs before it leaves the room."""
-    out = math.inf
-    for k, lo, hi in ((0, room.xmin, room.xmax), (1, room.ymin, room.ymax)):
-        if u[k] > 1e-12:
-            out = min(out, (hi - a[k]) / u[k])
-        elif u[k] < -1e-12:
-            out = min(out, (lo - a[k]) / u[k])
-    return max(float(out), 0.0)
 
 
 def hedge(p: np.ndarray, pts: np.ndarray, t: int, d0: float, candidates: np.ndarray,
@@ -380,13 +369,14 @@ class PredictivePlanner:
         hm = self.cfg.hard_margin
         margin = max(float(settings.visibility_margin), 2.0 * hm)
         self.want = 2.0 * margin  # the clearance the security objective asks for
-        if getattr(settings, "knowledge", "map") == "map":
+        whole_map = getattr(settings, "knowledge", "map") == "map"
+        if whole_map:
             # the whole obstacle is known: plan closer (module doc, item 3)
             margin = max(MAP_ROUTE_SHARE * margin, 2.0 * hm)
         self.margins = (margin, 2.0 * hm, 0.0)
         #: hedge the meeting point against the target stopping short of it (:func:`hedge`):
         #: under "map" only (module doc, item 2)
-        self.hedged = getattr(settings, "knowledge", "map") == "map"
+        self.hedged = whole_map
         self._version = -1
         self._built_version = -1  # the view's static_version the graphs were built on
         self._graphs: dict[float, Geodesic] = {}
@@ -528,7 +518,7 @@ class PredictivePlanner:
             return q
         first = view.target_track[0]
         d0 = float(np.hypot(*(pts[0] - first)))
-        reach = exit_distance(view.room, first, (pts[0] - first) / d0) - d0 if d0 > 1e-9 else math.inf
+        reach = float(prediction.room_exit(view.room, first, (pts[0] - first) / d0)[0]) - d0 if d0 > 1e-9 else math.inf
         return np.array(pts[hedge(p, pts, t, d0, j, max(reach, 0.0))], dtype=float)
 
     def _upper_bound(self, view: View, p: np.ndarray, pts: np.ndarray) -> Any:

@@ -290,11 +290,11 @@ def test_hedge_picks_the_least_expected_first_order_loss_under_its_prior() -> No
     assert len(picks) == 3
 
 
-def test_exit_distance_is_where_the_ray_leaves_the_room() -> None:
+def test_room_exit_is_where_the_ray_leaves_the_room() -> None:
     a = np.array([10.0, -20.0])
     for ang in np.linspace(0.0, 2.0 * np.pi, 37):
         u = np.array([math.cos(ang), math.sin(ang)])
-        d = PR.exit_distance(ROOM, a, u)
+        d = float(P.room_exit(ROOM, a, u)[0])
         q = a + d * u
         # on the room's boundary (shapely), and every point before it inside
         assert shapely.box(ROOM.xmin, ROOM.ymin, ROOM.xmax, ROOM.ymax).exterior.distance(shapely.Point(q)) < 1e-9
