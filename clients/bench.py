@@ -157,21 +157,23 @@ def random_cases(count: int, seed: int) -> list[Case]:
 
 
 def find_data(data: str | os.PathLike[str] | None) -> Path:
-    """The benchmarks directory: ``data``, ``$PATHCHASE_BENCH_DATA``, or ``../shared/benchmarks``
-    from the current directory or from the project."""
+    """The benchmarks directory: ``data``, else ``$PATHCHASE_BENCH_DATA``, else the copy shipped
+    in the package (:func:`planner_core.data.benchmarks_dir`)."""
     if data:
         if not Path(data).is_dir():
             raise BenchError(f"--data: no benchmark data directory {str(data)!r}")
         return Path(data).resolve()
-    cands = []
-    if os.environ.get("PATHCHASE_BENCH_DATA"):
-        cands.append(os.environ["PATHCHASE_BENCH_DATA"])
-    cands += [Path.cwd() / ".." / "shared" / "benchmarks", Path(__file__).resolve().parents[2] / "shared" / "benchmarks"]
-    for c in cands:
-        p = Path(c)
-        if p.is_dir():
-            return p.resolve()
-    raise BenchError("no benchmark data: give --data DIR (the folder with movingai/ and barn/) or set PATHCHASE_BENCH_DATA")
+    env = os.environ.get("PATHCHASE_BENCH_DATA")
+    if env:
+        if not Path(env).is_dir():
+            raise BenchError(f"PATHCHASE_BENCH_DATA: no benchmark data directory {env!r}")
+        return Path(env).resolve()
+    from planner_core.data import benchmarks_dir
+
+    try:
+        return benchmarks_dir()
+    except FileNotFoundError as exc:
+        raise BenchError(f"{exc}: give --data DIR (the folder with movingai/ and barn/) or set PATHCHASE_BENCH_DATA") from None
 
 
 def movingai_cases(count: int, seed: int, data: Path) -> list[Case]:

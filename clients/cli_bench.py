@@ -36,7 +36,7 @@ def bench(
     out: Annotated[Optional[Path], typer.Option("--out", "-o", help="Write report.md, rows.json, runs.json and plots here.")] = None,
     knowledge: Annotated[Optional[str], typer.Option("--knowledge", help="Comma-separated planner.knowledge values, each planner run under each: sensors,map (default: sensors).")] = None,
     aim: Annotated[Optional[str], typer.Option("--aim", help="Comma-separated planner.aim values, each planner run under each: target,intercept (default: target).")] = None,
-    data: Annotated[Optional[Path], typer.Option("--data", help="Benchmark data folder with movingai/ and barn/ (default: $PATHCHASE_BENCH_DATA or ../shared/benchmarks).")] = None,
+    data: Annotated[Optional[Path], typer.Option("--data", help="Benchmark data folder with movingai/ and barn/ (default: $PATHCHASE_BENCH_DATA, else the data shipped with pathchase).")] = None,
 ) -> None:
     """Run a suite with several planners side by side; print a table (or --json rows)."""
     from clients import bench as B

@@ -1,19 +1,18 @@
-"""Moving AI and BARN importers (planner_core.benchmarks) on inline data and the shared files."""
+"""Moving AI and BARN importers (planner_core.benchmarks) on inline data and the packaged files."""
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 import shapely
 
 from planner_core import benchmarks as B
+from planner_core.data import benchmarks_dir
 from planner_core.schema import PlannerSettings, parse_scenario
 
-DATA = Path(__file__).resolve().parents[3] / "shared" / "benchmarks"
-needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="no ../shared/benchmarks")
+DATA = benchmarks_dir()
 
 TINY = "type octile\r\nheight 3\r\nwidth 4\r\nmap\r\n.@..\r\n.@T.\r\n....\r\n"
 
@@ -70,7 +69,6 @@ def test_scaled_planner() -> None:
     PlannerSettings(**d)  # still consistent
 
 
-@needs_data
 def test_movingai_map_cells_and_a_scen_line_reproduced() -> None:
     folder = DATA / "movingai"
     g = B.parse_map(folder / "room-32-32-4.map")
@@ -85,7 +83,6 @@ def test_movingai_map_cells_and_a_scen_line_reproduced() -> None:
     assert sum(p.area for p in polys) == pytest.approx(1024 - 682)
 
 
-@needs_data
 def test_movingai_scenario_window_keeps_the_optimum() -> None:
     folder = DATA / "movingai"
     g = B.parse_map(folder / "random512-10-0.map")
@@ -103,7 +100,6 @@ def test_movingai_scenario_window_keeps_the_optimum() -> None:
     assert sc.planner.ds == pytest.approx(0.5 * 0.25 / 1.5)
 
 
-@needs_data
 def test_barn_world_and_reference_length() -> None:
     folder = DATA / "barn"
     cyl = B.parse_barn_world(folder / "worlds" / "world_20.world")

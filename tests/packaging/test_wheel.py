@@ -1,7 +1,8 @@
 """What a user installs: the wheel built from this tree (``python -m build --wheel``), installed
 into a fresh venv of the Python running the tests, used from outside the source tree: it holds
-the viewer's files, ``pathchase --help`` and ``pathchase run --scenario paper`` work, and
-``pathchase serve`` serves the viewer (``GET /`` and every asset it names)."""
+the viewer's files and the benchmark data, ``pathchase --help``, ``pathchase run --scenario paper``
+and ``pathchase bench --suite movingai`` / ``barn`` work (with no benchmark folder anywhere but the
+package), and ``pathchase serve`` serves the viewer (``GET /`` and every asset it names)."""
 
 from __future__ import annotations
 
@@ -23,6 +24,9 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 STATIC = REPO / "service" / "static"
+BENCH_DATA = REPO / "planner_core" / "data" / "benchmarks"
+# the wheel a user downloads: the code is ~1 MB, the benchmark data ~5 MB before compression
+WHEEL_MAX_BYTES = 4_000_000
 
 # one worker builds the wheel and the venv once for the module (make test: --dist loadgroup)
 pytestmark = pytest.mark.xdist_group("wheel")
@@ -32,7 +36,7 @@ pytestmark = pytest.mark.xdist_group("wheel")
 def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The wheel, built from a copy of the files the build reads (the repo stays clean)."""
     src = tmp_path_factory.mktemp("src")
-    for name in ("pyproject.toml", "README.md"):
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
         shutil.copy(REPO / name, src)
     for package in ("planner_core", "service", "clients"):
         shutil.copytree(REPO / package, src / package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
@@ -70,6 +74,29 @@ def test_the_wheel_holds_the_packages_and_the_viewer(wheel: Path) -> None:
     shipped = {n.removeprefix("service/static/") for n in names if n.startswith("service/static/")}
     assert shipped == {p.name for p in STATIC.iterdir() if p.is_file()}
     assert {"index.html", "main.js", "viewer.css", "favicon.svg"} <= shipped
+
+
+def test_the_wheel_holds_the_benchmark_data_and_stays_small(wheel: Path) -> None:
+    names = set(zipfile.ZipFile(wheel).namelist())
+    prefix = "planner_core/data/benchmarks/"
+    shipped = {n.removeprefix(prefix) for n in names if n.startswith(prefix)}
+    expected = {str(p.relative_to(BENCH_DATA)) for p in BENCH_DATA.rglob("*") if p.is_file()}
+    assert shipped == expected, shipped ^ expected
+    assert {"movingai/SOURCE.md", "barn/SOURCE.md"} <= shipped
+    assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names), sorted(n for n in names if "dist-info" in n)
+    assert wheel.stat().st_size < WHEEL_MAX_BYTES, wheel.stat().st_size
+
+
+@pytest.mark.parametrize("suite, runs", [("movingai", 9), ("barn", 1)])
+def test_the_installed_bench_reads_the_packaged_data(venv: Path, tmp_path: Path, suite: str, runs: int) -> None:
+    """From an empty directory, with no data folder named anywhere (user_env drops PATHCHASE_*)."""
+    r = subprocess.run([str(venv / "bin" / "pathchase"), "bench", "--suite", suite, "--count", "1", "--planners", "pure-pursuit",
+                        "--json", "--local", "--jobs", "1"], capture_output=True, text=True, cwd=tmp_path, env=user_env(tmp_path),
+                       timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    (row,) = json.loads(r.stdout)
+    assert row["suite"] == suite and row["planner"] == "pure-pursuit" and row["runs"] == runs, row
+    assert row["median_path_ratio"] is not None and row["median_path_ratio"] > 0, row
 
 
 def test_the_installed_cli_runs_from_the_venv(venv: Path, tmp_path: Path) -> None:
