@@ -474,11 +474,28 @@ class PathchaseClient(_Base):
     # -- jobs -------------------------------------------------------------------------------
 
     def submit(self, scenario: ScenarioLike) -> Job:
-        """``POST /v1/jobs``: queue a scenario (a dict, JSON text, a ``Path`` to a JSON file, or
-        a pydantic model such as ``planner_core.schema.Scenario``); returns the job record
-        (status ``queued``). Raises :class:`~clients.errors.InvalidScenarioError` (422, with the
-        fields), :class:`~clients.errors.PayloadTooLargeError` (413),
-        :class:`~clients.errors.RateLimitedError` (429 after the retries)."""
+        """``POST /v1/jobs``: queue a scenario.
+
+        Parameters
+        ----------
+        scenario
+            A dict, JSON text, a ``Path`` to a JSON file, or a pydantic model such as
+            ``planner_core.schema.Scenario``.
+
+        Returns
+        -------
+        Job
+            The job record (status ``queued``).
+
+        Raises
+        ------
+        InvalidScenarioError
+            422, with every offending field.
+        PayloadTooLargeError
+            413: the body is over the server's limit.
+        RateLimitedError
+            429 after the retries: the queue is full.
+        """
         call = _Call("POST", "/v1/jobs", content=_scenario_body(scenario), idempotent=False, submit=True)
         return self._model(Job, call, self._request(call))
 
@@ -606,14 +623,35 @@ class PathchaseClient(_Base):
     ) -> dict[str, Any]:
         """Wait until the job is terminal; return its result document (a dict).
 
-        With ``on_progress`` it streams the job's events and calls ``on_progress(event)`` for
-        every iteration (a :class:`~clients.models.ProgressEvent`); without, it polls the job
-        record every ``poll_interval`` seconds (``stream=True`` / ``False`` forces either; when
-        polling, ``on_progress`` gets events with only ``iteration`` and ``max_iterations``).
+        Parameters
+        ----------
+        job_id
+            The job's id, or its record.
+        on_progress
+            Called with every iteration's :class:`~clients.models.ProgressEvent`. Given, the
+            events are streamed; when polling, the events carry only ``iteration`` and
+            ``max_iterations``.
+        timeout
+            Seconds to wait at most (``None``: no limit). The job goes on after it.
+        poll_interval
+            Seconds between two reads of the job record when polling.
+        stream
+            ``True`` / ``False`` forces streaming or polling (default: stream when
+            ``on_progress`` is given).
 
-        Raises :class:`~clients.errors.JobFailedError` (failed),
-        :class:`~clients.errors.JobCancelledError` (cancelled),
-        :class:`~clients.errors.WaitTimeoutError` after ``timeout`` seconds (the job goes on).
+        Returns
+        -------
+        dict
+            The result document, exactly what ``pathchase run --json`` prints.
+
+        Raises
+        ------
+        JobFailedError
+            The job ended ``failed`` (``exc.job.error`` says why).
+        JobCancelledError
+            The job ended ``cancelled``.
+        WaitTimeoutError
+            ``timeout`` seconds passed first.
         """
         ident = _job_id(job_id)
         deadline = None if timeout is None else time.monotonic() + max(0.0, timeout)

@@ -1,5 +1,5 @@
 """The boundary documents of pathchase: the scenario (``pathchase.scenario/1``) and the result
-(``pathchase.result/1``) of the spec (``../shared/spec/interface.md`` §2–§3), as pydantic v2 models.
+(``pathchase.result/1``) of the spec (§2–§3; docs/scenario.md and docs/result.md), as pydantic v2 models.
 
 These models are the single source of truth for input validation: the CLI, the library and the
 REST service (its request schema and OpenAPI) all validate through them. ``parse_scenario`` turns
@@ -780,7 +780,21 @@ def _validate(model: type[BaseModel], data: Any) -> Any:
 def parse_scenario(data: Mapping[str, Any] | str | bytes | Scenario) -> Scenario:
     """Validate a scenario document (a mapping, or JSON text) into an immutable ``Scenario``.
 
-    Raises ``ScenarioError`` naming every offending field as a dotted path.
+    Parameters
+    ----------
+    data
+        The document: a mapping, JSON text (``str`` or ``bytes``), or a ``Scenario``, which is
+        returned as it is.
+
+    Returns
+    -------
+    Scenario
+        The scenario, with every default filled in.
+
+    Raises
+    ------
+    ScenarioError
+        Naming every offending field as a dotted path (``.errors``: ``[{"field", "message"}]``).
     """
     if isinstance(data, Scenario):
         return data

@@ -57,10 +57,30 @@ def run(
 ) -> Result:
     """Run one chase and return the ``pathchase.result/1`` document as a :class:`Result`.
 
-    ``callback`` is called after every iteration; ``should_stop`` is polled before every
-    iteration and raises :class:`~planner_core.errors.Cancelled` when it returns true.
     Deterministic: the same scenario and seed give the same result, bit for bit (apart from
     ``elapsed_s``).
+
+    Parameters
+    ----------
+    scenario
+        A validated :class:`Scenario`, or a scenario document (a mapping or JSON text), which
+        is validated first.
+    callback
+        Called with a :class:`Progress` after every iteration.
+    should_stop
+        Polled before every iteration; the run stops when it returns true.
+
+    Returns
+    -------
+    Result
+        The result document (``result.model_dump(mode="json")`` is its JSON form).
+
+    Raises
+    ------
+    ScenarioError
+        The document is not a valid scenario (every offending field, as a dotted path).
+    Cancelled
+        ``should_stop`` returned true.
     """
     sc = scenario if isinstance(scenario, Scenario) else parse_scenario(scenario)
     warm_up({sc.planner.algorithm, sc.target_planner.algorithm})  # JIT: once per process, not run time

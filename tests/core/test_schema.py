@@ -412,15 +412,8 @@ def test_result_consistency(over: dict[str, Any], field: str) -> None:
     assert info.value.field == field
 
 
-# ------------------------------------------------------------------ README stays in step
-
-
-def test_readme_documents_every_planner_field_and_limit() -> None:
-    readme = (REPO / "README.md").read_text(encoding="utf-8")
-    for name in PlannerSettings.model_fields:
-        assert f"`{name}`" in readme, name
-    for name in LIMITS.as_dict():
-        assert f"`{name}`" in readme, name
+# The documentation's settings and limits tables are generated from these models when the site is
+# built: tests/docs/test_site.py checks them.
 
 
 def test_recorded_points_limit_names_max_iterations() -> None:
