@@ -7,7 +7,7 @@ chases the same target). Runs go to ``--jobs N`` local processes or, with ``--se
 the service's workers as ONE sweep (``POST /v1/sweeps``, spec §10; the service scores the runs
 with the same code): the chase is deterministic, so both give the same numbers apart from the times.
 
-Every result is scored by :mod:`planner_core.scoring` (the same code scores the service's sweeps),
+Every result is scored by :mod:`planner_core.suites.scoring` (the same code scores the service's sweeps),
 independently of the planner's own metrics:
 
 * **collisions** are recounted with this module's own geometry (:func:`recount`): circles
@@ -15,7 +15,7 @@ independently of the planner's own metrics:
   offsets; touching counts (spec §1);
 * **success**: captured, and neither robot collided;
 * **capture ratio**: capture iteration / the §8 lower bound
-  (:func:`planner_core.geodesic.hindsight_lower_bound`, computed on the target's trajectory);
+  (:func:`planner_core.geometry.geodesic.hindsight_lower_bound`, computed on the target's trajectory);
 * **path ratio** (static targets only): (chaser path length + its final distance to the goal)
   / the reference optimum: the scen file's octile length (Moving AI), the BARN reference
   path's length, or else the geodesic itself. The final distance is added so that stopping
@@ -144,7 +144,7 @@ def paper_cases(count: int, seed: int) -> list[Case]:
 
 
 def random_cases(count: int, seed: int) -> list[Case]:
-    from planner_core.generators import FAMILIES, generate
+    from planner_core.suites.generators import FAMILIES, generate
 
     per = -(-count // len(FAMILIES))
     docs = {f: generate(f, per, seed) for f in FAMILIES}
@@ -175,13 +175,13 @@ def find_data(data: str | os.PathLike[str] | None) -> Path:
 
 
 def movingai_cases(count: int, seed: int, data: Path) -> list[Case]:
-    """``count`` problems per map of ``data/movingai`` (see :func:`planner_core.benchmarks.pick_lines`).
+    """``count`` problems per map of ``data/movingai`` (see :func:`planner_core.suites.benchmarks.pick_lines`).
 
     Maps of at most 64 × 64 cells are used whole, with problems from their whole range of
     lengths; on the 512 × 512 maps only problems with an optimal length up to 128 are taken,
     and a window around start and goal (that keeps the optimal length) is the room.
     """
-    from planner_core import benchmarks as B
+    from planner_core.suites import benchmarks as B
 
     folder = data / "movingai"
     if not folder.is_dir():
@@ -206,7 +206,7 @@ def movingai_cases(count: int, seed: int, data: Path) -> list[Case]:
 
 
 def barn_cases(count: int, seed: int, data: Path) -> list[Case]:
-    from planner_core import benchmarks as B
+    from planner_core.suites import benchmarks as B
 
     folder = data / "barn"
     worlds = sorted((folder / "worlds").glob("world_*.world"), key=lambda p: int(p.stem.split("_")[1]))
@@ -231,7 +231,7 @@ def scaling_world(n_obstacles: int, seed: int, *, max_iterations: int = 1000, sl
     as in the paper) at the paper's density (10 obstacles per 200 × 200), so the room grows with
     the count while the robots' distances stay the paper's. Static obstacles keep 6 from each
     other and the walls and 8 from the robots."""
-    from planner_core.generators import shape_geo
+    from planner_core.suites.generators import shape_geo
 
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(n_obstacles), 7]))
     n_static = int(round((1.0 - moving_share) * n_obstacles))
@@ -348,12 +348,12 @@ def build_suite(suite: str, count: int | None = None, seed: int = 0, data: str |
 # ============================================================================ scoring one run
 #
 # The scoring itself (recount, the §8 lower bound, the ratios, the aggregation) lives in
-# planner_core.scoring: the service's sweeps compute the same rows from the same code.
+# planner_core.suites.scoring: the service's sweeps compute the same rows from the same code.
 
 
 def recount(result: dict[str, Any], robot: str = "chaser") -> tuple[int, float | None]:
-    """(iterations with a collision, minimum clearance) of ``robot``: :func:`planner_core.scoring.recount`."""
-    from planner_core.scoring import recount as _recount
+    """(iterations with a collision, minimum clearance) of ``robot``: :func:`planner_core.suites.scoring.recount`."""
+    from planner_core.suites.scoring import recount as _recount
 
     return _recount(result, robot)
 
@@ -366,7 +366,7 @@ def case_fields(case: Case, planner: str) -> dict[str, Any]:
 
 def score(case: Case, planner: str, result: dict[str, Any]) -> dict[str, Any]:
     """One run's record (the per-run JSON of ``--out``)."""
-    from planner_core.scoring import score_result
+    from planner_core.suites.scoring import score_result
 
     rec = score_result(result, reference=case.reference, reference_kind=case.reference_kind)
     # planner, knowledge and aim come from the scenario as run (the label only chose them)
@@ -377,7 +377,7 @@ def score(case: Case, planner: str, result: dict[str, Any]) -> dict[str, Any]:
 
 
 def _init_worker() -> None:
-    from planner_core.planners import warm_up
+    from planner_core.planners.registry import warm_up
 
     warm_up()  # every planner's kernels and the geodesics', before any run is timed
 
@@ -385,7 +385,7 @@ def _init_worker() -> None:
 def _run_one(case: Case, planner: str, repeat: int = 1) -> dict[str, Any]:
     """Run and score one (case, planner); with ``repeat`` > 1 the run is repeated and the
     fastest ``elapsed_s`` kept (the chase itself is deterministic: same result every time)."""
-    from planner_core.simulation import run
+    from planner_core.simulation.loop import run
 
     doc = with_planner(case.doc, planner)
 
@@ -455,10 +455,10 @@ def run_local(cases: Sequence[Case], planners: Sequence[str], jobs: int = 1,
 
 
 def remote_record(case: Case, planner: str, row: dict[str, Any]) -> dict[str, Any]:
-    """A sweep's run row (scored by the service with :mod:`planner_core.scoring`) as a bench record.
+    """A sweep's run row (scored by the service with :mod:`planner_core.suites.scoring`) as a bench record.
     A case's own reference optimum (Moving AI, BARN) is known here only: its path ratio is
     computed here from the row's path length and final distance, as :func:`score` does."""
-    from planner_core.scoring import path_ratio
+    from planner_core.suites.scoring import path_ratio
 
     algorithm, knowledge, aim = parse_variant(planner)
     rec = {**case_fields(case, planner), **row, "planner": algorithm, "knowledge": knowledge, "aim": aim,
@@ -577,7 +577,7 @@ def _message(r: Any) -> str:
 def aggregate(records: Sequence[dict[str, Any]], planners: Sequence[str] | None = None) -> list[dict[str, Any]]:
     """Spec §7 rows: one per (suite, planner, knowledge, aim); the scaling suite one per (axis,
     value, planner, knowledge, aim)."""
-    from planner_core.scoring import median, summarise
+    from planner_core.suites.scoring import median, summarise
 
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for r in records:

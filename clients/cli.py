@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Annotated, Any, NoReturn, Optional
 import typer
 
 if TYPE_CHECKING:
-    from planner_core.schema import Result, Scenario
+    from planner_core.documents import Result, Scenario
 
 from clients.cli_common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, EXIT_UNREACHABLE, fail, iteration_bar, read_text
 
@@ -40,7 +40,7 @@ _read_text = read_text
 def _load_scenario(file: Optional[str], name: Optional[str], seed: Optional[int]) -> Scenario:
     from planner_core import scenarios
     from planner_core.errors import ScenarioError
-    from planner_core.schema import load_document, parse_scenario
+    from planner_core.documents import load_document, parse_scenario
 
     if (file is None) == (name is None):
         _fail("give either a scenario FILE or --scenario NAME (see `pathchase scenarios`)")
@@ -54,7 +54,7 @@ def _load_scenario(file: Optional[str], name: Optional[str], seed: Optional[int]
 
 
 def _run_with_progress(scenario: Scenario) -> Result:
-    from planner_core.simulation import run as simulate
+    from planner_core.simulation.loop import run as simulate
 
     if not sys.stderr.isatty():
         return simulate(scenario)
@@ -140,7 +140,7 @@ def list_scenarios(
     from planner_core.errors import ScenarioError
 
     if generate is not None:
-        from planner_core.generators import FAMILIES, generate as make_cases
+        from planner_core.suites.generators import FAMILIES, generate as make_cases
 
         if generate not in FAMILIES:
             _fail(f"--generate: unknown family {generate!r}; expected one of {', '.join(FAMILIES)}")

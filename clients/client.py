@@ -475,7 +475,7 @@ class PathchaseClient(_Base):
 
     def submit(self, scenario: ScenarioLike) -> Job:
         """``POST /v1/jobs``: queue a scenario (a dict, JSON text, a ``Path`` to a JSON file, or
-        a pydantic model such as ``planner_core.schema.Scenario``); returns the job record
+        a pydantic model such as ``planner_core.documents.Scenario``); returns the job record
         (status ``queued``). Raises :class:`~clients.errors.InvalidScenarioError` (422, with the
         fields), :class:`~clients.errors.PayloadTooLargeError` (413),
         :class:`~clients.errors.RateLimitedError` (429 after the retries)."""

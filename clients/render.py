@@ -6,7 +6,7 @@ so a machine that only fetches results from a server can draw them. matplotlib a
 imported inside the functions that need them: importing this module stays light.
 
     >>> import planner_core, clients
-    >>> result = planner_core.run(planner_core.scenarios.get("paper"))
+    >>> result = planner_core.run(planner_core.suites.scenarios.get("paper"))
     >>> fig = clients.plot(result)                                    # a matplotlib Figure
     >>> from clients.render import render
     >>> render(result, "paper.png", panels=6)                         # Figure 15 (a)-(f)

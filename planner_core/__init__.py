@@ -1,17 +1,17 @@
 """pathchase's numeric core: the paper's PSO–BA + LS + ODA moving-target chase.
 
     >>> import planner_core
-    >>> result = planner_core.run(planner_core.scenarios.get("paper"))
+    >>> result = planner_core.run(planner_core.suites.scenarios.get("paper"))
     >>> result.outcome
     'captured'
 
 Pure library: no web, queue or environment access; deterministic for a given seed.
 """
 
-from planner_core import scenarios
+from planner_core.documents import Result, Scenario, parse_scenario
 from planner_core.errors import Cancelled, PathchaseError, ScenarioError
-from planner_core.schema import Result, Scenario, parse_scenario
-from planner_core.simulation import Progress, run
+from planner_core.simulation.loop import Progress, run
+from planner_core.suites import scenarios
 
 __all__ = [
     "Cancelled",

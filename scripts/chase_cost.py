@@ -45,8 +45,7 @@ def main() -> None:
     ap.add_argument("--planner", type=json.loads, default=None, help='e.g. \'{"knowledge": "map"}\'')
     ap.add_argument("--random", type=int, default=0, help="the first N random chases; print their median")
     args = ap.parse_args()
-    from planner_core.schema import parse_scenario
-    from planner_core.simulation import run
+    from planner_core import parse_scenario, run
 
     run(parse_scenario(scenarios_paper()))  # compile the kernels outside the measurement
     out: dict[str, Any] = {"label": args.label}

@@ -3,7 +3,7 @@
     .venv/bin/python scripts/optimiser_budget.py [--cases 500] [--calls 2000] [--seed 0]
 
 For each budget (pso_particles × pso_iterations × ba_bats × ba_iterations) it prints:
-- the time per pick of :func:`planner_core.optimiser.pso_ba_pick` (numba kernel after
+- the time per pick of :func:`planner_core.paper.optimiser.pso_ba_pick` (numba kernel after
   ``warm_up()``, random draws included), the median over ``--calls`` calls;
 - the pick's quality in free space over ``--cases`` random cases (goal farther than one step):
   the angle error (degrees) between the move and the line to the goal, and the distance from
@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from planner_core.optimiser import PsoBaConfig, pso_ba_pick, warm_up
+from planner_core.paper.optimiser import PsoBaConfig, pso_ba_pick, warm_up
 
 BUDGETS: list[tuple[int, int, int, int]] = [
     (3, 3, 5, 5),

@@ -32,12 +32,12 @@ if str(REPO) not in sys.path:
 
 import independent_geometry as ig  # noqa: E402
 
-from planner_core.generators import FAMILIES, generate  # noqa: E402
+from planner_core.suites.generators import FAMILIES, generate  # noqa: E402
 
 
 def run_case(family: str, seed: int, scenario: dict, timeout: float) -> dict:
     """Run one case (in a worker process) and judge it; the result document only on failure."""
-    from planner_core import simulation
+    from planner_core.simulation import loop as simulation
 
     t0 = time.perf_counter()
     row: dict = {"family": family, "name": scenario["name"], "seed": seed, "notes": []}

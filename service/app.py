@@ -65,7 +65,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     svc.hub = EventHub(svc.aredis, settings.sse_poll_s)
     svc.hub.start()
     # the numerics (shapely, numpy) that validation needs: imported once, off the loop
-    await run_in_threadpool(__import__, "planner_core.schema")
+    await run_in_threadpool(__import__, "planner_core.documents")
     gc.freeze()  # start-up objects out of the collector's way: shorter GC pauses on the request path
     conn, queue = svc.redis, svc.queue
     _start_thread(svc, "reaper", settings.reaper_interval_s, lambda: q.reap(conn, queue, settings))

@@ -15,7 +15,7 @@ def install_openapi(app: FastAPI) -> None:
     def openapi() -> dict[str, Any]:
         if app.openapi_schema:
             return app.openapi_schema
-        from planner_core.schema import Result, Scenario
+        from planner_core.documents import Result, Scenario
         from service.sweeps import SweepSpec
 
         schema = get_openapi(title=app.title, version=app.version, summary=app.summary, routes=app.routes)

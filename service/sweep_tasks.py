@@ -52,8 +52,8 @@ def run_batch(sweep_id: str, batch: int) -> str:
         return "nothing left"
 
     from planner_core.errors import Cancelled
-    from planner_core.scoring import GeodesicCache
-    from planner_core.simulation import run
+    from planner_core.simulation.loop import run
+    from planner_core.suites.scoring import GeodesicCache
     from service.sweeps import Plan, failed_row, run_row
 
     plan: Plan | None = sq.load_plan(conn, sweep_id, bases=[])

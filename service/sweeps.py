@@ -263,7 +263,7 @@ def parse_spec(data: Any) -> SweepSpec:
 def _scenario_sets(spec: SweepSpec) -> tuple[list[dict[str, Any]], list[int], list[str]]:
     from planner_core import scenarios as builtins
     from planner_core.errors import ScenarioError
-    from planner_core.generators import FAMILIES, generate
+    from planner_core.suites.generators import FAMILIES, generate
 
     bases: list[dict[str, Any]] = []
     base_set: list[int] = []
@@ -379,8 +379,8 @@ def _blame(plan: Plan, index: int, field_path: str) -> str:
 def validate(plan: Plan) -> None:
     """Parse every distinct run document (all but the seed vary); raise :class:`SweepError`
     naming the request field and the first run it breaks."""
+    from planner_core.documents import parse_scenario
     from planner_core.errors import ScenarioError
-    from planner_core.schema import parse_scenario
 
     nb, ns, np_, nk, ng, nv = plan.dims
     for b, p, k, g, v in itertools.product(range(nb), range(np_), range(nk), range(ng), range(nv)):
@@ -473,8 +473,8 @@ SCORE_FIELDS: tuple[str, ...] = (
 
 def run_row(plan: Plan, index: int, result: Mapping[str, Any], cache: Any = None) -> dict[str, Any]:
     """One run's compact row from its result document (the result itself is not kept).
-    ``cache``: a :class:`planner_core.scoring.GeodesicCache` shared by the runs of a batch."""
-    from planner_core.scoring import score_result
+    ``cache``: a :class:`planner_core.suites.scoring.GeodesicCache` shared by the runs of a batch."""
+    from planner_core.suites.scoring import score_result
 
     rec = score_result(result, cache=cache)
     sc = result["scenario"]
@@ -501,14 +501,14 @@ def failed_row(plan: Plan, index: int, message: str) -> dict[str, Any]:
 
 
 def _bench_record(row: Mapping[str, Any]) -> dict[str, Any]:
-    """A run row as :func:`planner_core.scoring.summarise` reads it."""
+    """A run row as :func:`planner_core.suites.scoring.summarise` reads it."""
     return {**row, "wall_s": row.get("elapsed_s"), "obstacles": row.get("obstacles") or 0}
 
 
 def group_rows(plan: Plan, rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Spec §7 rows, one per group (scenario set × planner × knowledge × grid point × variant),
     in run order, with ``group``, and means and 95 % bootstrap intervals of the ratios."""
-    from planner_core.scoring import summarise, with_intervals
+    from planner_core.suites.scoring import summarise, with_intervals
 
     groups: dict[str, tuple[dict[str, Any], list[dict[str, Any]]]] = {}
     for row in sorted(rows, key=lambda r: r["index"]):

@@ -94,9 +94,9 @@ def run_job(job_id: str) -> str:
         return rec.status if rec else "missing"
     log.info("attempt %d of %d started", rec.attempts, rec.max_attempts, extra=extra)
 
+    from planner_core.documents import parse_scenario
     from planner_core.errors import Cancelled
-    from planner_core.schema import parse_scenario
-    from planner_core.simulation import run
+    from planner_core.simulation.loop import run
 
     raw = conn.get(store.k_scenario(job_id))
     fault = settings.fault_injection

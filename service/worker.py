@@ -119,14 +119,14 @@ def run_worker(url: str, *, settings: Settings | None = None, burst: bool = Fals
     """Run a worker on the queue at ``url`` until SIGTERM (or, ``burst``, the queue is empty)."""
     settings = settings or get_settings()
     logs.setup(settings.log_level)
-    from planner_core.planners import warm_up
+    from planner_core.planners.registry import warm_up
 
     # JIT (or load from numba's cache) every planner's kernels and the geodesics' once here:
     # every forked work-horse inherits the compiled code instead of loading it per job
     warm_up()
-    import planner_core.simulation  # noqa: F401  (imported once, before the forks)
+    import planner_core.simulation.loop  # noqa: F401  (imported once, before the forks)
     import service.sweep_tasks  # noqa: F401  (and what a sweep batch needs: scoring, geodesics)
-    import planner_core.scoring, planner_core.geodesic  # noqa: F401,E401
+    import planner_core.suites.scoring, planner_core.geometry.geodesic  # noqa: F401,E401
     import gc
 
     get_settings()  # read once; the work-horses inherit it

@@ -47,8 +47,8 @@ async def _record(svc: Any, sid: str) -> SweepRecord:
 
 def _prepare(body: bytes, workers: int) -> tuple[Any, list[tuple[int, int]]]:
     """Parse, expand and validate the sweep, and plan its batches (CPU work: thread pool)."""
+    from planner_core.documents import load_document
     from planner_core.errors import ScenarioError
-    from planner_core.schema import load_document
     from service.sweeps import SweepError, plan_batches, prepare
 
     try:
@@ -178,7 +178,7 @@ async def sweep_runs(request: Request, sweep_id: str, accept: str | None = Heade
 
 
 def _recompute(plan: Any, index: int) -> str:
-    from planner_core.simulation import run
+    from planner_core.simulation.loop import run
 
     with _RECOMPUTE:
         return json.dumps(run(plan.document(index)).model_dump(mode="json"), allow_nan=False)

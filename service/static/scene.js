@@ -73,7 +73,7 @@ export function prepareObstacles(scenario) {
 }
 
 /**
- * The n range sensors of §5.1 at p (what planner_core.sensors.sense computes): sensor i covers
+ * The n range sensors of §5.1 at p (what planner_core.paper.sensors.sense computes): sensor i covers
  * the bearings [i·Δ, (i+1)·Δ), Δ = 360°/n, clockwise from +y; its reading is the distance to
  * the nearest obstacle point inside that cone, or sr when there is none. Returns, per sensor,
  * {range, hit: [x, y] | null}. Dynamic obstacles are taken at `offsets` (one [dx, dy] each).

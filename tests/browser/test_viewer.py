@@ -204,12 +204,12 @@ def test_replay_slider_keyboard_and_downloads(page: Any, server: Server) -> None
 
 def test_modes_and_sensor_rays_match_the_planner(page: Any, server: Server) -> None:
     """u-trap: the chaser follows walls (ODA). The page's mode is the result's, and the sensor
-    readings it computes in the browser are planner_core.sensors.sense's, at every iteration."""
+    readings it computes in the browser are planner_core.paper.sensors.sense's, at every iteration."""
     import numpy as np
 
-    from planner_core.schema import parse_scenario
-    from planner_core.sensors import sense
-    from planner_core.world import World
+    from planner_core.documents import parse_scenario
+    from planner_core.paper.sensors import sense
+    from planner_core.world.truth import World
 
     with server.client() as c:
         doc = c.get("/v1/scenarios/u-trap").json()

@@ -94,7 +94,7 @@ def test_recount_dynamic_obstacles_use_the_result_offsets() -> None:
 
 
 def test_scaling_worlds_are_valid_and_sized() -> None:
-    from planner_core.schema import parse_scenario
+    from planner_core.documents import parse_scenario
 
     for n, share in ((6, 0.4), (30, 0.4), (100, 0.0)):
         doc = B.scaling_world(n, 1, moving_share=share)
@@ -129,7 +129,7 @@ def test_local_rows_and_records() -> None:
 
 
 def test_static_target_path_ratio_against_the_geodesic() -> None:
-    from planner_core.generators import generate
+    from planner_core.suites.generators import generate
 
     doc = generate("open", 1, 8)[0]
     doc["target"]["goal"] = doc["target"]["start"]
@@ -239,8 +239,8 @@ def test_scenarios_generate(tmp_path: Path) -> None:
     assert p.returncode == 0, p.stderr
     files = sorted((tmp_path / "g").glob("*.json"))
     assert [f.name for f in files] == ["busy-0000.json", "busy-0001.json", "busy-0002.json"]
-    from planner_core.generators import generate
-    from planner_core.schema import parse_scenario
+    from planner_core.documents import parse_scenario
+    from planner_core.suites.generators import generate
 
     assert json.loads(files[1].read_text()) == generate("busy", 3, 4)[1]
     parse_scenario(json.loads(files[0].read_text()))

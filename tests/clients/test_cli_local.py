@@ -76,7 +76,7 @@ def test_scenarios_lists_the_builtins() -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_scenarios_show_prints_valid_json(name: str) -> None:
-    from planner_core.schema import parse_scenario
+    from planner_core.documents import parse_scenario
 
     proc = pathchase("scenarios", "--show", name)
     assert proc.returncode == 0, proc.stderr
@@ -176,7 +176,7 @@ def test_run_json_paper(tmp_path: Path) -> None:
     assert doc["trajectories"]["chaser"][0] == [160.0, 5.0]
     assert set(doc["metrics"]) == {"chaser", "target"}
     assert json.loads(out.read_text()) == doc
-    from planner_core.schema import parse_result
+    from planner_core.documents import parse_result
 
     assert parse_result(proc.stdout).outcome == doc["outcome"]
 

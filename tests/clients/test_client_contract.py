@@ -94,7 +94,7 @@ def test_submit_wait_with_progress_identical_to_planner_core_run(pc: PathchaseCl
 
 
 def test_submit_takes_the_scenario_model_and_json_text(pc: PathchaseClient) -> None:
-    from planner_core.schema import parse_scenario
+    from planner_core.documents import parse_scenario
 
     doc = dict(TINY, seed=21)
     by_model = pc.submit(parse_scenario(doc))

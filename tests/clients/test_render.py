@@ -46,7 +46,7 @@ DYNAMIC = rgb(R.COLOURS["dynamic"])
 def model() -> Any:
     import planner_core
 
-    return planner_core.run(planner_core.scenarios.get("paper"))
+    return planner_core.run(planner_core.suites.scenarios.get("paper"))
 
 
 @pytest.fixture(scope="module")

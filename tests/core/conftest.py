@@ -85,9 +85,9 @@ _RUNS: dict[str, dict] = {}
 
 
 def run_document(scenario: dict, key: str | None = None) -> dict:
-    """``planner_core.simulation.run(scenario).model_dump(mode="json")``, cached per process by
+    """``planner_core.simulation.loop.run(scenario).model_dump(mode="json")``, cached per process by
     ``key`` (so several tests can look at one run)."""
-    simulation = require("simulation")
+    simulation = require("simulation.loop")
     if key is not None and key in _RUNS:
         return _RUNS[key]
     doc = simulation.run(copy.deepcopy(scenario)).model_dump(mode="json")

@@ -1,7 +1,7 @@
 """An independent collision and consistency checker for result documents (spec §1, §3).
 
-Written on purpose WITHOUT the planner's geometry (no ``planner_core.world``, no
-``planner_core.schema`` ``.polygon()``): obstacles are built straight from the document's
+Written on purpose WITHOUT the planner's geometry (no ``planner_core.world.truth``, no
+``planner_core.documents`` ``.polygon()``): obstacles are built straight from the document's
 ``scenario`` — polygons and rectangles as shapely geometries, circles analytically (a point at
 distance ≤ radius from the centre is a collision; segment–circle distance in closed form).
 

@@ -7,7 +7,7 @@ import numpy as np
 import shapely
 
 import planner_core
-from planner_core.avoidance import (
+from planner_core.paper.avoidance import (
     OdaConfig,
     WallFollowing,
     blocking_obstacle,
@@ -16,7 +16,7 @@ from planner_core.avoidance import (
     leave_ok,
     wall_follow,
 )
-from planner_core.world import Room, World
+from planner_core.world.truth import Room, World
 
 CFG = OdaConfig(n_sensors=12, sensing_range=10.0, ds=0.5, ls_scale=1.0, wall_distance=1.5,
                 memory_radius=1.0, hard_margin=0.05)
@@ -111,7 +111,7 @@ def test_a_robot_that_cannot_avoid_a_collision_fails_with_a_reason() -> None:
 
 
 def test_every_builtin_scenario_is_captured_without_collision() -> None:
-    for name in planner_core.scenarios.names():
-        r = planner_core.run(planner_core.scenarios.get(name))
+    for name in planner_core.suites.scenarios.names():
+        r = planner_core.run(planner_core.suites.scenarios.get(name))
         assert r.outcome == "captured", name
         assert r.metrics.chaser.collisions == 0 and r.metrics.target.collisions == 0, name

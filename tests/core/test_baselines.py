@@ -9,11 +9,11 @@ import independent_geometry as ig
 import numpy as np
 import pytest
 
-from planner_core import baselines as B
-from planner_core.generators import generate
-from planner_core.planners import PLANNERS
-from planner_core.schema import PlannerSettings, parse_scenario
-from planner_core.simulation import run
+from planner_core.documents import PlannerSettings, parse_scenario
+from planner_core.planners import baselines as B
+from planner_core.planners.registry import PLANNERS
+from planner_core.simulation.loop import run
+from planner_core.suites.generators import generate
 
 BASELINES = ("pso", "ba", "pure-pursuit", "apf", "visibility", "ompl")
 
@@ -71,7 +71,7 @@ def test_pure_pursuit() -> None:
 
 
 def test_apf_force_pushes_away_from_a_near_wall() -> None:
-    from planner_core.world import World
+    from planner_core.world.truth import World
 
     doc = {"room": {"xmin": 0, "ymin": 0, "xmax": 100, "ymax": 100},
            "static_obstacles": [{"type": "rectangle", "min": [40, 10], "max": [60, 48]}],
@@ -108,7 +108,7 @@ def test_invariants_on_generated_scenarios(algorithm: str, family: str, index: i
 
 
 def test_visibility_is_near_optimal_on_a_static_target() -> None:
-    from planner_core.geodesic import Geodesic
+    from planner_core.geometry.geodesic import Geodesic
 
     doc = generate("maze", 1, 4)[0]
     doc["target"]["goal"] = doc["target"]["start"]
@@ -125,9 +125,9 @@ def test_visibility_is_near_optimal_on_a_static_target() -> None:
 
 
 def test_visibility_replans_only_when_needed() -> None:
-    from planner_core.observer import Observer
-    from planner_core.planners import make_planner
-    from planner_core.world import World
+    from planner_core.planners.registry import make_planner
+    from planner_core.world.observer import Observer
+    from planner_core.world.truth import World
 
     doc = generate("open", 1, 2)[0]
     doc["target"]["goal"] = doc["target"]["start"]

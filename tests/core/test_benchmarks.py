@@ -1,4 +1,4 @@
-"""Moving AI and BARN importers (planner_core.benchmarks) on inline data and the shared files."""
+"""Moving AI and BARN importers (planner_core.suites.benchmarks) on inline data and the shared files."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import shapely
 
-from planner_core import benchmarks as B
-from planner_core.schema import PlannerSettings, parse_scenario
+from planner_core.documents import PlannerSettings, parse_scenario
+from planner_core.suites import benchmarks as B
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "benchmarks"
 needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="no ../shared/benchmarks")

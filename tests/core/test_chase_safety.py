@@ -2,7 +2,7 @@
 
 1. Self-tests of the checker on hand-made result documents (no planner needed).
 2. A representative few chases (``paper`` and 3 generated cases per family) through
-   ``planner_core.simulation.run``: captured, zero collisions, every step within the robot's
+   ``planner_core.simulation.loop.run``: captured, zero collisions, every step within the robot's
    step, the document consistent with spec §3.
 3. ``pathchase run FILE --json`` as a subprocess (what the acceptance suite runs).
 4. Determinism: same document → same result; another seed → another trajectory.
@@ -24,7 +24,7 @@ import independent_geometry as ig
 import numpy as np
 import pytest
 
-from planner_core.generators import FAMILIES, generate
+from planner_core.suites.generators import FAMILIES, generate
 
 CASE_SEED = 20240611
 PER_FAMILY = 3
@@ -202,7 +202,7 @@ CASES = _cases()
 
 def _scenario(helpers, doc):
     if doc is None:
-        return helpers.require("scenarios").get("paper")
+        return helpers.require("suites.scenarios").get("paper")
     return doc
 
 
@@ -279,7 +279,7 @@ def _pathchase() -> str:
 
 
 def test_cli_run_json_on_a_generated_file(helpers, tmp_path):
-    helpers.require("simulation")
+    helpers.require("simulation.loop")
     scenario = generate("open", 1, CASE_SEED + 1)[0]
     path = tmp_path / "case.json"
     path.write_text(json.dumps(scenario))

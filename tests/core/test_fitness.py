@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from planner_core.fitness import (
+from planner_core.paper.fitness import (
     F2_ZERO_MOVE,
     f1_distance,
     f2_angle,

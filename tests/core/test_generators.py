@@ -1,4 +1,4 @@
-"""The generated scenario families (``planner_core.generators``): valid documents, deterministic,
+"""The generated scenario families (``planner_core.suites.generators``): valid documents, deterministic,
 solvable by construction (gaps checked here with independent shapely geometry)."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import pytest
 import shapely
 from shapely.geometry import Point, Polygon, box
 
-from planner_core import generators
-from planner_core.generators import FAMILIES, generate, validate_case
+from planner_core.suites import generators
+from planner_core.suites.generators import FAMILIES, generate, validate_case
 
 SEEDS = (0, 7, 2024)
 COUNT = 8
@@ -57,7 +57,7 @@ def family_docs(request) -> tuple[str, list[dict]]:
 
 
 def test_documents_parse_with_the_schema(family_docs, helpers):
-    schema = helpers.require("schema")
+    schema = helpers.require("documents")
     family, docs = family_docs
     for doc in docs:
         scn = schema.parse_scenario(copy.deepcopy(doc))

@@ -9,10 +9,10 @@ import pytest
 import shapely
 from shapely.geometry import Polygon
 
-from planner_core import geodesic as G
-from planner_core.geodesic import Geodesic, hindsight_lower_bound, outer_reduced
-from planner_core.schema import CircleShape, parse_scenario
-from planner_core.simulation import run
+from planner_core.documents import CircleShape, parse_scenario
+from planner_core.geometry import geodesic as G
+from planner_core.geometry.geodesic import Geodesic, hindsight_lower_bound, outer_reduced
+from planner_core.simulation.loop import run
 
 ROOM = (-20.0, -20.0, 40.0, 40.0)
 U = Polygon([(0, 0), (10, 0), (10, 10), (8, 10), (8, 2), (2, 2), (2, 10), (0, 10)])
@@ -115,7 +115,7 @@ def test_distance_table_equals_the_search(family: str) -> None:
     # Small graphs answer distance() from an all-pairs table; it must be the A* search's
     # distance (shortest_path's length) on the same graph, bare and inflated, and agree on
     # what is unreachable; a bound longer than the distance changes nothing.
-    from planner_core.generators import generate
+    from planner_core.suites.generators import generate
 
     rng = np.random.default_rng(11)
     blocked = 0
@@ -192,6 +192,6 @@ def paper_doc() -> dict:
 
 @pytest.fixture
 def trap_doc() -> dict:
-    from planner_core.generators import generate
+    from planner_core.suites.generators import generate
 
     return generate("trap", 1, 3)[0]

@@ -19,13 +19,13 @@ import pytest
 import shapely
 
 from planner_core import scenarios
+from planner_core.documents import parse_scenario
 from planner_core.errors import ScenarioError
-from planner_core.generators import generate
-from planner_core.observation import View, estimate_velocity
-from planner_core.planners import PLANNERS
-from planner_core.schema import parse_scenario
-from planner_core.simulation import run
-from planner_core.world import Room, World, reflect_step
+from planner_core.planners.registry import PLANNERS
+from planner_core.simulation.loop import run
+from planner_core.suites.generators import generate
+from planner_core.world.truth import Room, World, reflect_step
+from planner_core.world.view import View, estimate_velocity
 
 REPO = Path(__file__).resolve().parents[2]
 ALGORITHMS = sorted(PLANNERS)
@@ -233,9 +233,9 @@ def test_no_planner_module_imports_the_world() -> None:
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and node.module:
                 names = {a.name for a in node.names}
-                if node.module == "planner_core.world" or (node.module == "planner_core" and "world" in names):
+                if node.module == "planner_core.world.truth" or (node.module == "planner_core" and "world" in names):
                     offenders.append(path.name)
-            elif isinstance(node, ast.Import) and any(a.name == "planner_core.world" for a in node.names):
+            elif isinstance(node, ast.Import) and any(a.name == "planner_core.world.truth" for a in node.names):
                 offenders.append(path.name)
     assert offenders == []
 
@@ -260,7 +260,7 @@ def _reaches_world(root: object, depth: int = 4) -> bool:
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_planners_receive_a_view_that_cannot_reach_the_world(algorithm: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    import planner_core.simulation as sim
+    import planner_core.simulation.loop as sim
 
     received: list[object] = []
     planners: list[object] = []
@@ -292,7 +292,7 @@ def test_planners_receive_a_view_that_cannot_reach_the_world(algorithm: str, mon
 
 def test_sensors_knowledge_never_exceeds_the_sensed_discs() -> None:
     """Every static piece a view knows lies within sensing range of a visited position."""
-    import planner_core.observer as obs_mod
+    import planner_core.world.observer as obs_mod
 
     doc = _doc("paper", "visibility")
     sc = parse_scenario(doc)
@@ -320,7 +320,7 @@ def test_known_obstacles_are_the_union_of_everything_remembered(family: str, ind
     several observations pile up in between), each obstacle's region is the union of its
     remembered pieces, redone from scratch, and within the truth (a long maze chase; an open
     one where an obstacle is remembered in pieces and then becomes known whole)."""
-    import planner_core.observer as obs_mod
+    import planner_core.world.observer as obs_mod
 
     doc = _doc(generate(family, index + 1, 3)[index], "predictive")
     sc = parse_scenario(doc)
@@ -351,7 +351,7 @@ def test_known_obstacles_are_the_union_of_everything_remembered(family: str, ind
 
 
 def test_moving_obstacles_out_of_range_are_not_in_the_view() -> None:
-    import planner_core.observer as obs_mod
+    import planner_core.world.observer as obs_mod
 
     doc = _doc("crowd", "pso-ba")
     sc = parse_scenario(doc)

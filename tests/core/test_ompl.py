@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 import shapely
 
-from planner_core import ompl_planner
+from planner_core.documents import parse_scenario
 from planner_core.errors import ScenarioError
-from planner_core.generators import generate
-from planner_core.observer import Observer
-from planner_core.planners import make_planner
-from planner_core.schema import parse_scenario
-from planner_core.simulation import run
-from planner_core.world import World
+from planner_core.planners import ompl_planner
+from planner_core.planners.registry import make_planner
+from planner_core.simulation.loop import run
+from planner_core.suites.generators import generate
+from planner_core.world.observer import Observer
+from planner_core.world.truth import World
 
 pytest.importorskip("ompl", reason="the peers extra (ompl) is part of the test extra")
 
@@ -185,7 +185,7 @@ def test_missing_ompl_is_a_422_from_the_service(no_ompl: None) -> None:
 
 
 def test_missing_ompl_refuses_to_build_the_planner(no_ompl: None) -> None:
-    from planner_core.schema import PlannerSettings
+    from planner_core.documents import PlannerSettings
 
     settings = PlannerSettings.model_construct(**{**PlannerSettings().model_dump(), "algorithm": "ompl"})
     with pytest.raises(ScenarioError, match="peers"):
@@ -195,8 +195,8 @@ def test_missing_ompl_refuses_to_build_the_planner(no_ompl: None) -> None:
 def test_a_goal_or_start_inside_a_known_obstacle_is_no_plan() -> None:
     """OMPL's RRTConnect waits (sleeping, outside the iteration budget) for a valid goal sample:
     an intercept point predicted inside a known obstacle must be refused before the search."""
-    from planner_core.geometry import Room
-    from planner_core.observation import Observation, View
+    from planner_core.geometry.obstacles import Room
+    from planner_core.world.view import Observation, View
 
     view = View(Room(0.0, 0.0, 50.0, 50.0), "map", 10.0)
     view.observe(Observation(k=0, position=np.array([5.0, 5.0]), remember=[(0, shapely.box(20, 20, 30, 30))]))

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from planner_core.fitness import fitness
-from planner_core.optimiser import (
+from planner_core.paper.fitness import fitness
+from planner_core.paper.optimiser import (
     PsoBaConfig,
     ba_frequency,
     ba_loudness,

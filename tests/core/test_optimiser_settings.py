@@ -10,9 +10,9 @@ import math
 import pytest
 
 from planner_core import scenarios
+from planner_core.documents import PlannerSettings, parse_scenario
 from planner_core.errors import ScenarioError
-from planner_core.optimiser import PsoBaConfig
-from planner_core.schema import PlannerSettings, parse_scenario
+from planner_core.paper.optimiser import PsoBaConfig
 
 
 def with_planner(**change: object) -> dict:

@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 import shapely
 
-from planner_core import prediction as P
-from planner_core import predictive as PR
-from planner_core.generators import generate
-from planner_core.geometry import Room
-from planner_core.observation import Observation, View
-from planner_core.schema import PlannerSettings, parse_scenario
-from planner_core.simulation import run
+from planner_core.documents import PlannerSettings, parse_scenario
+from planner_core.geometry.obstacles import Room
+from planner_core.planners import prediction as P
+from planner_core.planners import predictive as PR
+from planner_core.simulation.loop import run
+from planner_core.suites.generators import generate
+from planner_core.world.view import Observation, View
 
 ROOM = Room(-50.0, -50.0, 50.0, 50.0)
 
@@ -209,7 +209,7 @@ def test_meeting_point_hint_never_changes_the_answer() -> None:
     # A hint only saves geodesic searches. Checked against brute force (every index's exact
     # geodesic round one wall, no bounds, no skipping) for hints
     # that are right, early, late and far off, chaser behind the wall.
-    from planner_core.geodesic import Geodesic
+    from planner_core.geometry.geodesic import Geodesic
 
     wall = shapely.box(-30.0, 4.9, 5.0, 5.1)
     g = Geodesic([wall], (ROOM.xmin, ROOM.ymin, ROOM.xmax, ROOM.ymax))
@@ -371,7 +371,7 @@ def test_hedge_is_used_under_map_only_and_only_in_sight() -> None:
 
 
 def test_corner_cut_is_a_full_step_on_the_route() -> None:
-    from planner_core.baselines import advance, leave_disc
+    from planner_core.planners.baselines import advance, leave_disc
 
     path = np.array([[0.0, 0.0], [0.6, 0.0], [0.6, 5.0]])
     q, i = leave_disc(path, 1.0)
@@ -417,7 +417,7 @@ def test_a_corner_whose_chord_is_blocked_is_rounded_with_a_full_step() -> None:
     q, _ = planner.plan(view, p, np.zeros(2), 2)
     path = planner.route
     np.testing.assert_allclose(path[1], [0.5, 0.5], atol=1e-6)  # the route turns at the corner
-    from planner_core.baselines import advance, leave_disc
+    from planner_core.planners.baselines import advance, leave_disc
 
     cut, _ = leave_disc(path, 1.5)
     hm = planner.cfg.hard_margin
@@ -466,9 +466,9 @@ def _maze_with_still_target(seed: int = 3) -> dict:
 def _chaser_under_sensors(doc: dict) -> tuple:
     """The scenario, the chaser's planner and its sensors observer (iteration 0 observed), and
     the robots' start positions: for stepping a chase by hand."""
-    from planner_core.observer import Observer
-    from planner_core.planners import make_planner
-    from planner_core.world import World
+    from planner_core.planners.registry import make_planner
+    from planner_core.world.observer import Observer
+    from planner_core.world.truth import World
 
     sc = parse_scenario(doc)
     world = World.from_scenario(sc)
@@ -490,7 +490,7 @@ def test_route_escapes_a_maze_by_replanning_not_wall_following(knowledge: str) -
     modes = res["modes"]["chaser"]
     assert "oda" not in modes  # never fell back to the escape, let alone wall following
     # near the geodesic optimum on the full map; under sensors, longer but finite
-    from planner_core.geodesic import Geodesic
+    from planner_core.geometry.geodesic import Geodesic
     world = [s.polygon() for s in sc.static_obstacles]
     g = Geodesic(world, sc.room.bounds if hasattr(sc.room, "bounds") else None)
     best = g.distance(sc.chaser.start, sc.target.start)
@@ -579,7 +579,7 @@ def test_the_default_uses_the_optimiser_only_near_moving_obstacles(monkeypatch: 
 
     monkeypatch.setattr(PR.PredictivePlanner, "near_moving", spy)
     monkeypatch.setattr(PR, "field_pick", spy_pick)
-    from planner_core.planners import warm_up
+    from planner_core.planners.registry import warm_up
 
     warm_up({"predictive", "pso-ba"})  # what a run warms first (the chaser's and the target's kernels)
     warming = len(picks)

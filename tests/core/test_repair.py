@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import shapely
 
-from planner_core.repair import feasible, neighbourhood_distance, repair, valid_moves
-from planner_core.world import Room, World
+from planner_core.paper.repair import feasible, neighbourhood_distance, repair, valid_moves
+from planner_core.world.truth import Room, World
 
 WORLD = World(Room(0, 0, 100, 100), [shapely.box(10, -50, 20, 50)], [])
 

@@ -14,8 +14,7 @@ import pytest
 import shapely
 
 from planner_core import scenarios
-from planner_core.errors import ScenarioError
-from planner_core.schema import (
+from planner_core.documents import (
     LIMITS,
     CircleShape,
     PlannerSettings,
@@ -26,6 +25,7 @@ from planner_core.schema import (
     parse_result,
     parse_scenario,
 )
+from planner_core.errors import ScenarioError
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -347,7 +347,7 @@ def test_error_message_mentions_the_obstacle() -> None:
 
 
 def test_optimiser_config_carries_the_settings() -> None:
-    pytest.importorskip("planner_core.optimiser")
+    pytest.importorskip("planner_core.paper.optimiser")
     from dataclasses import fields
 
     p = PlannerSettings(pso_particles=7, w1=0.3, w2=0.7)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import shapely
 
-from planner_core import segment_visibility as sv
+from planner_core.geometry import segment_visibility as sv
 
 TOL = sv.tolerance(10.0)
 

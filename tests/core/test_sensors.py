@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from planner_core.sensors import bearing, gap_vector, sector_of, sense
-from planner_core.world import Room, World
+from planner_core.paper.sensors import bearing, gap_vector, sector_of, sense
+from planner_core.world.truth import Room, World
 
 
 def test_bearing_is_24_clockwise_from_y() -> None:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import shapely
 
-from planner_core.world import Room, World, reflect_step
+from planner_core.world.truth import Room, World, reflect_step
 
 ROOM = Room(0.0, 0.0, 100.0, 50.0)
 

@@ -37,8 +37,8 @@ def test_this_tree_follows_the_rules() -> None:
 def test_the_graph_sees_the_known_edges() -> None:
     """The reader finds real edges of this tree (so an empty violation list means something)."""
     edges = import_graph.graph(REPO)
-    assert "planner_core.schema" in edges["planner_core.simulation"]  # top-level import
-    assert "planner_core.simulation" in edges["clients.cli"]  # inside `pathchase run`
+    assert "planner_core.documents" in edges["planner_core.simulation.loop"]  # top-level import
+    assert "planner_core.simulation.loop" in edges["clients.cli"]  # inside `pathchase run`
     assert "service.embedded" in edges["clients.cli_server"]  # inside `pathchase serve`
     assert "service.routers.jobs" in edges["service.app"]  # inside create_app
     assert not any(t.startswith(("service", "clients")) for s, ts in edges.items() if s.startswith("planner_core") for t in ts)

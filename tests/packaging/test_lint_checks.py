@@ -16,7 +16,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 CLEAN = {
     "planner_core/__init__.py": '"""The core."""\n',
-    "planner_core/geometry.py": '''\
+    "planner_core/geometry/obstacles.py": '''\
         """Geometry."""
 
         from __future__ import annotations
@@ -30,7 +30,7 @@ CLEAN = {
         ''',
     "service/__init__.py": "",
     "service/app.py": '''\
-        from planner_core.geometry import norm
+        from planner_core.geometry.obstacles import norm
 
 
         def size(x, y):

@@ -68,7 +68,7 @@ def test_progress_written_at_most_10_times_a_second(redis_url, tmp_path) -> None
     settings = Settings(queue_url=redis_url)
     conn = q.connect(redis_url)
     doc = dict(LONG)  # __slow__: ~20 ms per iteration, ~3 s in all
-    from planner_core.schema import parse_scenario
+    from planner_core.documents import parse_scenario
 
     sc = parse_scenario(doc)
     rec = q.submit(conn, q.make_queue(conn, settings), settings, json.dumps(sc.model_dump(mode="json")), sc.name, sc.seed,

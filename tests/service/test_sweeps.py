@@ -57,7 +57,7 @@ def local(doc: dict[str, Any]) -> dict[str, Any]:
 
 def test_acceptance_sweep_rows_runs_csv_and_results(redis_url) -> None:
     from planner_core import scenarios
-    from planner_core.generators import generate
+    from planner_core.suites.generators import generate
 
     with client(redis_url) as c:
         r = c.post("/v1/sweeps", json=ACCEPTANCE)

@@ -1,0 +1,83 @@
+"""The scenario document, ``pathchase.scenario/1``: the room, its obstacles, the two robots and
+their planners."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import ConfigDict, Field, Strict, model_validator
+
+from planner_core.documents.checks import geometry_errors
+from planner_core.documents.fields import FrozenModel, Point, PositiveLength
+from planner_core.documents.limits import LIMITS, SCENARIO_SCHEMA
+from planner_core.documents.planner_settings import PlannerSettings
+from planner_core.documents.shapes import DynamicObstacle, Room, Shape
+from planner_core.errors import ScenarioError
+
+_MaxIterations = Annotated[int, Strict(), Field(ge=1, le=LIMITS.max_iterations)]
+_Seed = Annotated[int, Strict(), Field(ge=0, le=LIMITS.seed)]
+
+
+class Target(FrozenModel):
+    """Robot 1: drives from start to its own fixed goal."""
+
+    start: Point = Field(description="Start position [x, y] (paper: (120, 120)).")
+    goal: Point = Field(description="Its fixed goal [x, y] (paper: (20, 60)); equal to start for a static target.")
+    step: PositiveLength = Field(description="Largest move per iteration, > 0.")
+
+
+class Chaser(FrozenModel):
+    """Robot 2: chases the target's current position."""
+
+    start: Point = Field(description="Start position [x, y] (paper: (160, 5)).")
+    step: PositiveLength = Field(description="Largest move per iteration, > 0.")
+
+
+class Scenario(FrozenModel):
+    """A chase: the room, its obstacles, the two robots and their planners (spec §2)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", serialize_by_alias=True)
+
+    schema_: Literal["pathchase.scenario/1"] = Field(
+        SCENARIO_SCHEMA, alias="schema", description='Document schema, "pathchase.scenario/1" (optional).'
+    )
+    name: Annotated[str, Field(max_length=LIMITS.name_length)] = Field("unnamed", description="Free-form name.")
+    room: Room = Field(description="The room.")
+    static_obstacles: tuple[Shape, ...] = Field(
+        (), max_length=LIMITS.static_obstacles, description="Obstacles that never move."
+    )
+    dynamic_obstacles: tuple[DynamicObstacle, ...] = Field(
+        (), max_length=LIMITS.dynamic_obstacles, description="Obstacles moving linearly by (7)–(8)."
+    )
+    target: Target = Field(description="Robot 1, the moving target.")
+    chaser: Chaser = Field(description="Robot 2, the chaser.")
+    capture_radius: PositiveLength = Field(
+        2.0, description="The chaser captures the target when within this distance of it."
+    )
+    max_iterations: _MaxIterations = Field(
+        1000, description="The run stops with outcome timeout after this many iterations."
+    )
+    seed: _Seed = Field(0, description="Seed of the run's random generator (same seed, same result).")
+    planner: PlannerSettings = Field(default_factory=PlannerSettings, description="The chaser's planner.")
+    target_planner: PlannerSettings = Field(default_factory=PlannerSettings, description="The target's planner.")
+
+    @model_validator(mode="after")
+    def _geometry(self) -> Scenario:
+        errors = list(geometry_errors(
+            room=self.room, static=self.static_obstacles, dynamic=self.dynamic_obstacles,
+            max_iterations=self.max_iterations,
+            points=(("target.start", self.target.start), ("target.goal", self.target.goal), ("chaser.start", self.chaser.start)),
+        ))
+        # A robot that moves further in one iteration than it can sense could drive into an
+        # obstacle it has not seen yet: under "sensors" its range must exceed its step.
+        for who, robot, ps in (("planner", self.chaser, self.planner), ("target_planner", self.target, self.target_planner)):
+            if ps.knowledge == "sensors" and ps.sensing_range <= robot.step + 2.0 * ps.hard_margin:
+                errors.append((
+                    f"{who}.sensing_range",
+                    f"sensing_range ({ps.sensing_range}) must exceed the robot's step + 2 x hard_margin "
+                    f"({robot.step + 2.0 * ps.hard_margin}) under knowledge \"sensors\"",
+                ))
+        if errors:
+            raise ScenarioError(errors)
+        return self
+

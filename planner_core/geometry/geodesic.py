@@ -1,0 +1,448 @@
+"""Shortest paths around static polygonal obstacles, and the hindsight lower bound (spec §8).
+
+A shortest path among polygonal obstacles in a convex room is a polyline that bends only at
+*convex* obstacle vertices (vertices where the obstacle's interior angle is below 180°), and
+each of its segments is *tangent* at the vertices it joins (both neighbours of the vertex lie on
+the same side of the segment's line). :class:`Geodesic` keeps exactly those vertices and
+searches the resulting reduced visibility graph with A* (Euclidean heuristic), testing an
+edge's visibility only when the search wants it, in batches, by a compiled kernel
+(:mod:`planner_core.geometry.segment_visibility`). So a query costs O(expanded nodes × vertices) cheap
+numpy work plus the visibility tests of the edges that could improve the search, not the
+O(V²) of a full visibility graph.
+
+Geometry:
+
+* the obstacles are united (touching or overlapping ones merge) and clipped to the room;
+* an edge is *visible* when both ends are in the room (the room is convex) and the segment
+  does not enter the interior of an obstacle: running along an edge or through a vertex is
+  allowed (the geodesic is an infimum, so grazing is fine for a bound), and so is dipping
+  less than a billionth of the coordinates' scale into one (a tangent edge that rounding
+  puts inside its own vertex);
+* ``inflate > 0`` first grows every obstacle by that distance with mitred joins (which
+  contain the round buffer, so a path around the inflated obstacles keeps at least
+  ``inflate`` from the real ones); :func:`outer_reduced` can first replace many-vertex convex
+  obstacles (circles' 64-gons) by circumscribed polygons with fewer vertices, which keeps the
+  graph small for a planner.
+
+Big united obstacles (a Moving AI map's walls are one polygon) are cut into tiles for the
+visibility tests only, along lines at non-integer coordinates offset from any round number, so
+that no segment between two real vertices runs along a cut; the vertices come from the uncut
+union.
+
+:func:`hindsight_lower_bound` is spec §8: the smallest iteration k such that the geodesic from
+the chaser's start to the target's position at k is at most ``k · chaser.step +
+capture_radius``.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import shapely
+from shapely import Polygon
+
+from planner_core.geometry import segment_visibility
+
+__all__ = ["Geodesic", "graph_polygons", "hindsight_lower_bound", "outer_reduced", "path_length"]
+
+_TILE_VERTICES = 200  # a united obstacle with more vertices is tiled for the visibility tests
+_EPS = 1e-9
+#: graphs with at most this many vertices answer :meth:`Geodesic.distance` from a table of
+#: all vertex-to-vertex distances (n² visibility tests and n numpy passes once per graph;
+#: then a query is two vectorised visibility tests and O(n) arithmetic instead of an A*)
+_TABLE_VERTICES = 300
+
+
+def path_length(points: np.ndarray | Sequence[Sequence[float]]) -> float:
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    return float(np.hypot(*np.diff(pts, axis=0).T).sum()) if len(pts) > 1 else 0.0
+
+
+def outer_reduced(poly: Polygon, max_vertices: int = 16) -> Polygon:
+    """A polygon with at most ``max_vertices`` vertices that contains ``poly``.
+
+    Only convex polygons with more vertices are reduced: the intersection of the half-planes of
+    a subset of their edges, spread evenly by direction, contains the polygon (each kept edge's
+    line is a supporting line). Others are returned unchanged.
+    """
+    if poly.interiors:
+        return poly
+    ring = shapely.get_coordinates(poly.exterior)[:-1]
+    n = len(ring)
+    if n <= max_vertices:
+        return poly
+    a = ring
+    d = np.roll(ring, -1, axis=0) - a
+    cross = d[:, 0] * np.roll(d, -1, axis=0)[:, 1] - d[:, 1] * np.roll(d, -1, axis=0)[:, 0]
+    if np.all(cross <= 0):  # clockwise: walk the other way
+        a = ring[::-1]
+        d = np.roll(a, -1, axis=0) - a
+        cross = d[:, 0] * np.roll(d, -1, axis=0)[:, 1] - d[:, 1] * np.roll(d, -1, axis=0)[:, 0]
+    if not np.all(cross >= 0):
+        return poly  # not convex
+    ang = np.mod(np.arctan2(d[:, 1], d[:, 0]), 2 * np.pi)
+    order = np.argsort(ang, kind="stable")
+    gap = 2 * np.pi / max_vertices
+    keep: list[int] = []
+    for i in order:
+        if not keep or ang[i] - ang[keep[-1]] >= gap - 1e-12:
+            keep.append(int(i))
+    if len(keep) > 1 and ang[keep[-1]] - ang[keep[0]] > 2 * np.pi - gap + 1e-12:
+        keep.pop()  # the last one is too close (round the circle) to the first
+    kept = ang[keep]
+    gaps = np.diff(np.concatenate([kept, kept[:1] + 2 * np.pi]))
+    if len(keep) < 3 or gaps.max() >= np.pi - 1e-9:
+        return poly  # the intersection would be unbounded
+    k = np.asarray(keep)
+    p1, d1 = a[k], d[k]
+    p2, d2 = np.roll(p1, -1, axis=0), np.roll(d1, -1, axis=0)
+    den = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    if np.any(np.abs(den) < 1e-15):
+        return poly
+    t = ((p2[:, 0] - p1[:, 0]) * d2[:, 1] - (p2[:, 1] - p1[:, 1]) * d2[:, 0]) / den
+    return shapely.Polygon(p1 + t[:, None] * d1)
+
+
+def graph_polygons(obstacles: Sequence[Polygon] | Sequence[object], reduce_to: int | None = None) -> list[Polygon]:
+    """The polygons a :class:`Geodesic` is built on: multi-part pieces split, anything without
+    area (a point, a line) dropped (it bounds nothing), each convex polygon with more than
+    ``reduce_to`` vertices replaced by :func:`outer_reduced`. Already such polygons pass
+    through unchanged, so a caller building several graphs on the same obstacles reduces once."""
+    polys = [q for p in obstacles if p is not None for q in shapely.get_parts(p)
+             if isinstance(q, Polygon) and not q.is_empty]
+    if reduce_to is not None:
+        polys = [outer_reduced(p, reduce_to) for p in polys]
+    return polys
+
+
+def _tiles(geom: Polygon, size: float) -> list[Polygon]:
+    """``geom`` cut by a square grid of cell ``size`` (lines offset from any round coordinate)."""
+    x0, y0, x1, y1 = geom.bounds
+    gx0 = math.floor((x0 - 0.5) / size) * size + 0.5 + 0.0137 * size
+    gy0 = math.floor((y0 - 0.5) / size) * size + 0.5 + 0.0171 * size
+    out: list[Polygon] = []
+    xs = np.arange(gx0, x1 + size, size)
+    ys = np.arange(gy0, y1 + size, size)
+    boxes = [shapely.box(x, y, x + size, y + size) for x in xs for y in ys]
+    for piece in shapely.intersection(geom, np.asarray(boxes, dtype=object)):
+        if piece.is_empty:
+            continue
+        for g in getattr(piece, "geoms", [piece]):
+            if isinstance(g, Polygon) and g.area > 0.0:
+                out.append(g)
+    return out
+
+
+class Geodesic:
+    """Shortest paths around static polygons inside a room (reduced visibility graph + A*)."""
+
+    def __init__(
+        self,
+        obstacles: Sequence[Polygon] | Sequence[object],  # polygons (a view's pieces are typed object)
+        room: tuple[float, float, float, float] | None = None,
+        *,
+        inflate: float = 0.0,
+        reduce_to: int | None = None,
+    ) -> None:
+        polys = graph_polygons(obstacles, reduce_to)
+        if inflate > 0.0 and polys:
+            polys = list(shapely.buffer(np.asarray(polys, dtype=object), inflate, join_style="mitre", mitre_limit=10.0))
+        self.room = None if room is None else tuple(float(v) for v in room)
+        self._room = None if room is None else np.asarray(self.room)
+        self.inflate = float(inflate)
+        united = shapely.union_all(np.asarray(polys, dtype=object)) if polys else shapely.Polygon()
+        if self.room is not None and not united.is_empty:
+            united = shapely.intersection(united, shapely.box(*self.room))
+        # Drop collinear and nearly coincident vertices (a union of many clipped pieces leaves
+        # vertices a rounding error apart, whose tangent tests then fail both ways and cut
+        # the graph); 1e-9 of the coordinates' scale moves no vertex measurably.
+        scale = max(1.0, float(np.abs(shapely.get_coordinates(united)).max())) if not united.is_empty else 1.0
+        united = shapely.simplify(united, segment_visibility.tolerance(scale))
+        self.united = united
+        pieces = [g for g in getattr(united, "geoms", [united]) if isinstance(g, Polygon) and not g.is_empty]
+        self.pieces = pieces
+        self._vertices(pieces)
+        test: list[Polygon] = []
+        for g in pieces:
+            n = len(g.exterior.coords) + sum(len(r.coords) for r in g.interiors)
+            if n > _TILE_VERTICES:
+                x0, y0, x1, y1 = g.bounds
+                size = max(8.0, math.sqrt(max((x1 - x0) * (y1 - y0), 1e-12) * _TILE_VERTICES / n))
+                test.extend(_tiles(g, size))
+            else:
+                test.append(g)
+        self._test = np.asarray(test, dtype=object)  # the polygons the visibility tests use
+        self._packed = segment_visibility.pack(self._test)
+        self._tree = shapely.STRtree(self._test) if len(self._test) else None  # for free()
+        self._tol = segment_visibility.tolerance(scale)
+        self._table: np.ndarray | None = None  # vertex-to-vertex distances (see _vertex_table)
+        self._from: tuple[tuple[float, float], np.ndarray] | None = None  # the last source's row
+
+    # ----------------------------------------------------------------- graph vertices
+    def _vertices(self, pieces: list[Polygon]) -> None:
+        """The convex vertices of every ring, with their ring neighbours (vectorised)."""
+        self.V = self._A = self._B = np.zeros((0, 2))
+        if not pieces:
+            return
+        # exterior counter-clockwise, holes clockwise: the obstacle's interior is on the left
+        oriented = shapely.orient_polygons(np.asarray(pieces, dtype=object), exterior_cw=False)
+        rings = shapely.get_rings(oriented)
+        coords, ring_of = shapely.get_coordinates(rings, return_index=True)
+        counts = np.bincount(ring_of, minlength=len(rings))
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        n = counts - 1  # closed rings repeat their first point
+        keep = np.ones(len(coords), dtype=bool)
+        keep[starts + n] = False  # drop the closing point
+        c = coords[keep]
+        first = np.repeat(np.cumsum(np.concatenate([[0], n[:-1]])), n)
+        pos = np.arange(len(c)) - first
+        size = np.repeat(n, n)
+        prev = first + (pos - 1) % size
+        nxt = first + (pos + 1) % size
+        a, b = c[prev], c[nxt]
+        cross = (c[:, 0] - a[:, 0]) * (b[:, 1] - c[:, 1]) - (c[:, 1] - a[:, 1]) * (b[:, 0] - c[:, 0])
+        scale = max(1.0, float(np.abs(c).max()))
+        convex = (cross > _EPS * scale) & (size >= 3)
+        if self.room is not None:
+            x0, y0, x1, y1 = self.room
+            tol = 1e-9 * scale
+            on_wall = ((np.abs(c[:, 0] - x0) <= tol) | (np.abs(c[:, 0] - x1) <= tol)
+                       | (np.abs(c[:, 1] - y0) <= tol) | (np.abs(c[:, 1] - y1) <= tol))
+            convex &= ~on_wall  # never a useful bend: the free angle there is below 180°
+        self.V, self._A, self._B = c[convex], a[convex], b[convex]
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.V)
+
+    # ----------------------------------------------------------------- queries
+    def in_room(self, pts: np.ndarray) -> np.ndarray:
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        if self.room is None:
+            return np.ones(len(pts), dtype=bool)
+        x0, y0, x1, y1 = self.room
+        return (pts[:, 0] >= x0) & (pts[:, 0] <= x1) & (pts[:, 1] >= y0) & (pts[:, 1] <= y1)
+
+    def free(self, pts: np.ndarray) -> np.ndarray:
+        """Whether each point is in the room and not inside (the interior of) an obstacle.
+
+        Exact (shapely's predicates), unlike :meth:`visible`'s tolerance: a search starts only
+        from a point outside every obstacle, so that the tangent tests at its first vertex
+        hold (a robot kept at exactly the inflation from an obstacle is a rounding error
+        inside it or outside; inside, no line from it is tangent to that obstacle).
+        """
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        ok = self.in_room(pts)
+        if self._tree is not None and len(pts):
+            geoms = shapely.points(pts)
+            qi, oi = self._tree.query(geoms, predicate="intersects")
+            if qi.size:
+                inside = ~shapely.touches(geoms[qi], self._test[oi])  # intersects, not on the boundary
+                ok[qi[inside]] = False
+        return ok
+
+    def visible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Whether each segment a[i]→b[i] stays in the room without entering an obstacle
+        (by more than a billionth of the coordinates' scale: :mod:`planner_core.geometry.segment_visibility`).
+        One of a and b may be a single point: the segments from (or to) it."""
+        return segment_visibility.visible(a, b, self._packed, self._tol, self._room)
+
+    def _tangent(self, x: np.ndarray, cand: np.ndarray) -> np.ndarray:
+        """Whether the line from x (one point, or one per candidate) to each candidate vertex is
+        tangent to the obstacle there."""
+        v = self.V[cand]
+        d = v - x
+        s1 = d[:, 0] * (self._A[cand, 1] - v[:, 1]) - d[:, 1] * (self._A[cand, 0] - v[:, 0])
+        s2 = d[:, 0] * (self._B[cand, 1] - v[:, 1]) - d[:, 1] * (self._B[cand, 0] - v[:, 0])
+        return s1 * s2 >= 0.0
+
+    def _tangent_at(self, i: int, w: np.ndarray) -> np.ndarray:
+        """Whether the segments from vertex i to the points w are tangent at vertex i."""
+        v = self.V[i]
+        d = w - v
+        s1 = d[:, 0] * (self._A[i, 1] - v[1]) - d[:, 1] * (self._A[i, 0] - v[0])
+        s2 = d[:, 0] * (self._B[i, 1] - v[1]) - d[:, 1] * (self._B[i, 0] - v[0])
+        return s1 * s2 >= 0.0
+
+    def shortest_path(self, a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, *,
+                      bound: float = math.inf) -> np.ndarray | None:
+        """The shortest path a → b as an (n, 2) array of points (a first, b last), or ``None``.
+
+        ``None`` when a or b is not free or b cannot be reached; with ``bound``, also when the
+        shortest path is longer than ``bound`` (the search prunes everything longer).
+        """
+        a = np.asarray(a, dtype=float).reshape(2)
+        b = np.asarray(b, dtype=float).reshape(2)
+        if not self.free(np.stack([a, b])).all():
+            return None
+        if self.visible(a, b)[0]:
+            return np.stack([a, b])
+        n = len(self.V)
+        goal = n  # node ids: vertices 0..n-1, goal n, start n+1
+        start = n + 1
+        pos = np.concatenate([self.V, b[None, :], a[None, :]])
+        h = np.hypot(*(pos - b).T)
+        g = np.full(n + 2, math.inf)
+        parent = np.full(n + 2, -1, dtype=np.int64)
+        closed = np.zeros(n + 2, dtype=bool)
+        g[start] = 0.0
+        heap = [(h[start], start)]
+        limit = bound * (1.0 + 1e-12) + 1e-12
+        all_v = np.arange(n)
+        while heap:
+            f, x = heapq.heappop(heap)
+            if closed[x] or f > g[x] + h[x] + 1e-12:
+                continue
+            if x == goal:
+                break
+            closed[x] = True
+            px = pos[x]
+            gx = g[x]
+            # candidates: open vertices that this node could improve within the bound
+            cand = all_v[~closed[:n]]
+            dist = np.hypot(*(self.V[cand] - px).T) if cand.size else np.zeros(0)
+            if cand.size:
+                better = (gx + dist < g[cand] - 1e-12) & (gx + dist + h[cand] <= min(limit, g[goal]))
+                cand, dist = cand[better], dist[better]
+            if cand.size:
+                keep = self._tangent(px, cand)
+                if x < n:
+                    keep &= self._tangent_at(x, self.V[cand])
+                cand, dist = cand[keep], dist[keep]
+            to_goal = gx + h[x]
+            try_goal = to_goal < g[goal] - 1e-12 and to_goal <= limit and (x >= n or self._tangent_at(x, b[None, :])[0])
+            targets = np.concatenate([cand, [goal]]) if try_goal else cand
+            if not targets.size:
+                continue
+            vis = self.visible(px, pos[targets])
+            dists = np.concatenate([dist, [h[x]]]) if try_goal else dist
+            for w, dw in zip(targets[vis], dists[vis]):
+                ng = gx + dw
+                if ng < g[w]:
+                    g[w] = ng
+                    parent[w] = x
+                    heapq.heappush(heap, (ng + h[w], int(w)))
+        if not math.isfinite(g[goal]):
+            return None
+        out = [goal]
+        while out[-1] != start:
+            out.append(int(parent[out[-1]]))
+        return pos[out[::-1]].copy()
+
+    def distance(self, a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, *,
+                 bound: float = math.inf) -> float:
+        """Geodesic distance a → b (``inf`` when unreachable, or longer than ``bound``).
+
+        On graphs of at most ``_TABLE_VERTICES`` vertices it is read from the all-pairs table
+        (the same graph, edges and tangency rules as :meth:`shortest_path`'s search, so the
+        same distance up to rounding); many queries from one ``a`` (a meeting-point search)
+        share the source's row.
+        """
+        a = np.asarray(a, dtype=float).reshape(2)
+        b = np.asarray(b, dtype=float).reshape(2)
+        if 0 < len(self.V) <= _TABLE_VERTICES:
+            d = self._table_distance(a, b)
+            return d if d <= bound * (1.0 + 1e-12) + 1e-12 else math.inf
+        path = self.shortest_path(a, b, bound=bound)
+        return math.inf if path is None else path_length(path)
+
+    def _vertex_table(self) -> np.ndarray:
+        """All shortest vertex-to-vertex distances over the tangent visibility edges."""
+        if self._table is None:
+            n = len(self.V)
+            i, j = np.triu_indices(n, 1)
+            keep = self._tangent(self.V[i], j) & self._tangent(self.V[j], i)
+            i, j = i[keep], j[keep]
+            vis = self.visible(self.V[i], self.V[j])
+            i, j = i[vis], j[vis]
+            w = np.full((n, n), math.inf)
+            np.fill_diagonal(w, 0.0)
+            d = np.hypot(*(self.V[i] - self.V[j]).T)
+            w[i, j] = d
+            w[j, i] = d
+            for k in range(n):  # Floyd–Warshall, one numpy pass per vertex
+                np.minimum(w, w[:, k:k + 1] + w[k:k + 1, :], out=w)
+            self._table = w
+        return self._table
+
+    def _ends(self, x: np.ndarray) -> np.ndarray:
+        """Straight distance from x to each vertex it sees with a tangent arrival (inf else)."""
+        n = len(self.V)
+        all_v = np.arange(n)
+        ok = self._tangent(x, all_v)
+        out = np.full(n, math.inf)
+        if ok.any():
+            idx = all_v[ok]
+            vis = self.visible(x, self.V[idx])
+            out[idx[vis]] = np.hypot(*(self.V[idx[vis]] - x).T)
+        return out
+
+    def _table_distance(self, a: np.ndarray, b: np.ndarray) -> float:
+        if not self.free(np.stack([a, b])).all():
+            return math.inf
+        if self.visible(a, b)[0]:
+            return float(np.hypot(*(b - a)))
+        key = (float(a[0]), float(a[1]))
+        if self._from is None or self._from[0] != key:
+            # from a to every vertex: the best first vertex, then the table
+            self._from = (key, np.min(self._ends(a)[:, None] + self._vertex_table(), axis=0))
+        row = self._from[1]
+        return self._last_leg(row, b)
+
+    def _last_leg(self, row: np.ndarray, b: np.ndarray, batch: int = 8) -> float:
+        """The minimum over the vertices v that b sees (tangent at v) of row[v] + |v − b|.
+
+        The candidates are tried in ascending order of that sum, a few visibility tests at a
+        time: the first one b sees is the minimum, so most queries test a handful of segments.
+        """
+        n = len(self.V)
+        all_v = np.arange(n)
+        total = row + np.hypot(*(self.V - b).T)
+        ok = np.isfinite(total) & self._tangent(b, all_v)
+        cand = all_v[ok]
+        cand = cand[np.argsort(total[cand], kind="stable")]
+        for i in range(0, len(cand), batch):
+            part = cand[i:i + batch]
+            vis = self.visible(b, self.V[part])
+            if vis.any():
+                return float(total[part[int(np.argmax(vis))]])
+        return math.inf
+
+
+def hindsight_lower_bound(
+    geodesic: Geodesic,
+    chaser_start: Sequence[float],
+    target_trajectory: np.ndarray | Sequence[Sequence[float]],
+    chaser_step: float,
+    capture_radius: float,
+) -> int | None:
+    """Spec §8: the smallest k with geodesic(chaser start → target at k) ≤ k·step + radius.
+
+    ``target_trajectory[k]`` is the target's position at the end of iteration k. Returns
+    ``None`` when no k of the trajectory qualifies. Exact: the geodesic is computed only where
+    cheaper lower bounds of it (the straight-line distance, and the last computed geodesic minus
+    how far the target has driven since) do not already rule k out.
+    """
+    s = np.asarray(chaser_start, dtype=float).reshape(2)
+    traj = np.asarray(target_trajectory, dtype=float).reshape(-1, 2)
+    if not len(traj):
+        return None
+    driven = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(traj, axis=0).T))])
+    straight = np.hypot(*(traj - s).T)
+    last_k, last_g = -1, 0.0
+    for k in range(len(traj)):
+        reach = k * float(chaser_step) + float(capture_radius) + 1e-9
+        low = straight[k]
+        if last_k >= 0:
+            low = max(low, last_g - (driven[k] - driven[last_k]))
+        if low > reach:
+            continue
+        d = geodesic.distance(s, traj[k])
+        if d <= reach:
+            return k
+        if math.isfinite(d):
+            last_k, last_g = k, d
+    return None

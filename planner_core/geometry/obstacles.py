@@ -1,0 +1,455 @@
+"""Exact obstacle geometry and the validity queries every planner asks (one query engine).
+
+The paper works on obstacle *grid points* for feasibility (17)–(20), repair (21) and sensing
+(23)–(24). Here every obstacle is an exact polygon (circles as circumscribed regular polygons,
+so "outside the polygon" implies "outside the circle"), and every query is exact shapely 2
+geometry, vectorised over many query segments at once.
+
+:class:`Obstacles` is the query engine. It is abstract over *where the obstacles come from*:
+
+* :class:`planner_core.world.truth.World` is the simulation's ground truth (every static obstacle,
+  the moving obstacles' true motion (7)–(8));
+* :class:`planner_core.world.view.View` is what one robot's planner knows (spec §9): the
+  static obstacle parts it has sensed, the moving obstacles it observes, their motion only as
+  it estimates it.
+
+Planners are written against this interface and are handed a ``View``; they never see the
+``World``. Static obstacles are held as *entries* (pieces of geometry) each owned by an
+obstacle id, so a view can know an obstacle in several pieces: a distance to an obstacle is
+the minimum over its pieces, which is exactly the distance to their union. Dynamic obstacles
+are shapes with a translation ``offset(k)`` per iteration; queries translate the *query* by
+``-offset`` instead of building translated shapes, which keeps every call one vectorised
+shapely call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely import Polygon
+
+__all__ = ["Obstacles", "Room", "StaticIndex", "reflect_step", "segments"]
+
+_FOCUS_MIN = 16  # below this many moving obstacles, focusing costs more than it saves
+
+
+def segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Shapely segments a[i]→b[i]; a zero-length one is a point (GEOS spatial predicates
+    silently miss degenerate two-point lines)."""
+    a = np.asarray(a, dtype=float).reshape(-1, 2)
+    b = np.asarray(b, dtype=float).reshape(-1, 2)
+    out = shapely.linestrings(np.stack([a, b], axis=1))
+    same = np.all(a == b, axis=1)
+    if same.any():
+        out[same] = shapely.points(a[same])
+    return out
+
+
+@dataclass(frozen=True)
+class Room:
+    """The room's walls (known to every planner)."""
+
+    xmin: float
+    ymin: float
+    xmax: float
+    ymax: float
+
+    def inside(self, pts: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Whether each point (n, 2) lies inside the room at least ``margin`` from every wall."""
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        return (
+            (pts[:, 0] >= self.xmin + margin)
+            & (pts[:, 0] <= self.xmax - margin)
+            & (pts[:, 1] >= self.ymin + margin)
+            & (pts[:, 1] <= self.ymax - margin)
+        )
+
+    def wall_distance(self, pts: np.ndarray) -> np.ndarray:
+        """Distance from each point to the nearest room wall (negative outside)."""
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        return np.minimum.reduce(
+            [pts[:, 0] - self.xmin, self.xmax - pts[:, 0], pts[:, 1] - self.ymin, self.ymax - pts[:, 1]]
+        )
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        return (self.xmin, self.ymin, self.xmax, self.ymax)
+
+
+def reflect_step(
+    offsets: np.ndarray, velocity: np.ndarray, lo: np.ndarray, hi: np.ndarray, room: Room
+) -> tuple[np.ndarray, np.ndarray]:
+    """One iteration of (7)–(8) for every dynamic obstacle, with reflection off the walls.
+
+    ``offsets`` and ``velocity`` are (n, 2); ``lo``/``hi`` are the (n, 2) lower/upper corners
+    of each shape's bounding box at offset 0. A translated box that would cross a wall is
+    mirrored back inside by its overshoot and its heading is mirrored on that axis.
+    """
+    new = offsets + velocity
+    vel = velocity.copy()
+    wall_lo = np.array([room.xmin, room.ymin])
+    wall_hi = np.array([room.xmax, room.ymax])
+    under = lo + new - wall_lo  # negative: overshoot below the low wall
+    over = hi + new - wall_hi  # positive: overshoot above the high wall
+    low_hit = under < 0
+    high_hit = over > 0
+    new = np.where(low_hit, new - 2 * under, new)
+    new = np.where(high_hit, new - 2 * over, new)
+    vel = np.where(low_hit | high_hit, -vel, vel)
+    # A speed larger than the free span could overshoot twice; clamp to stay inside.
+    new = np.clip(new, wall_lo - lo, wall_hi - hi)
+    return new, vel
+
+
+class StaticIndex:
+    """Static geometry entries, each owned by an obstacle id, behind an STRtree.
+
+    Entries can be appended (a view learning pieces); the tree covers a prefix and the few
+    newest entries are tested directly, so appending costs nothing until the tail is long
+    enough to be worth a rebuild.
+    """
+
+    _TAIL = 8  # entries tested directly before the tree is rebuilt
+
+    def __init__(self, geoms: Sequence[object] = (), owners: Sequence[int] | None = None) -> None:
+        self._geoms: list[object] = list(geoms)
+        self._owners: list[int] = list(range(len(self._geoms)) if owners is None else owners)
+        self._arr = np.asarray(self._geoms, dtype=object).reshape(-1)
+        self._own = np.asarray(self._owners, dtype=np.int64)
+        if self._arr.size:
+            shapely.prepare(self._arr)
+        self._tree: shapely.STRtree | None = shapely.STRtree(self._arr) if self._arr.size else None
+        self._n_tree = len(self._arr)
+
+    def __len__(self) -> int:
+        return len(self._geoms)
+
+    @property
+    def geoms(self) -> np.ndarray:
+        """Every entry (object array)."""
+        return self._arr
+
+    @property
+    def owners(self) -> np.ndarray:
+        """The obstacle id of every entry."""
+        return self._own
+
+    def append(self, geoms: Sequence[object], owners: Sequence[int]) -> None:
+        if not len(geoms):
+            return
+        self._geoms.extend(geoms)
+        self._owners.extend(int(o) for o in owners)
+        new = np.asarray(list(geoms), dtype=object).reshape(-1)
+        shapely.prepare(new)
+        self._arr = np.concatenate([self._arr, new])
+        self._own = np.asarray(self._owners, dtype=np.int64)
+        if len(self._arr) - self._n_tree > self._TAIL:
+            self._tree = shapely.STRtree(self._arr)
+            self._n_tree = len(self._arr)
+
+    def query(self, geoms: np.ndarray | object, predicate: str, distance: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(query indices, entry indices) of the pairs satisfying ``predicate`` (as STRtree.query)."""
+        many = isinstance(geoms, np.ndarray)
+        g = geoms if many else np.asarray([geoms], dtype=object)
+        parts_q: list[np.ndarray] = []
+        parts_e: list[np.ndarray] = []
+        if self._tree is not None:
+            if distance is None:
+                qi, ei = self._tree.query(g, predicate=predicate)
+            else:
+                qi, ei = self._tree.query(g, predicate=predicate, distance=distance)
+            parts_q.append(qi)
+            parts_e.append(ei)
+        tail = len(self._arr) - self._n_tree
+        if tail > 0 and len(g):
+            ti = np.arange(self._n_tree, len(self._arr))
+            qq, tt = np.meshgrid(np.arange(len(g)), ti, indexing="ij")
+            qq, tt = qq.ravel(), tt.ravel()
+            if predicate == "dwithin":
+                hit = shapely.dwithin(g[qq], self._arr[tt], float(distance or 0.0))
+            elif predicate == "intersects":
+                hit = shapely.intersects(g[qq], self._arr[tt])
+            else:  # pragma: no cover - only the two predicates above are asked
+                raise ValueError(predicate)
+            parts_q.append(qq[hit])
+            parts_e.append(tt[hit])
+        if not parts_q:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        qi = np.concatenate(parts_q).astype(np.int64)
+        ei = np.concatenate(parts_e).astype(np.int64)
+        return (qi, ei) if many else (np.zeros(len(ei), dtype=np.int64), ei)
+
+    def nearest_distance(self, pts: np.ndarray) -> np.ndarray:
+        """Distance from each point to the nearest entry (``inf`` without entries)."""
+        out = np.full(len(pts), np.inf)
+        if not len(self._arr):
+            return out
+        g = shapely.points(pts)
+        if self._tree is not None:
+            _, dist = self._tree.query_nearest(g, return_distance=True, all_matches=False)
+            out = np.minimum(out, dist)
+        if len(self._arr) > self._n_tree:
+            d = shapely.distance(g[:, None], self._arr[None, self._n_tree:])
+            out = np.minimum(out, d.min(axis=1))
+        return out
+
+
+class Obstacles:
+    """The query engine over a room, static entries and translated dynamic shapes.
+
+    Subclasses provide the static entries (:meth:`_static_indexes`), the dynamic shapes and
+    their translations :meth:`offset` / :meth:`offset_range`.
+    """
+
+    room: Room
+
+    def __init__(self, room: Room, dynamic: Sequence[Polygon] = (), dynamic_bounds: np.ndarray | None = None) -> None:
+        self.room = room
+        self._set_dynamic(dynamic)
+        self._focus: tuple[np.ndarray, np.ndarray, int, int, np.ndarray] | None = None
+
+    def _set_dynamic(self, dynamic: Sequence[Polygon] | np.ndarray) -> None:
+        self.dynamic = np.asarray(list(dynamic), dtype=object).reshape(-1)
+        if self.dynamic.size:
+            shapely.prepare(self.dynamic)
+        n = len(self.dynamic)
+        self._dyn_bounds = shapely.bounds(self.dynamic).reshape(n, 4) if n else np.zeros((0, 4))
+
+    # ------------------------------------------------------------------ what subclasses give
+    def _static_indexes(self) -> Sequence[StaticIndex]:
+        raise NotImplementedError
+
+    def offset(self, k: int) -> np.ndarray:
+        """(n_dynamic, 2) translations of the dynamic obstacles at iteration k."""
+        raise NotImplementedError
+
+    def offset_range(self, k_from: int, k_to: int) -> np.ndarray:
+        """(n_dynamic, k_to − k_from + 1, 2) translations for iterations k_from..k_to."""
+        return np.stack([self.offset(k) for k in range(k_from, k_to + 1)], axis=1)
+
+    @property
+    def n_static(self) -> int:
+        """Number of static obstacle ids (dynamic obstacle j has id ``n_static + j``)."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ dynamic obstacles
+    @property
+    def n_dynamic(self) -> int:
+        return len(self.dynamic)
+
+    @property
+    def dynamic_bounds(self) -> np.ndarray:
+        """(n_dynamic, 4) bounds (minx, miny, maxx, maxy) of the dynamic polygons at offset 0."""
+        return self._dyn_bounds
+
+    # ------------------------------------------------------------------ static entries
+    def static_query(self, geoms: np.ndarray | object, predicate: str, distance: float | None = None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(query indices, entry geometries, owner ids) of the static pairs meeting ``predicate``."""
+        qs: list[np.ndarray] = []
+        gs: list[np.ndarray] = []
+        os: list[np.ndarray] = []
+        for index in self._static_indexes():
+            if not len(index):
+                continue
+            qi, ei = index.query(geoms, predicate, distance)
+            if ei.size:
+                qs.append(qi)
+                gs.append(index.geoms[ei])
+                os.append(index.owners[ei])
+        if not qs:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=object), np.zeros(0, dtype=np.int64)
+        return np.concatenate(qs), np.concatenate(gs), np.concatenate(os)
+
+    def has_static(self) -> bool:
+        return any(len(i) for i in self._static_indexes())
+
+    def static_nearest_distance(self, pts: np.ndarray) -> np.ndarray:
+        """Distance from each point to the nearest static obstacle (``inf`` without any)."""
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        out = np.full(len(pts), np.inf)
+        for index in self._static_indexes():
+            out = np.minimum(out, index.nearest_distance(pts))
+        return out
+
+    # ------------------------------------------------------------------ clearance queries
+    def segment_clearance(
+        self, a: np.ndarray, b: np.ndarray, k: int | Sequence[int], cap: float, *,
+        static: bool = True, dynamic: bool = True,
+    ) -> np.ndarray:
+        """Distance from each segment a[i]→b[i] to the obstacles, capped at ``cap``.
+
+        Static obstacles are always where they are; dynamic obstacles are taken at iteration
+        ``k`` (or at each iteration of a sequence, taking the minimum). A result equal to
+        ``cap`` means "at least cap". Zero-length segments are points.
+        """
+        a = np.asarray(a, dtype=float).reshape(-1, 2)
+        b = np.broadcast_to(np.asarray(b, dtype=float).reshape(-1, 2), a.shape) if len(a) else np.zeros((0, 2))
+        out = np.full(len(a), float(cap))
+        if not len(a):
+            return out
+        if static and self.has_static():
+            segs = segments(a, b)
+            qi, geoms, _ = self.static_query(segs, "dwithin", cap)
+            if qi.size:
+                np.minimum.at(out, qi, shapely.distance(segs[qi], geoms))
+        if dynamic and self.n_dynamic:
+            for kk in [k] if isinstance(k, (int, np.integer)) else k:
+                self._dynamic_clearance(a, b, int(kk), cap, out)
+        return out
+
+    @contextmanager
+    def focus(self, center: np.ndarray, radius: float, k_from: int, k_to: int) -> Iterator[None]:
+        """Within the block, dynamic-obstacle queries inside the square ``center ± radius`` at
+        iterations ``k_from..k_to`` only look at the obstacles that come near that square.
+
+        A robot's queries for one move all lie near it, so with many moving obstacles this
+        makes a query cost O(nearby) instead of O(all). A query reaching outside the square or
+        the iterations falls back to every obstacle, so the answer never changes.
+        """
+        if self.n_dynamic < _FOCUS_MIN:
+            yield
+            return
+        offs = self.offset_range(k_from, k_to)
+        lo = self._dyn_bounds[:, :2] + offs.min(axis=1)
+        hi = self._dyn_bounds[:, 2:] + offs.max(axis=1)
+        c = np.asarray(center, dtype=float)
+        near = np.all(hi >= c - radius, axis=1) & np.all(lo <= c + radius, axis=1)
+        saved = self._focus
+        self._focus = (c - radius, c + radius, k_from, k_to, np.nonzero(near)[0])
+        try:
+            yield
+        finally:
+            self._focus = saved
+
+    def _dynamic_subset(self, lo: np.ndarray, hi: np.ndarray, k: int) -> np.ndarray | None:
+        """The focused obstacle indices if the query box lo..hi at iteration k is covered."""
+        f = self._focus
+        if f is None or not (f[2] <= k <= f[3]) or np.any(lo < f[0]) or np.any(hi > f[1]):
+            return None
+        return f[4]
+
+    def _dynamic_clearance(self, a: np.ndarray, b: np.ndarray, k: int, cap: float, out: np.ndarray) -> None:
+        off = self.offset(k)
+        seg_lo = np.minimum(a, b)
+        seg_hi = np.maximum(a, b)
+        bounds, shapes = self._dyn_bounds, self.dynamic
+        sub = self._dynamic_subset(seg_lo.min(axis=0) - cap, seg_hi.max(axis=0) + cap, k)
+        if sub is not None:
+            if not sub.size:
+                return
+            off, bounds, shapes = off[sub], bounds[sub], shapes[sub]
+        ob_lo = bounds[:, :2] + off
+        ob_hi = bounds[:, 2:] + off
+        # Bounding-box gap per (segment, obstacle) pair: a cheap exact lower bound of distance.
+        gap = np.maximum(
+            np.maximum(ob_lo[None, :, :] - seg_hi[:, None, :], seg_lo[:, None, :] - ob_hi[None, :, :]), 0.0
+        )
+        near = np.hypot(gap[..., 0], gap[..., 1]) < cap
+        qi, oi = np.nonzero(near)
+        if not qi.size:
+            return
+        segs = segments(a[qi] - off[oi], b[qi] - off[oi])
+        np.minimum.at(out, qi, shapely.distance(segs, shapes[oi]))
+
+    def point_clearance(self, pts: np.ndarray, k: int | Sequence[int], cap: float) -> np.ndarray:
+        """Distance from each point to the obstacles (dynamic ones at iteration(s) k), capped."""
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        return self.segment_clearance(pts, pts, k, cap)
+
+    def dynamic_point_clearance(self, pts: np.ndarray, k: int, cap: float) -> np.ndarray:
+        """Distance from each point to the dynamic obstacles only, at iteration k, capped."""
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        out = np.full(len(pts), float(cap))
+        if self.n_dynamic and len(pts):
+            self._dynamic_clearance(pts, pts, k, cap, out)
+        return out
+
+    def near_segment(
+        self, a: np.ndarray, b: np.ndarray, k: int, cap: float, *, dynamic: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Ids and distances of the obstacles within ``cap`` of the segment a→b at iteration k.
+
+        An obstacle id is its static id, or ``n_static + j`` for dynamic obstacle j (left out
+        when ``dynamic`` is false). Ids come out in increasing order, each once.
+        """
+        a = np.asarray(a, dtype=float)
+        b = np.asarray(b, dtype=float)
+        seg = segments(a, b)[0]
+        ids: list[np.ndarray] = []
+        dists: list[np.ndarray] = []
+        if self.has_static():
+            _, geoms, owners = self.static_query(seg, "dwithin", cap)
+            if owners.size:
+                d = shapely.distance(seg, geoms)
+                uniq, inv = np.unique(owners, return_inverse=True)
+                best = np.full(len(uniq), np.inf)
+                np.minimum.at(best, inv, d)
+                ids.append(uniq)
+                dists.append(best)
+        if dynamic and self.n_dynamic:
+            off = self.offset(k)
+            d = shapely.distance(segments(a - off, b - off), self.dynamic)
+            j = np.nonzero(d <= cap)[0]
+            ids.append(self.n_static + j)
+            dists.append(d[j])
+        if not ids:
+            return np.zeros(0, dtype=int), np.zeros(0)
+        return np.concatenate(ids).astype(int), np.concatenate(dists)
+
+    def static_obstacle(self, oid: int) -> object:
+        """Static obstacle ``oid`` as known (its pieces as one geometry)."""
+        parts: list[object] = []
+        for index in self._static_indexes():
+            sel = np.nonzero(index.owners == oid)[0]
+            parts.extend(index.geoms[sel])
+        if len(parts) == 1:
+            return parts[0]
+        return shapely.GeometryCollection(parts)
+
+    def obstacle(self, oid: int, k: int) -> object:
+        """Obstacle ``oid`` where it is at iteration k."""
+        n = self.n_static
+        if oid < n:
+            return self.static_obstacle(oid)
+        j = oid - n
+        return shapely.transform(self.dynamic[j], lambda c, o=self.offset(k)[j]: c + o)
+
+    def nearest_obstacle_point(
+        self, p: np.ndarray, k: int, radius: float, among: set[int] | None = None, *, dynamic: bool = True
+    ) -> tuple[float, np.ndarray, int] | None:
+        """(23): D = min over obstacle points O of |p − O|, with the nearest O and its obstacle id.
+
+        Only obstacles within ``radius`` count (and, when given, only those ``among`` ids).
+        Returns ``None`` when there is none.
+        """
+        p = np.asarray(p, dtype=float)
+        ids, _ = self.near_segment(p, p, k, radius, dynamic=dynamic)
+        if among is not None:
+            ids = np.asarray([i for i in ids if int(i) in among], dtype=int)
+        if not ids.size:
+            return None
+        pt = shapely.points(p)
+        geoms = np.asarray([self.obstacle(int(i), k) for i in ids], dtype=object)
+        dists = shapely.distance(pt, geoms)
+        j = int(np.argmin(dists))
+        line = shapely.shortest_line(pt, geoms[j])
+        return float(dists[j]), shapely.get_coordinates(line)[1].copy(), int(ids[j])
+
+    def nearby(self, p: np.ndarray, k: int, radius: float) -> list[object]:
+        """The obstacles (pieces of them; dynamic ones placed at iteration k) within ``radius`` of p."""
+        pt = shapely.points(np.asarray(p, dtype=float))
+        out: list[object] = []
+        if self.has_static():
+            _, geoms, _ = self.static_query(pt, "dwithin", radius)
+            out.extend(geoms)
+        if self.n_dynamic:
+            off = self.offset(k)
+            d = shapely.distance(shapely.points(np.asarray(p) - off), self.dynamic)
+            for j in np.nonzero(d <= radius)[0]:
+                out.append(shapely.transform(self.dynamic[j], lambda c, o=off[j]: c + o))
+        return out

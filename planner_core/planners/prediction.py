@@ -1,0 +1,264 @@
+"""Target prediction from observed positions only (the chaser does not know the target's goal).
+
+The motion model is a constant turn rate and velocity (CTRV) estimated over a short window of
+the target's observed positions, rolled out *inside what the chaser knows*: a predicted step
+that would run into a known static obstacle (or a room wall) is turned, by the smallest angle
+that clears it, to run along that obstacle. So in a corridor the prediction follows the
+corridor instead of a straight line through its walls, which is what a target steering round
+obstacles does (the paper's target follows walls, §5.2).
+
+* speed: the median of the last ``window`` observed step lengths (a half step while following a
+  wall is not taken for a stop);
+* heading: the last observed displacement;
+* turn rate: kept only when the heading changes over the window agree in sign (a wiggle is not
+  a turn). The ratio of successive changes r (their median, in [0, 1]) tells an arc (r ≈ 1)
+  from a target straightening out along a wall (r ≈ ½: the paper's target does that, e.g. in
+  the random suite's open-0005 its heading changes by 12.7°, 6.4°, 3.1°, 1.5° as it lines up
+  with a wall): the next turn is the last one times r, capped at ``MAX_TURN``, and it shrinks by
+  min(r, ``TURN_DECAY``) per predicted iteration (a turn seen now does not last for ever).
+  Measured on the random suite (map, 60 chases): six captures sooner, none later, than with
+  the window's mean turn decaying by ``TURN_DECAY`` (which over-turns a straightening target);
+* a predicted step blocked by a known obstacle turns by the smallest angle that clears it (in
+  15° steps, the side it is already turning first) and goes on that way: it slides along an
+  oblique wall and follows a corridor. When that turn exceeds ``MAX_DEFLECTION`` (a corridor's
+  end, a wall met head-on, a junction), the way the target goes is not in its past: it is
+  predicted to stop there, so the chaser heads for where the target's future branches instead
+  of betting on one branch. Measured on the random suite's mazes (map, straight-step
+  variant): worst capture ratio 1.36 with this rule; 1.74 when the prediction instead tried
+  its old bearing again after each slide and stopped only where both sides needed about the
+  same turn (it bets on a branch); 1.58 with no fork rule at all;
+* with fewer than two observations, or a target that has not moved, the target is predicted
+  still; but before its first move could be seen (the chaser's first move) the chaser heads
+  where a prior over the target's unknown heading points (:func:`first_aim`), not at the
+  target, since heading straight at it is a bet that it stays.
+
+The rollout is a numba kernel over the known obstacles' edges (:func:`static_edges`), so a
+prediction of a few hundred iterations costs well under a millisecond on the suites' maps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from planner_core.geometry.obstacles import Room
+from planner_core.geometry.segment_visibility import pack, seg_dist2
+
+__all__ = ["Motion", "estimate_motion", "first_aim", "predict", "room_exit", "static_edges", "warm_up"]
+
+WINDOW = 5  # observed displacements the motion is estimated over
+MAX_TURN = math.radians(20.0)  # the largest turn rate believed, per iteration
+TURN_DECAY = 0.9  # a predicted turn rate shrinks by this factor per iteration
+#: a predicted step that must turn more than this to clear a known obstacle is a fork (a
+#: corridor's end, a junction): which way the target goes is not in its past, so it is
+#: predicted to stop there, where its future branches
+MAX_DEFLECTION = math.radians(50.0)
+#: the first move's prior (:func:`first_aim`): the target's assumed speed as a fraction of the
+#: chaser's step, and the number of headings averaged over
+PRIOR_SPEED = 0.6
+PRIOR_HEADINGS = 72
+_DEFLECTIONS = np.radians([0, 15, -15, 30, -30, 45, -45, 60, -60, 75, -75, 90, -90,
+                           105, -105, 120, -120, 135, -135, 150, -150, 165, -165, 180])
+
+
+@dataclass(frozen=True)
+class Motion:
+    """The target's estimated motion: where it is, how fast, which way, turning how fast."""
+
+    position: np.ndarray
+    speed: float
+    heading: float
+    turn: float
+    #: the factor the turn rate shrinks by per iteration (estimated; TURN_DECAY at most)
+    decay: float = TURN_DECAY
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def _median(x: np.ndarray) -> float:
+    """``np.median`` of a few finite values (the same number: the middle one, or the two
+    middle ones' sum halved), without its overhead (most of an estimate's cost)."""
+    v = sorted(x.tolist())
+    m = len(v) // 2
+    return float(v[m]) if len(v) % 2 else (v[m - 1] + v[m]) / 2.0
+
+
+def estimate_motion(track: np.ndarray, window: int = WINDOW) -> Motion:
+    """CTRV estimate from the last ``window`` displacements of ``track`` (see module doc)."""
+    track = np.asarray(track, dtype=float).reshape(-1, 2)
+    last = track[-1].copy()
+    if len(track) < 2:
+        return Motion(last, 0.0, 0.0, 0.0)
+    d = np.diff(track[-(window + 1):], axis=0)
+    n = np.hypot(*d.T)
+    moving = n > 1e-12
+    if not moving[-1]:
+        return Motion(last, 0.0, 0.0, 0.0)
+    speed = _median(n[moving])
+    h = np.arctan2(d[moving, 1], d[moving, 0])
+    turn, decay = 0.0, TURN_DECAY
+    if len(h) >= 3:
+        dh = _wrap(np.diff(h))
+        if np.all(dh > 0) or np.all(dh < 0):
+            # how the turn changes from one iteration to the next: about 1 on an arc, about ½
+            # where the target straightens out along a wall (module doc); the next turn is
+            # the last one times that ratio
+            r = min(max(_median(dh[1:] / dh[:-1]), 0.0), 1.0)
+            decay = min(r, TURN_DECAY)
+            turn = float(np.clip(dh[-1] * r, -MAX_TURN, MAX_TURN))
+    return Motion(last, speed, float(h[-1]), turn, decay)
+
+
+def first_aim(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius: float,
+              speed: float = PRIOR_SPEED, n: int = PRIOR_HEADINGS) -> np.ndarray:
+    """Where to head before the target has been seen to move (the chaser's first move).
+
+    The target's heading is not observed yet. Its goal is equally likely anywhere in the room,
+    so a heading θ is likelier the more room lies that way: weight R(θ)², R the distance from
+    the target to the room's walls along θ (the area of the room's sector that way). For each
+    of ``n`` headings, the straight-line meeting point M(θ) of a target driving that way at
+    ``speed`` × ``step`` (a slower target: one the chaser can catch) with a chaser at ``p``
+    moving ``step`` per iteration (capture within ``radius``), capped where the target would
+    reach the wall. The first step that loses least progress towards the meeting point in
+    expectation points along the weighted mean of the unit vectors p → M(θ) (the loss of a
+    step at angle φ off is step · (1 − cos φ)); returned is the point that far along it as
+    the weighted mean distance p → M(θ), kept in the room. In the middle of a square room it
+    points at the target (and lies beyond it); next to a wall it leans into the room. It
+    knows no obstacles: the caller checks the point against what it knows.
+    Measured on the random suite (map, 60 chases, after the turn-decay change): 28 chases at a
+    capture ratio ≤ 1.01 instead of 26, mean 1.026 → 1.025, worst 1.32 → 1.29 (the median
+    unchanged at 1.012); an assumed speed of 0.5 or 0.7 gave the same median and count and a
+    mean within 0.0005 (not tuned further).
+    """
+    if not 0.0 < speed < 1.0:
+        raise ValueError(f"speed: {speed} is not in (0, 1) (a fraction of the chaser's step)")
+    p = np.asarray(p, dtype=float)
+    t0 = np.asarray(target, dtype=float)
+    th = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    u = np.stack([np.cos(th), np.sin(th)], axis=1)
+    reach = room_exit(room, t0, u)
+    w = reach * reach
+    if not np.any(w > 0.0) or step <= 0.0:
+        return t0.copy()
+    v = speed * step
+    # |t0 + u v t − p| = step · t + radius: a quadratic in t with a < 0 (the target is slower),
+    # so exactly one root is ≥ 0 when the target is not yet captured
+    d = t0 - p
+    a = v * v - step * step
+    b = 2.0 * v * (u @ d) - 2.0 * step * radius
+    c = float(d @ d) - radius * radius
+    t = (-b - np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
+    t = np.clip(t, 0.0, reach / v)
+    m = t0 + u * (v * t)[:, None]
+    dm = m - p
+    dist = np.hypot(*dm.T)
+    ok = dist > 1e-12
+    if not ok.any():
+        return t0.copy()
+    mean = (w[ok, None] * dm[ok] / dist[ok, None]).sum(axis=0)
+    norm = float(np.hypot(*mean))
+    if norm < 1e-12:
+        return t0.copy()
+    q = p + mean / norm * float((w * dist).sum() / w.sum())
+    return np.array([min(max(q[0], room.xmin), room.xmax), min(max(q[1], room.ymin), room.ymax)])
+
+
+def room_exit(room: Room, a: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """How far each ray from ``a`` (in the room) along the unit vectors ``u`` ((n, 2)) runs
+    before it leaves the room, (n,)."""
+    u = np.asarray(u, dtype=float).reshape(-1, 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rx = np.where(u[:, 0] > 1e-12, (room.xmax - a[0]) / u[:, 0],
+                      np.where(u[:, 0] < -1e-12, (room.xmin - a[0]) / u[:, 0], np.inf))
+        ry = np.where(u[:, 1] > 1e-12, (room.ymax - a[1]) / u[:, 1],
+                      np.where(u[:, 1] < -1e-12, (room.ymin - a[1]) / u[:, 1], np.inf))
+    return np.asarray(np.maximum(np.minimum(rx, ry), 0.0), dtype=float)
+
+
+def static_edges(geoms: Sequence[object]) -> np.ndarray:
+    """Every edge of the known static obstacles' rings, (n, 4) as x0, y0, x1, y1."""
+    return pack(geoms)[2]
+
+
+@njit(cache=True)
+def _crosses(ax: float, ay: float, bx: float, by: float, cx: float, cy: float, dx: float, dy: float) -> bool:
+    d1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    d2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    d3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    d4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    return ((d1 > 0) != (d2 > 0)) and ((d3 > 0) != (d4 > 0))
+
+
+@njit(cache=True)
+def _clear(x: float, y: float, nx: float, ny: float, edges: np.ndarray, margin: float, m2: float,
+           x0: float, y0: float, x1: float, y1: float) -> bool:
+    """Whether the step (x, y) → (nx, ny) stays ``margin`` inside the room, crosses no edge and
+    ends at least ``margin`` from every edge."""
+    if nx < x0 + margin or nx > x1 - margin or ny < y0 + margin or ny > y1 - margin:
+        return False
+    for e in range(edges.shape[0]):
+        ax, ay, bx, by = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+        # cheap box rejection before the exact tests
+        if (min(ax, bx) > max(x, nx) + margin or max(ax, bx) < min(x, nx) - margin
+                or min(ay, by) > max(y, ny) + margin or max(ay, by) < min(y, ny) - margin):
+            continue
+        if seg_dist2(nx, ny, ax, ay, bx, by) < m2 or _crosses(x, y, nx, ny, ax, ay, bx, by):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _rollout(x: float, y: float, speed: float, heading: float, turn: float, horizon: int,
+             edges: np.ndarray, margin: float, x0: float, y0: float, x1: float, y1: float,
+             deflections: np.ndarray, decay: float, max_deflection: float) -> np.ndarray:
+    out = np.empty((horizon + 1, 2))
+    out[0, 0], out[0, 1] = x, y
+    m2 = margin * margin
+    for t in range(1, horizon + 1):
+        heading += turn
+        turn *= decay
+        moved = False
+        for j in range(deflections.shape[0]):
+            # the smallest turn that clears (towards the side it is already turning first)
+            dj = deflections[j] if turn >= 0.0 else -deflections[j]
+            h = heading + dj
+            nx = x + speed * math.cos(h)
+            ny = y + speed * math.sin(h)
+            if _clear(x, y, nx, ny, edges, margin, m2, x0, y0, x1, y1):
+                if abs(dj) <= max_deflection + 1e-9:
+                    x, y, heading = nx, ny, h
+                    moved = True
+                break  # a bigger turn is a fork (module doc): stop here
+        if not moved:
+            # at a fork or boxed in, as far as the chaser knows: predicted to stop there
+            out[t:, 0], out[t:, 1] = x, y
+            break
+        out[t, 0], out[t, 1] = x, y
+    return out
+
+
+def predict(motion: Motion, horizon: int, room: Room, edges: np.ndarray, margin: float) -> np.ndarray:
+    """The target's predicted positions 0..horizon iterations ahead, (horizon + 1, 2).
+
+    Each predicted step keeps ``margin`` from the known obstacles' ``edges`` and the room's
+    walls, turning along them when the motion model would run into them (module doc).
+    """
+    p = motion.position
+    if motion.speed <= 0.0 or horizon <= 0:
+        return np.repeat(p[None, :], horizon + 1, axis=0)
+    # the start itself may be closer than the margin to a wall (the target hugs it): never
+    # demand more than the target has
+    return _rollout(float(p[0]), float(p[1]), float(motion.speed), float(motion.heading), float(motion.turn),
+                    int(horizon), np.ascontiguousarray(edges, dtype=np.float64), float(margin),
+                    room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, float(motion.decay), MAX_DEFLECTION)
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's on-disk cache) the rollout kernel."""
+    predict(Motion(np.zeros(2), 1.0, 0.0, 0.0), 2, Room(-5.0, -5.0, 5.0, 5.0), np.array([[1.0, -1.0, 1.0, 1.0]]), 0.1)

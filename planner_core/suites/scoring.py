@@ -1,0 +1,363 @@
+"""Scoring of finished runs and bench-row aggregation (spec §7 and §8): pure functions of result
+documents, shared by ``pathchase bench`` (``clients/bench.py``) and the service's sweeps
+(``service/sweeps.py``), so a number means the same wherever it is computed.
+
+Every result is scored independently of the planner's own metrics:
+
+* **collisions** are recounted with this module's own geometry (:func:`recount`): circles
+  exact, polygons and rectangles with shapely, dynamic obstacles placed by the result's
+  offsets; touching counts (spec §1);
+* **success**: captured, and neither robot collided;
+* **capture ratio**: capture iteration / the §8 lower bound
+  (:func:`planner_core.geometry.geodesic.hindsight_lower_bound`, on the target's trajectory);
+* **path ratio** (static targets only): (chaser path length + its final distance to the goal)
+  / a reference optimum (given by the caller, else the geodesic). The final distance is added
+  so that stopping ``capture_radius`` short is not scored as a shorter path.
+
+Aggregation (:func:`summarise`) gives the spec §7 fields of one group of run records;
+:func:`bootstrap_mean_ci` a mean with its 95 % percentile-bootstrap interval from a fixed seed
+(the same records always give the same interval).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+from collections import Counter
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+EPS = 1e-9
+#: Bootstrap: resamples and the fixed seed (a row's interval must not change between requests).
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 20240607
+
+
+# ============================================================================ independent recount
+
+
+def _circle_dist(pts: np.ndarray, center: np.ndarray, r: float) -> np.ndarray:
+    return np.hypot(pts[:, 0] - center[0], pts[:, 1] - center[1]) - r
+
+
+def _circle_seg_dist(a: np.ndarray, b: np.ndarray, center: np.ndarray, r: float) -> np.ndarray:
+    d = b - a
+    dd = np.einsum("ij,ij->i", d, d)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(dd > 0, np.einsum("ij,ij->i", center - a, d) / np.where(dd > 0, dd, 1.0), 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    q = a + t[:, None] * d
+    return np.hypot(q[:, 0] - center[0], q[:, 1] - center[1]) - r
+
+
+def _poly_of(shape: Mapping[str, Any]) -> Any:
+    import shapely
+
+    if shape["type"] == "rectangle":
+        return shapely.box(*shape["min"], *shape["max"])
+    return shapely.Polygon(shape["points"])
+
+
+def _segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Shapely segments a[i] → b[i]; a point where the robot did not move."""
+    import shapely
+
+    moving = np.any(a != b, axis=1)
+    segs = np.empty(len(a), dtype=object)
+    if moving.any():
+        segs[moving] = shapely.linestrings(np.stack([a[moving], b[moving]], axis=1))
+    if (~moving).any():
+        segs[~moving] = shapely.points(b[~moving])
+    return segs
+
+
+def recount(result: Mapping[str, Any], robot: str = "chaser") -> tuple[int, float | None]:
+    """(iterations with a collision, minimum clearance) of ``robot``, by this module's geometry.
+
+    A collision at iteration k (spec §1): the position outside the room, or inside or on an
+    obstacle (dynamic ones translated by the result's offsets at k), or (k ≥ 1) the segment of
+    iteration k meeting a static obstacle or a dynamic one where it is at the end of k. Circles
+    are exact discs; distances within 1e-9 count as touching.
+    """
+    import shapely
+
+    sc = result["scenario"]
+    path = np.asarray(result["trajectories"][robot], dtype=float).reshape(-1, 2)
+    n = len(path)
+    room = sc["room"]
+    hit = ~((path[:, 0] >= room["xmin"]) & (path[:, 0] <= room["xmax"])
+            & (path[:, 1] >= room["ymin"]) & (path[:, 1] <= room["ymax"]))
+    clear = np.full(n, np.inf)
+    a, b = path[:-1], path[1:]
+    statics = sc.get("static_obstacles") or []
+    circles = [s for s in statics if s["type"] == "circle"]
+    polys = [_poly_of(s) for s in statics if s["type"] != "circle"]
+    if circles:
+        cen = np.array([c["center"] for c in circles], dtype=float)
+        rad = np.array([c["radius"] for c in circles], dtype=float)
+        for j in range(len(circles)):
+            clear = np.minimum(clear, _circle_dist(path, cen[j], rad[j]))
+            if n > 1:
+                hit[1:] |= _circle_seg_dist(a, b, cen[j], rad[j]) <= EPS
+    if polys:
+        tree = shapely.STRtree(np.asarray(polys, dtype=object))
+        _, dist = tree.query_nearest(shapely.points(path), return_distance=True, all_matches=False)
+        clear = np.minimum(clear, dist)
+        if n > 1:
+            qi, _ = tree.query(_segments(a, b), predicate="dwithin", distance=EPS)
+            hit[1 + np.unique(qi)] = True
+    hit |= clear <= EPS
+    offsets = result.get("dynamic_obstacle_offsets") or []
+    for j, dyn in enumerate(sc.get("dynamic_obstacles") or []):
+        off = np.asarray(offsets[j], dtype=float).reshape(-1, 2)[:n]
+        local = path - off
+        shape = dyn["shape"]
+        if shape["type"] == "circle":
+            cen, r = np.asarray(shape["center"], dtype=float), float(shape["radius"])
+            dp = _circle_dist(local, cen, r)
+            ds = _circle_seg_dist(a - off[1:], local[1:], cen, r) if n > 1 else np.zeros(0)
+        else:
+            g = _poly_of(shape)
+            shapely.prepare(g)
+            dp = shapely.distance(shapely.points(local), g)
+            ds = shapely.distance(_segments(a - off[1:], local[1:]), g) if n > 1 else np.zeros(0)
+        clear = np.minimum(clear, dp)
+        hit |= dp <= EPS
+        if n > 1:
+            hit[1:] |= ds <= EPS
+    m = float(clear.min()) if n and np.isfinite(clear).any() else None
+    return int(hit.sum()), (None if m is None else max(m, 0.0))
+
+
+# ============================================================================ geodesics
+
+
+class GeodesicCache:
+    """Geodesics of the static worlds seen so far, keyed by room and static obstacles: every
+    planner and seed of one scenario asks about the same world (a visibility graph each)."""
+
+    def __init__(self, size: int = 8) -> None:
+        self.size = size
+        self._worlds: dict[str, tuple[Any, dict[tuple[float, ...], float]]] = {}
+
+    @staticmethod
+    def key(scenario: Mapping[str, Any]) -> str:
+        return json.dumps([scenario["room"], scenario.get("static_obstacles") or []], sort_keys=True)
+
+    def geodesic(self, scenario: Mapping[str, Any]) -> Any:
+        return self._entry(scenario)[0]
+
+    def _entry(self, scenario: Mapping[str, Any]) -> tuple[Any, dict[tuple[float, ...], float]]:
+        key = self.key(scenario)
+        if key not in self._worlds:
+            from planner_core.documents import parse_scenario
+            from planner_core.geometry.geodesic import Geodesic
+
+            if len(self._worlds) >= self.size:
+                self._worlds.clear()
+            sc = parse_scenario(scenario)
+            r = sc.room
+            self._worlds[key] = (Geodesic([s.polygon() for s in sc.static_obstacles], (r.xmin, r.ymin, r.xmax, r.ymax)), {})
+        return self._worlds[key]
+
+    def distance(self, scenario: Mapping[str, Any], a: Sequence[float], b: Sequence[float]) -> float:
+        geo, memo = self._entry(scenario)
+        k = (float(a[0]), float(a[1]), float(b[0]), float(b[1]))
+        if k not in memo:
+            memo[k] = geo.distance(a, b)
+        return memo[k]
+
+
+_DEFAULT_CACHE = GeodesicCache()
+
+
+def lower_bound(result: Mapping[str, Any], cache: GeodesicCache | None = None) -> int | None:
+    """Spec §8 on the run's target trajectory (a static target needs one geodesic only)."""
+    from planner_core.geometry.geodesic import hindsight_lower_bound
+
+    cache = cache or _DEFAULT_CACHE
+    sc = result["scenario"]
+    step, radius = float(sc["chaser"]["step"]), float(sc["capture_radius"])
+    start = sc["chaser"]["start"]
+    traj = np.asarray(result["trajectories"]["target"], dtype=float)
+    if np.all(traj == traj[0]):
+        d = cache.distance(sc, start, traj[0])
+        if not math.isfinite(d):
+            return None
+        k = max(0, math.ceil((d - radius - 1e-9) / step))
+        return k if k < len(traj) else None
+    return hindsight_lower_bound(cache.geodesic(sc), start, traj, step, radius)
+
+
+def static_target(scenario: Mapping[str, Any]) -> bool:
+    t = scenario["target"]
+    return list(t["start"]) == list(t["goal"]) and not scenario.get("dynamic_obstacles")
+
+
+def path_ratio(path_length: float, final_distance: float, reference: float | None) -> float | None:
+    """(path length + final distance to the goal) / reference, when the reference is usable."""
+    if reference is None or not math.isfinite(reference) or reference <= 0:
+        return None
+    return (path_length + final_distance) / reference
+
+
+def score_result(result: Mapping[str, Any], *, reference: float | None = None, reference_kind: str | None = None,
+                 cache: GeodesicCache | None = None) -> dict[str, Any]:
+    """One finished run's record: outcome, recounted collisions, the §8 lower bound and ratios,
+    path length and smoothness, timing. ``reference``: the static target's reference optimum
+    path length (else the geodesic is used, ``reference_kind`` ``"geodesic"``)."""
+    sc = result["scenario"]
+    outcome = result["outcome"]
+    iterations = int(result["iterations"])
+    collisions, clearance = recount(result, "chaser")
+    t_collisions, _ = recount(result, "target")
+    captured = outcome == "captured"
+    success = captured and collisions == 0 and t_collisions == 0
+    cap = result.get("capture_iteration")
+    lb = lower_bound(result, cache) if captured else None
+    ratio = None
+    if captured and lb is not None:
+        ratio = 1.0 if lb == 0 else cap / lb
+    path = np.asarray(result["trajectories"]["chaser"], dtype=float)
+    length = float(np.hypot(*np.diff(path, axis=0).T).sum()) if len(path) > 1 else 0.0
+    goal = np.asarray(sc["target"]["goal"], dtype=float)
+    final_distance = float(np.hypot(*(path[-1] - goal)))
+    ratio_p = None
+    static = static_target(sc)
+    if static and success:
+        if reference is None:
+            reference = (cache or _DEFAULT_CACHE).distance(sc, sc["chaser"]["start"], goal)
+            reference_kind = "geodesic"
+        ratio_p = path_ratio(length, final_distance, reference)
+    wall = float(result.get("elapsed_s") or 0.0)
+    planner = sc.get("planner") or {}
+    statics, dynamics = len(sc.get("static_obstacles") or []), len(sc.get("dynamic_obstacles") or [])
+    return {
+        "planner": planner.get("algorithm", "pso-ba"),
+        "knowledge": planner.get("knowledge", "sensors"),
+        "aim": planner.get("aim", "target"),
+        "obstacles": statics + dynamics,
+        "static_obstacles": statics,
+        "dynamic_obstacles": dynamics,
+        "static_target": static,
+        "outcome": outcome,
+        "error": result.get("error"),
+        "iterations": iterations,
+        "capture_iteration": cap,
+        "lower_bound": lb,
+        "capture_ratio": ratio,
+        "collisions": collisions,
+        "target_collisions": t_collisions,
+        "planner_collisions": int(result["metrics"]["chaser"]["collisions"]),
+        "success": success,
+        "path_length": length,
+        "final_distance": final_distance,
+        "reference_length": reference,
+        "reference_kind": reference_kind,
+        "path_ratio": ratio_p,
+        "smoothness_deg": float(result["metrics"]["chaser"]["smoothness_deg"]),
+        "min_clearance": clearance,
+        "wall_s": wall,
+        "iteration_ms": 1000.0 * wall / max(iterations, 1),
+        "modes": dict(Counter(result.get("modes", {}).get("chaser", []))),
+    }
+
+
+# ============================================================================ aggregation
+
+
+def _finite(values: Iterable[float | None]) -> list[float]:
+    return [float(x) for x in values if x is not None and math.isfinite(float(x))]
+
+
+def _mean(values: Iterable[float | None]) -> float | None:
+    v = _finite(values)
+    return sum(v) / len(v) if v else None
+
+
+def median(values: Iterable[float | None]) -> float | None:
+    v = _finite(values)
+    return statistics.median(v) if v else None
+
+
+def _common(values: Iterable[Any]) -> Any:
+    """The value all records share, else None (a group that mixes them)."""
+    seen = set(values)
+    return seen.pop() if len(seen) == 1 else None
+
+
+def summarise(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """The spec §7 fields of one group of run records (as :func:`score_result` gives them;
+    a run without a result has ``outcome`` ``"failed"`` and ``None`` ratios)."""
+    n = len(records)
+    return {
+        "runs": n,
+        "success_rate": sum(bool(r["success"]) for r in records) / n if n else None,
+        "collisions": int(sum(r["collisions"] or 0 for r in records)),
+        "median_capture_ratio": median(r["capture_ratio"] for r in records),
+        "mean_capture_ratio": _mean(r["capture_ratio"] for r in records),
+        "worst_capture_ratio": max(_finite(r["capture_ratio"] for r in records), default=None),
+        "median_path_ratio": median(r["path_ratio"] for r in records),
+        "median_wall_s": median(r["wall_s"] for r in records),
+        "median_iteration_ms": median(r["iteration_ms"] for r in records),
+        "median_loop_ms": median(r.get("loop_ms") for r in records),
+        "median_cpu_iteration_ms": median(r.get("cpu_iteration_ms") for r in records),
+        "captured": sum(r["outcome"] == "captured" for r in records),
+        "timeouts": sum(r["outcome"] == "timeout" for r in records),
+        "failed": sum(r["outcome"] == "failed" for r in records),
+        "target_collisions": int(sum(r.get("target_collisions") or 0 for r in records)),
+        "median_smoothness_deg": median(r["smoothness_deg"] for r in records),
+        "min_clearance": min((r["min_clearance"] for r in records if r["min_clearance"] is not None), default=None),
+        "median_obstacles": median(r["obstacles"] for r in records),
+        "knowledge": _common(r.get("knowledge") for r in records),
+        "aim": _common(r.get("aim") for r in records),
+    }
+
+
+def bootstrap_mean_ci(values: Iterable[float | None], *, level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES,
+                      seed: int = BOOTSTRAP_SEED) -> tuple[float | None, list[float] | None]:
+    """(mean, [low, high]): the mean of the finite values and its percentile-bootstrap interval
+    at ``level``, from a fixed seed (reproducible). One value gives a zero-width interval; none
+    gives ``(None, None)``."""
+    v = np.asarray(_finite(values), dtype=float)
+    if v.size == 0:
+        return None, None
+    mean = float(v.mean())
+    if v.size == 1:
+        return mean, [mean, mean]
+    rng = np.random.default_rng(seed)
+    # chunks of resamples: at most ~1e6 indices in memory at once, whatever the group size
+    chunk = max(1, min(resamples, 1_000_000 // v.size))
+    means = np.empty(resamples)
+    for start in range(0, resamples, chunk):
+        k = min(chunk, resamples - start)
+        means[start:start + k] = v[rng.integers(0, v.size, size=(k, v.size))].mean(axis=1)
+    tail = (1.0 - level) / 2.0
+    lo, hi = np.quantile(means, [tail, 1.0 - tail])
+    return mean, [float(lo), float(hi)]
+
+
+def with_intervals(row: dict[str, Any], records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """``row`` plus the means and 95 % bootstrap intervals of the ratios (capture, path,
+    success) over ``records``."""
+    for name in ("capture_ratio", "path_ratio"):
+        row[f"mean_{name}"], row[f"{name}_ci95"] = bootstrap_mean_ci(r[name] for r in records)
+    _, row["success_rate_ci95"] = bootstrap_mean_ci(1.0 if r["success"] else 0.0 for r in records)
+    return row
+
+
+__all__ = [
+    "GeodesicCache",
+    "bootstrap_mean_ci",
+    "lower_bound",
+    "median",
+    "path_ratio",
+    "recount",
+    "score_result",
+    "static_target",
+    "summarise",
+    "with_intervals",
+]

@@ -1,0 +1,168 @@
+"""From the truth to what one robot observes (spec §9): the simulation's side of the view.
+
+An :class:`Observer` reads the :class:`~planner_core.world.truth.World` and, every iteration, builds
+the :class:`~planner_core.world.view.Observation` of one robot, which is all its
+:class:`~planner_core.world.view.View` ever receives. The rules (see
+:mod:`planner_core.world.view` for what they mean to a planner):
+
+* ``"map"``: every static obstacle whole at the first observation; every moving obstacle,
+  every iteration;
+* ``"sensors"``: static obstacles within ``sensing_range`` of the robot's position: exactly
+  (clipped to the range disc) in the current scan; remembered from then on as those clipped
+  pieces (from positions at least ``sensing_range / 16`` apart, per obstacle), and whole once
+  every cell of side ``sensing_range / 2`` it meets has been wholly within range; moving
+  obstacles only while within ``sensing_range``.
+
+Obstacles get view ids in the order the robot discovers them (ties in scenario order), so an
+obstacle the robot never senses changes nothing it observes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+
+from planner_core.world.truth import World
+from planner_core.world.view import DynamicSighting, Observation, View
+
+__all__ = ["Observer"]
+
+_DISC_SEGMENTS = 16  # quarter-circle segments of the range disc (an inscribed 64-gon)
+_MEMORY_SPACING = 1.0 / 16.0  # remembered scans of one obstacle: from positions this x range apart
+
+
+def _polygons(g: object) -> list[object]:
+    """The polygons of a clipped piece with area (clipping can leave points, lines, several parts)."""
+    return [q for q in shapely.get_parts(g) if isinstance(q, shapely.Polygon) and q.area > 0.0]
+
+
+class Observer:
+    """Turns the world into one robot's observations, iteration by iteration."""
+
+    def __init__(self, world: World, knowledge: str, sensing_range: float, *, chaser: bool = False) -> None:
+        self.world = world
+        self.knowledge = knowledge
+        self.sr = float(sensing_range)
+        self.chaser = chaser
+        self.view = View(world.room, knowledge, self.sr)
+        self._static_id: dict[int, int] = {}  # true index -> view id
+        self._whole: set[int] = set()  # true indices known whole
+        self._cells_of: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # cells meeting an obstacle, known
+        self._centres: dict[int, list[tuple[float, float]]] = {}  # where its remembered scans were taken
+        self._spacing = _MEMORY_SPACING * self.sr
+        self._dyn_id: dict[int, int] = {}
+        self._frame: dict[int, np.ndarray] = {}  # true offset at the first sighting
+        self._cell = self.sr / 2.0
+        # The inscribed disc polygon's smallest radius: a point this close is inside it.
+        self._r_in = self.sr * math.cos(math.pi / (4 * _DISC_SEGMENTS))
+        self._origin = np.array([world.room.xmin, world.room.ymin], dtype=float)
+
+    # ------------------------------------------------------------------ static
+    def _vid(self, i: int) -> int:
+        v = self._static_id.get(i)
+        if v is None:
+            v = self._static_id[i] = len(self._static_id)
+        return v
+
+    def _cells(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """The lower-left corners (n, 2) of the grid cells that meet static obstacle i, and
+        which of them are known (computed once, updated in place)."""
+        got = self._cells_of.get(i)
+        if got is None:
+            g = self.world.static[i]
+            x0, y0, x1, y1 = shapely.bounds(g)
+            c, o = self._cell, self._origin
+            ix = np.arange(math.floor((x0 - o[0]) / c), math.floor((x1 - o[0]) / c) + 1)
+            iy = np.arange(math.floor((y0 - o[1]) / c), math.floor((y1 - o[1]) / c) + 1)
+            gx, gy = np.meshgrid(ix, iy, indexing="ij")
+            corners = np.stack([o[0] + gx.ravel() * c, o[1] + gy.ravel() * c], axis=1)
+            boxes = shapely.box(corners[:, 0], corners[:, 1], corners[:, 0] + c, corners[:, 1] + c)
+            meet = shapely.intersects(g, boxes) & ~shapely.touches(g, boxes)
+            got = self._cells_of[i] = (corners[meet], np.zeros(int(meet.sum()), dtype=bool))
+        return got
+
+    def _static(self, p: np.ndarray, first: bool) -> tuple[list[tuple[int, object]], list[tuple[int, object]], frozenset[int]]:
+        w = self.world
+        if self.knowledge == "map":
+            if not first:
+                return [], [], frozenset()
+            return [(self._vid(i), w.static[i]) for i in range(w.n_static)], [], frozenset()
+        remember: list[tuple[int, object]] = []
+        scan: list[tuple[int, object]] = []
+        done: set[int] = set()
+        near, whole = w.sense_static(p, self.sr)
+        disc = None
+        c = self._cell
+        for i, in_range in zip((int(x) for x in near), whole, strict=True):
+            if i in self._whole:
+                continue
+            vid = self._vid(i)
+            g = w.static[i]
+            # Wholly within the inscribed disc (its bounding box's farthest corner is): known whole.
+            if in_range and self._box_inside(shapely.bounds(g), p):
+                self._whole.add(i)
+                remember.append((vid, g))
+                done.add(vid)
+                continue
+            if disc is None:
+                disc = shapely.buffer(shapely.points(p), self.sr, quad_segs=_DISC_SEGMENTS)
+            piece = _polygons(shapely.intersection(g, disc))
+            # Known whole once every grid cell it meets has been wholly within range.
+            corners, known = self._cells(i)
+            far = np.maximum(np.abs(corners - p), np.abs(corners + c - p))
+            known |= np.hypot(far[:, 0], far[:, 1]) <= self._r_in
+            if known.all():
+                self._whole.add(i)
+                remember.append((vid, g))
+                done.add(vid)
+                continue
+            scan.extend((vid, part) for part in piece)
+            # Remember what is in range now, unless a scan of this obstacle from (nearly) here
+            # is remembered already: knowledge only grows, in pieces from positions at least
+            # _MEMORY_SPACING x sensing_range apart.
+            centres = self._centres.setdefault(i, [])
+            if piece and all(math.hypot(p[0] - q[0], p[1] - q[1]) >= self._spacing for q in centres[-64:]):
+                centres.append((float(p[0]), float(p[1])))
+                remember.extend((vid, part) for part in piece)
+        return remember, scan, frozenset(done)
+
+    def _box_inside(self, b: np.ndarray, p: np.ndarray) -> bool:
+        dx = max(abs(b[0] - p[0]), abs(b[2] - p[0]))
+        dy = max(abs(b[1] - p[1]), abs(b[3] - p[1]))
+        return math.hypot(dx, dy) <= self._r_in
+
+    # ------------------------------------------------------------------ dynamic
+    def _dynamic(self, p: np.ndarray, k: int) -> list[DynamicSighting]:
+        w = self.world
+        if not w.n_dynamic:
+            return []
+        seen = w.sense_dynamic(p, k, None if self.knowledge == "map" else self.sr)
+        if not seen.size:
+            return []
+        off = w.offset(k)
+        out: list[DynamicSighting] = []
+        for j in (int(x) for x in seen):
+            vid = self._dyn_id.get(j)
+            if vid is None:
+                vid = self._dyn_id[j] = len(self._dyn_id)
+                o = off[j].copy()
+                self._frame[j] = o
+                shape = shapely.transform(w.dynamic[j], lambda xy, o=o: xy + o)
+                bounds = w.reflect_bounds[j] + np.concatenate([o, o])
+                out.append(DynamicSighting(oid=vid, offset=np.zeros(2), shape=shape, bounds=bounds))
+            else:
+                out.append(DynamicSighting(oid=vid, offset=off[j] - self._frame[j]))
+        return out
+
+    # ------------------------------------------------------------------ one iteration
+    def observe(self, k: int, position: np.ndarray, target: np.ndarray | None = None) -> View:
+        """Build and hand over the observation of iteration k; returns the robot's view."""
+        p = np.asarray(position, dtype=float)
+        remember, scan, whole = self._static(p, first=self.view.k < 0)
+        self.view.observe(Observation(
+            k=k, position=p, target=target if self.chaser else None,
+            remember=remember, whole=whole, scan=scan, dynamic=self._dynamic(p, k),
+        ))
+        return self.view

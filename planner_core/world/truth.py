@@ -1,0 +1,145 @@
+"""The simulation's ground truth: room, static obstacles, dynamic obstacles moving by (7)–(8).
+
+:class:`World` owns the truth. The chase loop (:mod:`planner_core.simulation.loop`) checks every
+move against it and counts collisions on it; planners never see it: they get a
+:class:`planner_core.world.view.View` that holds only what spec §9 lets a robot know, and the
+loop fills it from :meth:`World.sense_static` / :meth:`World.sense_dynamic`. The queries
+themselves are :class:`planner_core.geometry.obstacles.Obstacles`'s. Static obstacles sit in an STRtree
+so a query costs O(log n + hits) rather than O(n).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import shapely
+from shapely import Polygon
+
+from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step, segments
+
+__all__ = ["Room", "World", "reflect_step", "segments"]
+
+_CHUNK = 256
+
+
+class World(Obstacles):
+    """Static and dynamic obstacles in a room (the truth), with exact vectorised queries."""
+
+    def __init__(
+        self,
+        room: Room,
+        static: Sequence[Polygon],
+        dynamic: Sequence[Polygon] = (),
+        velocities: np.ndarray | None = None,
+        dynamic_bounds: np.ndarray | None = None,
+    ) -> None:
+        """``dynamic_bounds`` (n, 4) are the shapes' exact bounds used for reflection (a
+        circle's, not its polygon's); by default the polygons' own."""
+        super().__init__(room, dynamic)
+        self._index = StaticIndex(list(static))
+        self.static = self._index.geoms
+        self.tree = self._index._tree
+        n_dyn = len(self.dynamic)
+        self._reflect_bounds = (
+            self._dyn_bounds if dynamic_bounds is None else np.asarray(dynamic_bounds, dtype=float).reshape(n_dyn, 4)
+        )
+        vel = np.zeros((n_dyn, 2)) if velocities is None else np.asarray(velocities, dtype=float)
+        self._vel = vel.reshape(n_dyn, 2)
+        self._offsets = np.zeros((n_dyn, 1, 2))
+        self._static_bounds: np.ndarray | None = None
+
+    @classmethod
+    def from_scenario(cls, scenario: object) -> World:
+        """Build the world of a validated :class:`planner_core.documents.Scenario`."""
+        r = scenario.room  # type: ignore[attr-defined]
+        room = Room(float(r.xmin), float(r.ymin), float(r.xmax), float(r.ymax))
+        from planner_core.documents import shape_polygons
+
+        static = shape_polygons(scenario.static_obstacles)  # type: ignore[attr-defined]
+        dyn = scenario.dynamic_obstacles  # type: ignore[attr-defined]
+        shapes = shape_polygons([d.shape for d in dyn])
+        heading = np.radians([float(d.heading_deg) for d in dyn])
+        speed = np.array([float(d.speed) for d in dyn])
+        vel = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1) if dyn else None
+        bounds = np.asarray([d.shape.bounds() for d in dyn], dtype=float) if dyn else None
+        return cls(room, static, shapes, vel, bounds)
+
+    def _static_indexes(self) -> Sequence[StaticIndex]:
+        return (self._index,)
+
+    @property
+    def n_static(self) -> int:
+        return len(self._index)
+
+    @property
+    def reflect_bounds(self) -> np.ndarray:
+        """(n_dynamic, 4) the exact bounds of each dynamic shape at offset 0 (a circle's own)."""
+        return self._reflect_bounds
+
+    # ------------------------------------------------------------------ true motion (7)–(8)
+    def _extend(self, k: int) -> None:
+        have = self._offsets.shape[1]
+        if k < have:
+            return
+        n_new = max(k + 1 - have, _CHUNK)
+        lo, hi = self._reflect_bounds[:, :2], self._reflect_bounds[:, 2:]
+        cur = self._offsets[:, -1, :]
+        out = np.empty((self.n_dynamic, n_new, 2))
+        vel = self._vel
+        for i in range(n_new):
+            cur, vel = reflect_step(cur, vel, lo, hi, self.room)
+            out[:, i, :] = cur
+        self._vel = vel
+        self._offsets = np.concatenate([self._offsets, out], axis=1)
+
+    def offset(self, k: int) -> np.ndarray:
+        """(n_dynamic, 2) translations of the dynamic obstacles at iteration k (k ≥ 0)."""
+        self._extend(k)
+        return self._offsets[:, k, :]
+
+    def offsets_until(self, k: int) -> np.ndarray:
+        """(n_dynamic, k + 1, 2) translations for iterations 0..k."""
+        self._extend(k)
+        return self._offsets[:, : k + 1, :]
+
+    def offset_range(self, k_from: int, k_to: int) -> np.ndarray:
+        return self.offsets_until(k_to)[:, k_from : k_to + 1]
+
+    # ------------------------------------------------------------------ what a robot senses
+    def sense_static(self, p: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """The static obstacles within ``radius`` of p (sorted indices), and whether each one's
+        bounding box lies within ``radius`` of p (a cheap test that it is wholly in range)."""
+        p = np.asarray(p, dtype=float)
+        if self._static_bounds is None:
+            self._static_bounds = shapely.bounds(self.static).reshape(-1, 4)
+        b = self._static_bounds
+        # Bounding-box distance first (a lower bound of the true distance), exact distance
+        # only for the few obstacles that pass it.
+        gap = np.maximum(np.maximum(b[:, :2] - p, p - b[:, 2:]), 0.0)
+        cand = np.nonzero(np.hypot(gap[:, 0], gap[:, 1]) <= radius)[0]
+        if cand.size:
+            cand = cand[shapely.distance(shapely.points(p), self.static[cand]) <= radius]
+        if not cand.size:
+            return cand.astype(np.int64), np.zeros(0, dtype=bool)
+        bc = b[cand]
+        dx = np.maximum(np.abs(bc[:, 0] - p[0]), np.abs(bc[:, 2] - p[0]))
+        dy = np.maximum(np.abs(bc[:, 1] - p[1]), np.abs(bc[:, 3] - p[1]))
+        return cand.astype(np.int64), np.hypot(dx, dy) <= radius
+
+    def sense_dynamic(self, p: np.ndarray, k: int, radius: float | None) -> np.ndarray:
+        """Indices of the dynamic obstacles within ``radius`` of p at iteration k (all: None)."""
+        if not self.n_dynamic:
+            return np.zeros(0, dtype=np.int64)
+        if radius is None:
+            return np.arange(self.n_dynamic)
+        off = self.offset(k)
+        p = np.asarray(p, dtype=float)
+        lo = self._dyn_bounds[:, :2] + off
+        hi = self._dyn_bounds[:, 2:] + off
+        gap = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+        cand = np.nonzero(np.hypot(gap[:, 0], gap[:, 1]) <= radius)[0]
+        if not cand.size:
+            return cand.astype(np.int64)
+        d = shapely.distance(shapely.points(p - off[cand]), self.dynamic[cand])
+        return cand[d <= radius].astype(np.int64)

@@ -1,0 +1,280 @@
+"""What a robot's planner may know (spec §9): the observation view.
+
+The simulation owns the truth (:class:`planner_core.world.truth.World`). Every iteration it hands
+each robot's :class:`View` an :class:`Observation`: plain data, only what §9 allows. The view
+answers the same exact queries as the world (:class:`planner_core.geometry.obstacles.Obstacles`) over
+what it has observed, so a planner written against those queries cannot tell where its answers
+come from, and cannot reach anything else: a view holds no reference to the world.
+
+What a view knows:
+
+* the room's walls; its own positions; for the chaser, the target's observed positions;
+* static obstacles, by ``planner.knowledge``:
+
+  - ``"map"``: every static obstacle, whole, from iteration 0;
+  - ``"sensors"``: exactly the parts of static obstacles within ``sensing_range`` of where the
+    robot is now (its current scan: each obstacle clipped to an inscribed 64-gon of the range
+    disc, so nothing beyond the range), and, remembered from then on, those clipped pieces
+    (per obstacle, from positions at least ``sensing_range / 16`` apart: the slivers between
+    two such discs are not kept) and every obstacle once wholly within range, whole. So the
+    memory is a subset of what §9 allows, never more, and it only grows. No line-of-sight
+    occlusion is modelled: a sensor sees through obstacles within its range;
+* dynamic obstacles: their shapes and positions at the current iteration, all of them under
+  ``"map"``, those within ``sensing_range`` under ``"sensors"``. A shape is given as it was
+  when the robot first saw it, with translations relative to that sighting, so nothing
+  reveals where an obstacle was before the robot saw it. Later positions are the view's own
+  estimate (:func:`estimate_velocity`, :meth:`View.offset`): constant velocity from its last
+  two observations, reflected off the room walls (the walls are known), with a reflection
+  recognised from three observations. An obstacle seen once is assumed still.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from shapely import Polygon
+
+from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step
+from planner_core.geometry.segment_visibility import tolerance
+
+__all__ = ["DynamicSighting", "Observation", "View", "estimate_velocity"]
+
+KNOWLEDGE = ("sensors", "map")
+_MERGE_MAX = 256  # remembered pieces up to which memory and scan share one tree
+
+
+@dataclass(frozen=True)
+class DynamicSighting:
+    """One moving obstacle seen at an iteration.
+
+    ``shape`` and ``bounds`` (its exact extent, for reflections) are given at the first
+    sighting only, in the frame of that sighting; ``offset`` is the translation since then.
+    """
+
+    oid: int
+    offset: np.ndarray
+    shape: Polygon | None = None
+    bounds: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What one robot observes at the start of iteration ``k`` (before it moves)."""
+
+    k: int
+    position: np.ndarray
+    target: np.ndarray | None = None
+    remember: Sequence[tuple[int, object]] = ()  # static pieces (view id, geometry) to keep
+    whole: frozenset[int] = frozenset()  # view ids now known whole: earlier pieces superseded
+    scan: Sequence[tuple[int, object]] = ()  # exact pieces in range now (replaces the last scan)
+    dynamic: Sequence[DynamicSighting] = ()
+
+
+@dataclass
+class _Track:
+    shape: Polygon
+    bounds: np.ndarray  # (4,) exact extent at offset 0 of this track's frame
+    seen: list[tuple[int, np.ndarray]] = field(default_factory=list)  # (k, offset), newest last
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+
+def estimate_velocity(seen: Sequence[tuple[int, np.ndarray]], lo: np.ndarray, hi: np.ndarray, room: Room) -> np.ndarray:
+    """Velocity of a moving obstacle from its last observations (newest last).
+
+    Two observations give the displacement per iteration. When three consecutive ones exist
+    and the previous velocity, reflected off the walls by (7)–(8), explains the newest
+    position, the obstacle bounced: its velocity is the reflected one (the plain displacement
+    across a bounce is neither the old nor the new velocity). One observation: still.
+    """
+    if len(seen) < 2:
+        return np.zeros(2)
+    (k2, o2), (k3, o3) = seen[-2], seen[-1]
+    delta = (o3 - o2) / float(k3 - k2)
+    if len(seen) >= 3:
+        k1, o1 = seen[-3]
+        if k3 - k2 == 1 and k2 - k1 == 1:
+            new, vel = reflect_step(o2[None, :], (o2 - o1)[None, :], lo[None, :], hi[None, :], room)
+            # (a plain max-abs test: np.allclose costs more than the rest of this function)
+            if float(np.abs(new[0] - o3).max()) <= 1e-9 * max(1.0, float(np.abs(o3).max())):
+                return np.asarray(vel[0], dtype=float)
+    return np.asarray(delta, dtype=float)
+
+
+class View(Obstacles):
+    """One robot's knowledge (spec §9), with the world's query interface."""
+
+    def __init__(self, room: Room, knowledge: str, sensing_range: float) -> None:
+        super().__init__(room)
+        if knowledge not in KNOWLEDGE:
+            raise ValueError(f"knowledge: {knowledge!r} is not one of {KNOWLEDGE}")
+        self.knowledge = knowledge
+        self.sensing_range = float(sensing_range)
+        self.k = -1
+        self._memory = StaticIndex()
+        self._scan = StaticIndex()
+        self._merged: StaticIndex | None = None
+        self._known: dict[int, list[object]] = {}  # owner -> its remembered pieces united
+        self._united: dict[int, object] = {}  # owner -> that union, as one geometry
+        self._fresh: dict[int, list[object]] = {}  # owner -> pieces remembered since its union
+        self._known_version = -1
+        self._simplify_tol = tolerance(max(abs(v) for v in room.bounds))
+        self._n_static = 0
+        self.static_version = 0  # increments whenever the remembered static obstacles change
+        self._positions: list[np.ndarray] = []
+        self._target: list[np.ndarray] = []
+        self._tracks: dict[int, _Track] = {}
+        self._visible: tuple[int, ...] = ()
+        self._now = np.zeros((0, 2))
+        self._vel = np.zeros((0, 2))
+        self._lo = np.zeros((0, 2))
+        self._hi = np.zeros((0, 2))
+        self._pred = np.zeros((0, 1, 2))
+
+    # ------------------------------------------------------------------ filled by the simulation
+    def observe(self, obs: Observation) -> None:
+        """Take in the observation of iteration ``obs.k`` (iterations only go forward)."""
+        if obs.k <= self.k:
+            raise ValueError(f"observation of iteration {obs.k} after iteration {self.k}")
+        self.k = int(obs.k)
+        self._positions.append(np.asarray(obs.position, dtype=float).copy())
+        if obs.target is not None:
+            self._target.append(np.asarray(obs.target, dtype=float).copy())
+        if obs.whole and len(self._memory):
+            # Pieces of an obstacle now known whole add nothing but work: drop them.
+            keep = ~np.isin(self._memory.owners, list(obs.whole))
+            if not keep.all():
+                self._memory = StaticIndex(list(self._memory.geoms[keep]), list(self._memory.owners[keep]))
+        for oid in obs.whole:
+            self._united.pop(oid, None)  # its union starts again from the whole obstacle
+            self._fresh.pop(oid, None)
+        if obs.remember:
+            for i, g in obs.remember:
+                self._fresh.setdefault(i, []).append(g)
+            self._memory.append([g for _, g in obs.remember], [i for i, _ in obs.remember])
+            self._n_static = max(self._n_static, 1 + max(i for i, _ in obs.remember))
+            self.static_version += 1
+        self._scan = StaticIndex([g for _, g in obs.scan], [i for i, _ in obs.scan])
+        if obs.scan:
+            self._n_static = max(self._n_static, 1 + max(i for i, _ in obs.scan))
+        self._merged = None
+        self._see_dynamic(obs.dynamic)
+
+    def _see_dynamic(self, sightings: Sequence[DynamicSighting]) -> None:
+        ids = []
+        for s in sightings:
+            t = self._tracks.get(s.oid)
+            if t is None:
+                if s.shape is None or s.bounds is None:
+                    raise ValueError(f"dynamic obstacle {s.oid}: first sighting without its shape")
+                t = self._tracks[s.oid] = _Track(shape=s.shape, bounds=np.asarray(s.bounds, dtype=float))
+            t.seen.append((self.k, np.asarray(s.offset, dtype=float).copy()))
+            del t.seen[:-3]
+            t.velocity = estimate_velocity(t.seen, t.bounds[:2], t.bounds[2:], self.room)
+            ids.append(s.oid)
+        visible = tuple(ids)
+        if visible != self._visible:
+            self._visible = visible
+            self._set_dynamic([self._tracks[i].shape for i in visible])
+        tracks = [self._tracks[i] for i in visible]
+        n = len(tracks)
+        self._now = np.asarray([t.seen[-1][1] for t in tracks], dtype=float).reshape(n, 2)
+        self._vel = np.asarray([t.velocity for t in tracks], dtype=float).reshape(n, 2)
+        self._lo = np.asarray([t.bounds[:2] for t in tracks], dtype=float).reshape(n, 2)
+        self._hi = np.asarray([t.bounds[2:] for t in tracks], dtype=float).reshape(n, 2)
+        self._pred = self._now[:, None, :].copy()
+        self._pred_vel = self._vel.copy()
+
+    # ------------------------------------------------------------------ what planners read
+    @property
+    def position(self) -> np.ndarray:
+        """The robot's own latest position."""
+        return self._positions[-1]
+
+    @property
+    def positions(self) -> np.ndarray:
+        """The robot's own positions so far, (n, 2)."""
+        return np.asarray(self._positions).reshape(-1, 2)
+
+    @property
+    def target_track(self) -> np.ndarray:
+        """The target's observed positions so far, (n, 2) (the chaser's view; empty otherwise)."""
+        return np.asarray(self._target).reshape(-1, 2)
+
+    @property
+    def n_static(self) -> int:
+        return self._n_static
+
+    def _static_indexes(self) -> Sequence[StaticIndex]:
+        # One tree over memory and scan, built on the first query after an observation: a
+        # move asks a few dozen queries, each then one tree query. A large memory keeps its
+        # own tree (rebuilding it every iteration would cost more than a second query).
+        if len(self._memory) > _MERGE_MAX or not len(self._scan):
+            return (self._memory, self._scan)
+        if self._merged is None:
+            self._merged = StaticIndex([*self._memory.geoms, *self._scan.geoms],
+                                       [*self._memory.owners, *self._scan.owners])
+        return (self._merged,)
+
+    def static_geometries(self) -> list[object]:
+        """Every known static piece (remembered and in the current scan), for global planners."""
+        return [*self._memory.geoms, *self._scan.geoms]
+
+    def known_obstacles(self, *, scan: bool = True) -> list[object]:
+        """The known static obstacles as polygons (each obstacle's remembered pieces united,
+        then, with ``scan``, the current scan's pieces), for planners that build a map. The
+        remembered part changes only with ``static_version``."""
+        if self._known_version != self.static_version:
+            # Incremental: an obstacle's union so far, united with the pieces remembered since.
+            # The same region as uniting all its pieces again (up to the overlay's rounding:
+            # vertices may differ in the last bits), at the cost of one overlay of the union
+            # with the new pieces instead of one of all pieces (a maze wall sensed along a
+            # corridor has hundreds).
+            for oid, fresh in self._fresh.items():
+                prev = self._united.get(oid)
+                parts = fresh if prev is None else [prev, *fresh]
+                united: object = parts[0]
+                if len(parts) > 1:
+                    # Without the vertices the overlay leaves on straight edges (where the
+                    # range discs' rims cut them: three in four of a sensed maze wall's
+                    # vertices), which every map built on it would carry; a billionth of the
+                    # room's scale moves no boundary measurably.
+                    united = shapely.simplify(shapely.union_all(np.asarray(parts, dtype=object)), self._simplify_tol)
+                self._united[oid] = united
+                self._known[oid] = [q for q in shapely.get_parts(np.asarray([united], dtype=object))
+                                    if isinstance(q, Polygon) and q.area > 0.0]
+            self._fresh = {}
+            self._known_version = self.static_version
+        out = [q for i in sorted(self._known) for q in self._known[i]]
+        return out + list(self._scan.geoms) if scan else out
+
+    def offset(self, k: int) -> np.ndarray:
+        """Translations of the visible moving obstacles at iteration k: observed now, estimated
+        for later iterations (constant velocity, reflected off the walls)."""
+        h = int(k) - self.k
+        if h <= 0:
+            return self._now
+        self._predict(h)
+        return self._pred[:, h, :]
+
+    def offset_range(self, k_from: int, k_to: int) -> np.ndarray:
+        h = max(0, int(k_to) - self.k)
+        self._predict(h)
+        idx = np.clip(np.arange(int(k_from), int(k_to) + 1) - self.k, 0, None)
+        return self._pred[:, idx, :]
+
+    def _predict(self, h: int) -> None:
+        have = self._pred.shape[1] - 1
+        if h <= have:
+            return
+        n = len(self._now)
+        grow = max(h - have, 8)
+        out = np.empty((n, grow, 2))
+        cur, vel = self._pred[:, -1, :], self._pred_vel
+        for i in range(grow):
+            cur, vel = reflect_step(cur, vel, self._lo, self._hi, self.room)
+            out[:, i, :] = cur
+        self._pred_vel = vel
+        self._pred = np.concatenate([self._pred, out], axis=1)
