@@ -480,7 +480,7 @@ class PathchaseClient(_Base):
         ----------
         scenario
             A dict, JSON text, a ``Path`` to a JSON file, or a pydantic model such as
-            ``planner_core.schema.Scenario``.
+            ``planner_core.documents.Scenario``.
 
         Returns
         -------

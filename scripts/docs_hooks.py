@@ -6,14 +6,14 @@ A page asks for a table with a directive on a line of its own:
 ``{{ settings: dotted.path.Model }}``
     a pydantic model's fields: name, type, default, bounds, description (a pydantic-settings
     model's fields by their environment variables, ``PATHCHASE_QUEUE_URL``). A field list after a
-    ``|`` keeps those fields, in that order: ``{{ settings: planner_core.schema.PlannerSettings | w1, w2 }}``.
+    ``|`` keeps those fields, in that order: ``{{ settings: planner_core.documents.PlannerSettings | w1, w2 }}``.
 ``{{ cli }}``
     every ``pathchase`` command: usage, help, arguments and options (from the typer app).
 ``{{ openapi }}``
     the REST API: every operation of ``service.app.create_app().openapi()``, its parameters,
     body and answers, then the schemas it names.
 ``{{ limits }}``
-    the scenario size limits (``planner_core.schema.LIMITS``).
+    the scenario size limits (``planner_core.documents.LIMITS``).
 ``{{ scenarios }}``
     the built-in scenarios and what each is.
 
@@ -267,7 +267,7 @@ def openapi_reference() -> str:
 def limits_table() -> str:
     from dataclasses import asdict
 
-    from planner_core.schema import LIMITS
+    from planner_core.documents import LIMITS
 
     return _table(["limit", "value"], [[f"`{k}`", _num(v)] for k, v in asdict(LIMITS).items()])
 

@@ -1,4 +1,4 @@
-"""Moving AI and BARN importers (planner_core.benchmarks) on inline data and the packaged files."""
+"""Moving AI and BARN importers (planner_core.suites.benchmarks) on inline data and the packaged files."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import shapely
 
-from planner_core import benchmarks as B
 from planner_core.data import benchmarks_dir
-from planner_core.schema import PlannerSettings, parse_scenario
+from planner_core.documents import PlannerSettings, parse_scenario
+from planner_core.suites import benchmarks as B
 
 DATA = benchmarks_dir()
 

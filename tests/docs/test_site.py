@@ -36,7 +36,7 @@ def text_of(page: Path) -> str:
 
 
 def test_a_page_per_built_in_planner(site: Path) -> None:
-    from planner_core.schema import PlannerSettings
+    from planner_core.documents import PlannerSettings
 
     names = typing.get_args(PlannerSettings.model_fields["algorithm"].annotation)
     aliases = {"predictive-step"}  # read as "predictive"
@@ -47,13 +47,13 @@ def test_a_page_per_built_in_planner(site: Path) -> None:
 
 
 def test_the_settings_tables_are_the_models(site: Path) -> None:
-    from planner_core.schema import PlannerSettings
+    from planner_core.documents import PlannerSettings
 
     page = text_of(site / "scenario.html")
     for name, field in PlannerSettings.model_fields.items():
         assert f" {name} " in page, name
         assert " ".join((field.description or "").split())[:40] in page, name
-    from planner_core.schema import LIMITS
+    from planner_core.documents import LIMITS
 
     for name, value in LIMITS.as_dict().items():
         assert f" {name} {value:g} " in page if isinstance(value, float) else f" {name} {value} " in page, name
