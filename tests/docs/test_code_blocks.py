@@ -115,7 +115,7 @@ def test_few_blocks_are_skipped() -> None:
 def live_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     srv = Server(tmp_path_factory.mktemp("docs-serve"), "--workers", "1", "--data-dir",
                  str(tmp_path_factory.mktemp("docs-data")))
-    srv.start()
+    srv.start(timeout=300)  # the worker registers after its kernels are compiled: slow on a loaded machine
     try:
         yield srv.url
     finally:

@@ -25,8 +25,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 STATIC = REPO / "service" / "static"
 BENCH_DATA = REPO / "planner_core" / "data" / "benchmarks"
-# the wheel a user downloads: the code is ~1 MB, the benchmark data ~5 MB before compression
-WHEEL_MAX_BYTES = 4_000_000
+# the wheel a user downloads: 0.6 MB with the benchmark data (5 MB of text that compresses well)
+WHEEL_MAX_BYTES = 2_000_000
 
 # one worker builds the wheel and the venv once for the module (make test: --dist loadgroup)
 pytestmark = pytest.mark.xdist_group("wheel")
