@@ -79,6 +79,8 @@ def run_suite(suite: str, args: argparse.Namespace) -> tuple[list[dict[str, Any]
             raise SystemExit(f"{shlex.join(cmd)} exited {r.returncode}:\n{r.stderr[-3000:]}")
         (out / "seconds").write_text(f"{(dt.datetime.now() - start).total_seconds():.1f}")
         (out / "command").write_text(shlex.join(cmd))
+        (out / "commit").write_text(git_commit())
+        (out / "when").write_text(start.astimezone(dt.UTC).strftime("%Y-%m-%d %H:%M UTC"))
     seconds = float((out / "seconds").read_text()) if (out / "seconds").is_file() else float("nan")
     return json.loads((out / "rows.json").read_text()), json.loads((out / "runs.json").read_text()), seconds
 
@@ -130,7 +132,18 @@ def page(results: dict[str, tuple[list[dict[str, Any]], list[dict[str, Any]], fl
          images: dict[str, list[Path]]) -> str:
     from clients.bench import markdown_table
 
-    argv = " ".join(shlex.quote(a) for a in sys.argv[1:])
+    # the command that makes these runs afresh (--reuse only re-reads them from --runs-dir)
+    shown, skip = [], False
+    for a in sys.argv[1:]:
+        if skip or a == "--reuse":
+            skip = False
+            continue
+        if a == "--note":
+            skip = True
+            continue
+        if not a.startswith("--note="):
+            shown.append(a)
+    argv = shlex.join(shown)
     lines = [
         "# Bench report",
         "",
@@ -140,10 +153,10 @@ def page(results: dict[str, tuple[list[dict[str, Any]], list[dict[str, Any]], fl
         f".venv/bin/python scripts/bench_report.py {argv}".rstrip(),
         "```",
         "",
-        f"- **When**: {dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}",
+        f"- **Written**: {dt.datetime.now(dt.UTC).strftime('%Y-%m-%d %H:%M UTC')}, at commit `{git_commit()}`",
         f"- **Machine**: {machine()}",
-        f"- **Commit**: `{git_commit()}`",
-        f"- **Runs**: {sum(len(r[1]) for r in results.values())} chases, `--jobs {args.jobs}`",
+        f"- **Runs**: {sum(len(r[1]) for r in results.values())} chases, `--jobs {args.jobs}`; each suite says when and at which commit it ran",
+        *([f"- **Note**: {args.note}"] if args.note else []),
         "",
         "What the columns mean, and the full-size tables, are on the [results page](../results.md). The capture",
         "ratio is the capture iteration over the hindsight lower bound (1.0 is perfect); compare costs by",
@@ -155,8 +168,11 @@ def page(results: dict[str, tuple[list[dict[str, Any]], list[dict[str, Any]], fl
         collisions = sum(r["collisions"] for r in runs)
         made_by = Path(args.runs_dir) / suite / "command"
         command = made_by.read_text() if made_by.is_file() else shlex.join(bench_command(suite, args, Path(args.runs_dir) / suite))
+        meta = {k: (Path(args.runs_dir) / suite / k) for k in ("when", "commit")}
+        ran = ", ".join(f"{k} {m.read_text().strip()}" for k, m in meta.items() if m.is_file())
         lines += [f"## `{suite}`", "",
-                  f"{len(rows)} rows, {len(runs)} runs in {seconds:.0f} s; chaser collisions {collisions} (recounted). "
+                  f"{len(rows)} rows, {len(runs)} runs in {seconds:.0f} s ({ran or 'when and commit not recorded'}); "
+                  f"chaser collisions {collisions} (recounted). "
                   f"Command: `{command}`.", "",
                   markdown_table(rows), ""]
         for img in images[suite]:
@@ -177,6 +193,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2, help="bench --jobs (default: 2)")
     ap.add_argument("--runs-dir", default=str(REPO / "out" / "bench-report"), help="where the bench runs go (default: out/bench-report)")
     ap.add_argument("--reuse", action="store_true", help="read a suite's earlier runs from --runs-dir instead of running it")
+    ap.add_argument("--note", default=None, help="a line for the page, e.g. what else loaded the machine")
     ap.add_argument("--page", default=str(REPO / "docs" / "results" / "report.md"), help="the page to write")
     args = ap.parse_args(argv)
     suites = [s.strip() for s in args.suites.split(",") if s.strip()]
