@@ -10,7 +10,7 @@
 # Why a dedicated user: rootful podman cannot start a container on these machines (no
 # CAP_SYS_RESOURCE, so the runtimes fail setting RLIMIT_NPROC / RLIMIT_NOFILE), while rootless
 # podman with runc can. As root, the first call creates the user (PATHCHASE_PODMAN_USER, default
-# pathchase-podman, home under /var/lib), its /etc/subuid and /etc/subgid range and its podman
+# pathchase-podman, home under /home), its /etc/subuid and /etc/subgid range and its podman
 # configuration (runc, cgroupfs, no systemd); later calls only check them. As any other user,
 # commands run as that user, whose own podman must already work rootless.
 set -euo pipefail
@@ -31,8 +31,10 @@ free_range_start() {
 }
 
 setup_user() {
+    # Home under /home: rootless podman cannot use its own networks (compose's) for a user whose
+    # home is under /var/lib, which its rootless network namespace hides.
     if ! getent passwd "$USER_NAME" >/dev/null; then
-        useradd --system --create-home --home-dir "/var/lib/$USER_NAME" --shell /usr/sbin/nologin "$USER_NAME"
+        useradd --system --create-home --home-dir "/home/$USER_NAME" --shell /usr/sbin/nologin "$USER_NAME"
     fi
     local file
     for file in /etc/subuid /etc/subgid; do
@@ -42,6 +44,7 @@ setup_user() {
         fi
     done
     HOME_DIR=$(getent passwd "$USER_NAME" | cut -d: -f6)
+    case $HOME_DIR in /var/lib/*) die "$USER_NAME's home $HOME_DIR is under /var/lib: move it (usermod -m -d /home/$USER_NAME $USER_NAME)" ;; esac
     USER_ID=$(id -u "$USER_NAME")
     # No systemd user session here: a runtime directory of its own, made by hand.
     RUN_DIR=/run/user/$USER_ID
