@@ -50,7 +50,7 @@ ENV PATH=/opt/pathchase/bin:$PATH \
     PATHCHASE_LOG_LEVEL=INFO
 # Every planner's numba kernels compiled into the image, so that no job (nor a worker's start)
 # pays the JIT; numba recompiles by itself on a CPU unlike the one that built the image.
-RUN python -c "from planner_core.planners import warm_up; warm_up()"
+RUN python -c "from planner_core.planners.registry import warm_up; warm_up()"
 VOLUME ["/data"]
 EXPOSE 8000
 HEALTHCHECK --interval=15s --timeout=3s --start-period=30s --retries=3 \
