@@ -91,6 +91,16 @@ def wait_status(client: httpx.Client, job_id: str, timeout: float = 300) -> dict
     return rec
 
 
+def local_result(doc: dict[str, Any]) -> dict[str, Any]:
+    """The same result document computed in this process (``planner_core.run``, what ``pathchase
+    run --json`` prints), less ``elapsed_s``: for many scenarios, without a process each."""
+    from planner_core import run
+
+    res: dict[str, Any] = json.loads(json.dumps(run(doc).model_dump(mode="json"), allow_nan=False))
+    res.pop("elapsed_s")
+    return res
+
+
 def local_run(doc: dict[str, Any], tmp_path: Path) -> dict[str, Any]:
     """The result document ``pathchase run FILE --json`` prints here, less its timing (``elapsed_s``)."""
     path = tmp_path / f"{doc.get('name', 'scenario')}-{doc.get('seed', 0)}.json"

@@ -22,7 +22,7 @@ from typing import Any
 
 import httpx
 import pytest
-from podman_helpers import MEASURED, PATHCHASE, REPO, ROOTLESS, free_port, local_run, podman, wait_healthy, wait_status, wait_until
+from podman_helpers import MEASURED, PATHCHASE, REPO, ROOTLESS, free_port, local_result, local_run, podman, wait_healthy, wait_status, wait_until
 
 pytestmark = pytest.mark.container
 
@@ -173,7 +173,7 @@ def hostname(container: str) -> str:
     return podman("inspect", "--format", "{{.Config.Hostname}}", container).stdout.strip()
 
 
-def test_compose_runs_20_jobs_through_a_worker_killed_mid_run(compose: tuple[list[str], str], tmp_path: Path) -> None:
+def test_compose_runs_20_jobs_through_a_worker_killed_mid_run(compose: tuple[list[str], str]) -> None:
     cmd, url = compose
     project = cmd[cmd.index("-p") + 1]
     workers = sorted(podman("ps", "--filter", f"label=com.docker.compose.project={project}",
@@ -210,7 +210,7 @@ def test_compose_runs_20_jobs_through_a_worker_killed_mid_run(compose: tuple[lis
     # nothing lost: every job succeeded, with the result it has here
     assert {i: r["status"] for i, r in recs.items()} == dict.fromkeys(ids, "succeeded")
     for doc, i in zip(docs, ids, strict=True):
-        assert results[i] == local_run(doc, tmp_path), doc["name"]
+        assert results[i] == local_result(doc), doc["name"]
     # nothing duplicated: the service lists each job once; only the interrupted ones ran twice
     # (attempt 1 on the killed worker), every other exactly once; each progress event once
     assert sorted(j["id"] for j in page["jobs"]) == sorted(ids)
