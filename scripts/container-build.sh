@@ -3,7 +3,7 @@
 # (docker/redis.Dockerfile) with rootless podman (scripts/rootless-podman.sh), from the base
 # scripts/container-base.sh finds or makes, on a machine with or without a container registry:
 #   scripts/container-build.sh [IMAGE [REDIS_IMAGE]]     (default pathchase, pathchase-redis)
-# pip's CA bundle (PIP_CERT, else the `cert` pip's configuration names) goes in as the build
+# pip's CA bundle (PIP_CERT, else the global `cert` pip's configuration names) goes in as the build
 # secret pip-ca when there is one. Docker format: OCI images drop HEALTHCHECK.
 # Prints "build: <what> <seconds>" lines on stderr.
 set -euo pipefail
@@ -18,8 +18,10 @@ echo "build: base $base $(( SECONDS - t )) s" >&2
 
 ca=${PIP_CERT:-}
 if [ -z "$ca" ]; then
+    # `pip config get` reads one file only; `list` shows every file's (the last one wins)
     for py in "${PYTHON:-python3}" python3; do
-        ca=$("$py" -m pip config get global.cert 2>/dev/null) && break || ca=
+        ca=$("$py" -m pip config list 2>/dev/null | sed -n "s/^global\.cert='\(.*\)'\$/\1/p" | tail -1)
+        [ -n "$ca" ] && break
     done
 fi
 secret=()
