@@ -86,6 +86,24 @@ export class Api {
   sweeps(limit = 50, offset = 0) { return this.request("GET", `v1/sweeps?limit=${limit}&offset=${offset}`); }
   sweep(id) { return this.request("GET", `v1/sweeps/${id}`); }
   sweepRows(id) { return this.request("GET", `v1/sweeps/${id}/rows`); }
+  sweepRuns(id) { return this.request("GET", `v1/sweeps/${id}/runs`); }
+  sweepRunResult(id, index) { return this.request("GET", `v1/sweeps/${id}/runs/${index}/result`); }
+
+  /** The sweep's runs as the API's CSV (`Accept: text/csv`), as a Blob. */
+  async sweepCsv(id) {
+    let res;
+    try {
+      res = await fetch(this.url(`v1/sweeps/${id}/runs`), { headers: this.headers({ Accept: "text/csv" }) });
+    } catch (err) {
+      throw new ApiError(0, [], `cannot reach the service (${err && err.message ? err.message : err})`);
+    }
+    if (!res.ok) {
+      const err = new ApiError(res.status, [{ field: null, message: `HTTP ${res.status} ${res.statusText}` }]);
+      if (res.status === 401 && this.onUnauthorized) this.onUnauthorized(err);
+      throw err;
+    }
+    return res.blob();
+  }
   async openapi() {
     const res = await fetch(this.url("openapi.json"), { headers: { Accept: "application/json" } });
     if (!res.ok) throw new ApiError(res.status, [], "no OpenAPI document");
@@ -97,7 +115,12 @@ export class Api {
    * connection gets every iteration so far first), then `onEnd(data)` once. A dropped
    * connection is resumed after the last id seen. Returns a function that stops it.
    */
-  follow(id, { onProgress, onEnd, onError, onRetry }) {
+  follow(id, handlers) { return this.events(`v1/jobs/${id}/events`, handlers); }
+
+  /** Follow a sweep's event stream (`progress` when its counts change, then `end`), as `follow`. */
+  followSweep(id, handlers) { return this.events(`v1/sweeps/${id}/events`, handlers); }
+
+  events(path, { onProgress, onEnd, onError, onRetry }) {
     const ctrl = new AbortController();
     let lastId = null;
     let done = false;
@@ -120,7 +143,7 @@ export class Api {
         if (lastId !== null) headers["Last-Event-ID"] = lastId;
         let res;
         try {
-          res = await fetch(this.url(`v1/jobs/${id}/events`), { headers, signal: ctrl.signal, cache: "no-store" });
+          res = await fetch(this.url(path), { headers, signal: ctrl.signal, cache: "no-store" });
         } catch (err) {
           if (ctrl.signal.aborted) return;
           if (onRetry) onRetry(err);

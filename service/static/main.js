@@ -2,8 +2,9 @@
 
 import { Api, ApiError, errorText } from "./api.js";
 import { Composer } from "./compose.js";
+import { safeName, save } from "./download.js";
 import { JobsList } from "./jobs.js";
-import { SweepsList } from "./sweeps.js";
+import { SweepView, SweepsList } from "./sweeps.js";
 import { COLOURS, Scene, modeLabel } from "./scene.js";
 import { Track, drawable } from "./track.js";
 
@@ -26,6 +27,8 @@ const state = {
   last: null,
   acc: 0,
   pending: false,
+  view: "chase",      // the main panel: "chase" (the stage) or "sweep" (a sweep's results)
+  sweepRun: null,     // the sweep run replayed on the stage: {sweep, run}
 };
 
 // ---------------------------------------------------------------- messages
@@ -53,6 +56,7 @@ function setStatus(text, status = "none", outcome = "") {
   el.textContent = text;
   el.dataset.status = status;
   el.dataset.outcome = outcome;
+  delete el.dataset.run;
 }
 
 // ---------------------------------------------------------------- scenarios known to this browser
@@ -201,6 +205,8 @@ function closeSession() {
 
 async function openJob(id, scenario = null) {
   closeSession();
+  leaveSweepRun();
+  setView("chase");
   const s = { id, track: null, stop: null, record: null, end: null, times: [] };
   state.session = s;
   jobs.setCurrent(id);
@@ -310,6 +316,74 @@ async function submit(doc, text) {
   openJob(rec.id, doc);
 }
 
+// ---------------------------------------------------------------- sweeps: results and their runs
+
+function setView(view) {
+  state.view = view;
+  $("layout").dataset.view = view;
+  $("sweep-view").hidden = view !== "sweep";
+  if (view === "sweep") { pause(); sweepView.draw(); } else { fit(); render(); }
+}
+
+async function openSweep(id) {
+  leaveSweepRun();
+  sweeps.setCurrent(id);
+  setView("sweep");
+  try { history.replaceState(null, "", `?sweep=${id}`); } catch { /* file: or sandboxed */ }
+  await sweepView.open(id);
+}
+
+function leaveSweepRun() {
+  state.sweepRun = null;
+  $("sweep-back").hidden = true;
+}
+
+function runLabel(sweep, run) {
+  const g = run.group ? Object.entries(run.group).filter(([k]) => k !== "scenarios").map(([k, v]) => `${k} ${v}`).join(", ") : "";
+  return `Run ${run.index} of ${sweep.name}${run.scenario ? ` (${run.scenario}, seed ${run.seed}${g ? `; ${g}` : ""})` : ""}`;
+}
+
+/** Replay one run of a sweep on the stage: its full result (recomputed by the service). */
+async function openSweepRun(sweep, run) {
+  closeSession();
+  jobs.setCurrent(null);
+  const mine = { sweep, run };
+  state.sweepRun = mine;
+  setView("chase");
+  const back = $("sweep-back");
+  back.hidden = false;
+  back.textContent = `← Back to ${sweep.name}`;
+  $("show-preview").hidden = false;
+  showResult(null);
+  setTrack(null);
+  try { history.replaceState(null, "", `?sweep=${sweep.id}&run=${run.index}`); } catch { /* file: or sandboxed */ }
+  setStatus(`${runLabel(sweep, run)}: loading its result…`, "opening");
+  let result;
+  try { result = await api.sweepRunResult(sweep.id, run.index); } catch (err) {
+    if (state.sweepRun !== mine) return;
+    setStatus(`Cannot open run ${run.index}: ${err.message}`, "error");
+    reportError(err);
+    return;
+  }
+  if (state.sweepRun !== mine) return;
+  const track = Track.fromResult(result);
+  setTrack(track, { k: track.n });
+  setStatus(`${runLabel(sweep, run)}: ${resultStatus(result)}`, "succeeded", result.outcome);
+  $("run-status").dataset.run = String(run.index);
+  showResult(result);
+  back.focus();
+}
+
+$("sweep-back").addEventListener("click", () => {
+  const r = state.sweepRun;
+  leaveSweepRun();
+  if (!r) return;
+  try { history.replaceState(null, "", `?sweep=${r.sweep.id}`); } catch { /* ignore */ }
+  setView("sweep");
+  const dot = document.querySelector(`#sweep-chart [data-run-index="${r.run.index}"]`);
+  if (dot) dot.focus(); else $("sweep-view").focus();
+});
+
 // ---------------------------------------------------------------- playback
 
 function play() {
@@ -417,19 +491,9 @@ document.addEventListener("keydown", (e) => {
 
 // ---------------------------------------------------------------- downloads
 
-function save(blob, name) {
-  const a = document.createElement("a");
-  a.href = URL.createObjectURL(blob);
-  a.download = name;
-  document.body.append(a);
-  a.click();
-  a.remove();
-  setTimeout(() => URL.revokeObjectURL(a.href), 10000);
-}
-
 function baseName() {
   const t = state.track;
-  const name = (t && t.scenario && t.scenario.name ? t.scenario.name : "chase").replace(/[^A-Za-z0-9_.-]+/g, "_").slice(0, 60);
+  const name = safeName(t && t.scenario && t.scenario.name ? t.scenario.name : "chase");
   return state.session ? `pathchase-${name}-${state.session.id.slice(0, 8)}` : `pathchase-${name}`;
 }
 
@@ -492,6 +556,9 @@ function selectTab(name, focus = false) {
   }
   if (name === "jobs") jobs.refresh();
   if (name === "sweeps") sweeps.refresh();
+  // the main panel follows the tab: a chosen sweep's results on Sweeps, the stage elsewhere
+  if (name === "sweeps" && sweepView.id && !state.sweepRun) setView("sweep");
+  else if (name !== "sweeps") setView("chase");
 }
 for (const n of TABS) {
   $(`tab-${n}`).addEventListener("click", () => selectTab(n));
@@ -512,6 +579,7 @@ $("token-form").addEventListener("submit", (e) => {
 
 $("show-preview").addEventListener("click", () => {
   closeSession();
+  leaveSweepRun();
   jobs.setCurrent(null);
   $("show-preview").hidden = true;
   showResult(null);
@@ -520,7 +588,7 @@ $("show-preview").addEventListener("click", () => {
 });
 
 function showPreview() {
-  if (state.session) return;
+  if (state.session || state.sweepRun) return;
   setTrack(state.preview, { k: 0 });
   setStatus(state.preview ? "The composed scenario at iteration 0: press Run." : "The scenario cannot be drawn yet (it needs a room, a target and a chaser).", "none");
 }
@@ -539,7 +607,9 @@ const composer = new Composer(api, document, {
   onError: reportError,
 });
 const jobs = new JobsList(api, document, { onOpen: (id) => openJob(id), onError: reportError });
-const sweeps = new SweepsList(api, document, { onError: reportError });
+const sweepView = new SweepView(api, document, { onPick: openSweepRun, onError: reportError });
+const sweeps = new SweepsList(api, document, { onOpen: (id) => openSweep(id), onError: reportError });
+sweeps.onUpdate = (rec) => sweepView.update(rec);
 
 let started = false;
 async function start() {
@@ -550,8 +620,16 @@ async function start() {
   sweeps.start();
   if (!started) {
     started = true;
-    const id = new URLSearchParams(location.search).get("job");
+    const q = new URLSearchParams(location.search);
+    const id = q.get("job"), sid = q.get("sweep"), run = q.get("run");
     if (id && /^[0-9a-f]{32}$/.test(id)) openJob(id);
+    else if (sid && /^[0-9a-f]{32}$/.test(sid)) {
+      selectTab("sweeps");
+      await openSweep(sid);
+      if (run && /^[0-9]{1,9}$/.test(run) && sweepView.sweep) {
+        openSweepRun(sweepView.sweep, sweepView.runs.find((r) => r.index === Number(run)) || { index: Number(run) });
+      }
+    }
   }
 }
 
