@@ -20,7 +20,7 @@ export const METRICS = {
   "path ratio": { run: "path_ratio", mean: "mean_path_ratio", ci: "path_ratio_ci95", none: "no value" },
   "success rate": { run: "success", mean: "success_rate", ci: "success_rate_ci95", none: "failed" },
   "iterations": { run: "iterations", mean: null, ci: null, none: "failed" },
-  "ms per iteration": { run: "iteration_ms", mean: null, ci: null, none: "failed" },
+  "ms per iteration (wall)": { run: "iteration_ms", mean: null, ci: null, none: "failed" },
 };
 
 export function el(tag, attrs = {}, text) {
@@ -140,7 +140,7 @@ export function groupChart(svg, { rows, runs, keys, metric, width, onPick }) {
 
   // the left margin holds the tick values, the "no value" label and the grid parameters' names
   const L = Math.min(150, Math.max(70, 12 + 6.2 * Math.max(m.none.length, gridKeys.join(", ").length))), R = 10, GAP = 18;
-  const TITLE = facetKeys.length ? 20 : 4, STRIP = 18, PLOT = 230, BOTTOM = gridKeys.length ? 50 : 34;
+  const TITLE = facetKeys.length ? 20 : 4, STRIP = 24, PLOT = 230, BOTTOM = gridKeys.length ? 50 : 34;
   const slotMin = 30, clusterGap = 0.7;  // in slots
   const unitsPer = clusters.length * slots.length + (clusters.length - 1) * clusterGap;
   const minPanel = unitsPer * slotMin;

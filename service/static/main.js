@@ -447,6 +447,7 @@ const SPEEDS = [0.25, 0.5, 1, 2, 4, 8, 16];
 
 document.addEventListener("keydown", (e) => {
   if (e.ctrlKey || e.metaKey || e.altKey) return;
+  if (state.view === "sweep") return;  // the player's keys act on the stage, which is not shown
   const tgt = e.target;
   const tag = tgt && tgt.tagName;
   const isRange = tag === "INPUT" && tgt.type === "range";

@@ -8,7 +8,8 @@ import { METRICS, el, fmt, groupChart, paramPlot, plannerColours } from "./chart
 import { safeName, save } from "./download.js";
 
 const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
-const MIN_RELOAD_MS = 700;  // live: at most one re-read of rows and runs per this long
+// live: at most one re-read of rows and runs per 0.7 s, or per 0.5 ms a run held (a big sweep)
+const reloadGap = (runs) => Math.max(700, 0.5 * runs);
 
 export { METRICS };
 
@@ -114,7 +115,7 @@ export class SweepView {
     this.loading = true;
     const id = this.id;
     try {
-      const wait = this.lastLoad + MIN_RELOAD_MS - performance.now();
+      const wait = this.lastLoad + reloadGap(this.runs.length) - performance.now();
       if (wait > 0) await new Promise((r) => setTimeout(r, wait));
       this.lastLoad = performance.now();
       // the record first: rows and runs read after it hold at least what it counts
@@ -191,7 +192,8 @@ export class SweepView {
     });
     const m = METRICS[metric];
     const none = this.runs.filter((r) => r[m.run] === null || r[m.run] === undefined).length;
-    note.textContent = `${res.dots} runs in ${res.groups} groups: each dot is a run (click one to replay it)`
+    const n = (k, one, many) => `${k} ${k === 1 ? one : many}`;
+    note.textContent = `${n(res.dots, "run", "runs")} in ${n(res.groups, "group", "groups")}: each dot is a run (click one to replay it)`
       + (m.ci ? "" : `; no interval for ${metric} (the API computes them for the ratios and the success rate)`)
       + (none ? `; ${none} with ${m.none}, marked × above the plot` : "") + ".";
     this.drawParam();
@@ -252,7 +254,7 @@ export class SweepView {
     const trs = order.map((i) => {
       const r = this.rows[i];
       const tr = el("tr", { "data-group-index": i });
-      cols.forEach((c, j) => tr.append(el("td", { class: j < keys.length ? "key" : "num" }, c[3](r))));
+      cols.forEach((c, j) => tr.append(el("td", { class: j >= keys.length ? "num" : keys[j] === "scenarios" ? "key set" : "key" }, c[3](r))));
       return tr;
     });
     this.$("sweep-rows-body").replaceChildren(...trs);

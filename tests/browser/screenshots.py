@@ -17,7 +17,7 @@ from svc_helpers import Server, wait_until  # noqa: E402
 
 OUT = HERE.parents[1] / "docs" / "img"
 # A planner comparison as a new user runs one: two planners, both knowledge values, over the paper
-# scenario and three generated traps, four seeds each (64 runs, 16 groups)
+# scenario and three generated traps, four seeds each (64 runs, 8 groups)
 SWEEP: dict[str, Any] = {
     "name": "pso-ba vs predictive",
     "scenarios": ["paper", {"generate": "trap", "count": 3, "seed": 1}],
@@ -64,9 +64,10 @@ def sweep(srv: Server, browser: Any) -> None:
     with srv.client() as c:
         sid = c.post("/v1/sweeps", json=SWEEP).json()["id"]
         wait_until(lambda: c.get(f"/v1/sweeps/{sid}").json()["status"] in ("succeeded", "failed"), 1800, "the sweep")
+        groups = len(c.get(f"/v1/sweeps/{sid}/rows").json())
     page = browser.new_page(viewport={"width": 1280, "height": 800})
     page.goto(f"{srv.url}/?sweep={sid}")
-    expect(page.locator("[data-testid=sweep-chart] [data-group-index]")).to_have_count(16)
+    expect(page.locator("[data-testid=sweep-chart] [data-group-index]")).to_have_count(groups)
     page.mouse.move(0, 0)
     page.screenshot(path=str(OUT / "viewer-sweep.png"))
 

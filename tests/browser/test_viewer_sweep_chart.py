@@ -172,8 +172,8 @@ def test_rows_table_every_column_on_the_page_sorted_and_csv(page: Any, server: S
     open_sweep(page, server, pk["id"])
     body = page.locator("#sweep-rows-body tr")
     expect(body).to_have_count(len(rows))
-    page.locator("#sweep-rows").scroll_into_view_if_needed()
-    shoot(page, "sweep-rows-table")
+    ARTEFACTS.mkdir(parents=True, exist_ok=True)
+    page.locator("#sweep-rows").screenshot(path=str(ARTEFACTS / "sweep-rows-table.png"))
     # every column is on the page at 1280 px: nothing scrolls sideways, every heading inside the viewport
     width = page.viewport_size["width"]
     wrap = page.locator(".rows-wrap")
@@ -311,6 +311,8 @@ def test_the_chart_fills_in_while_the_sweep_runs(page: Any, server: Server) -> N
         while time.monotonic() < deadline:
             status = page.locator("#sweep-title").get_attribute("data-status") or ""
             seen.append((status, dots.count()))
+            if status == "running" and 0 < seen[-1][1] < 12 and not any(s == "running" and 0 < n < 12 for s, n in seen[:-1]):
+                shoot(page, "sweep-live")
             if status == "succeeded":
                 break
             page.wait_for_timeout(150)
