@@ -11,8 +11,6 @@ const TERMINAL = new Set(["succeeded", "failed", "cancelled"]);
 // live: at most one re-read of rows and runs per 0.7 s, or per 0.5 ms a run held (a big sweep)
 const reloadGap = (runs) => Math.max(700, 0.5 * runs);
 
-export { METRICS };
-
 // the table's numbers: a fixed number of decimals, so that a column lines up
 function num(v, digits = 3) { return typeof v === "number" && Number.isFinite(v) ? v.toFixed(digits) : "–"; }
 function range(ci) { return Array.isArray(ci) ? `${num(ci[0])}–${num(ci[1])}` : "–"; }
@@ -231,7 +229,7 @@ export class SweepView {
       b.addEventListener("click", () => this.sortBy(i));
       th.append(b);
       if (this.sort && this.sort.col === i) th.setAttribute("aria-sort", this.sort.dir > 0 ? "ascending" : "descending");
-      if (i < keys.length) th.classList.add("key");
+      th.classList.add(i < keys.length ? "key" : "num");
       if (!subhead) { th.rowSpan = 2; top.append(th); return; }
       sub.append(th);
       if (i === 0 || cols[i - 1][0] !== head) {
