@@ -18,6 +18,7 @@ class ScenarioError(PathchaseError, ValueError):
     """
 
     def __init__(self, field: str | Iterable[tuple[str, str]], message: str | None = None) -> None:
+        """One bad ``field`` with its ``message``, or many (field, message) pairs."""
         if isinstance(field, str):
             pairs = [(field, message or "invalid value")]
         else:
@@ -27,9 +28,11 @@ class ScenarioError(PathchaseError, ValueError):
 
     @property
     def field(self) -> str:
+        """The first bad field's path ("" without errors)."""
         return self.errors[0]["field"] if self.errors else ""
 
     def __str__(self) -> str:
+        """Every error as ``field: message``, joined by "; "."""
         return "; ".join(f"{e['field']}: {e['message']}" for e in self.errors)
 
 

@@ -15,8 +15,8 @@ from planner_core.documents.limits import CIRCLE_SEGMENTS, LIMITS, RESULT_SCHEMA
 from planner_core.documents.loading import load_document, parse_result, parse_scenario, scenario_error_from_validation
 from planner_core.documents.planner_settings import PlannerSettings
 from planner_core.documents.result import Metrics, Modes, Result, RobotMetrics, Trajectories
-from planner_core.documents.scenario import Chaser, DynamicObstacle, Scenario, Target
-from planner_core.documents.shapes import CircleShape, PolygonShape, RectangleShape, Room, Shape, shape_polygons
+from planner_core.documents.scenario import Chaser, Scenario, Target
+from planner_core.documents.shapes import CircleShape, DynamicObstacle, PolygonShape, RectangleShape, Room, Shape, shape_polygons
 
 __all__ = [
     "CIRCLE_SEGMENTS",

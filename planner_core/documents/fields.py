@@ -33,5 +33,7 @@ MODEL_CONFIG = ConfigDict(frozen=True, extra="forbid")
 
 
 class FrozenModel(BaseModel):
+    """The documents' base model: immutable, unknown fields rejected."""
+
     model_config = MODEL_CONFIG
 

@@ -30,6 +30,7 @@ class Limits:
     seed: int = 2**63 - 1  # fits a signed 64-bit column
 
     def as_dict(self) -> dict[str, int | float]:
+        """Every limit by its field name."""
         return asdict(self)
 
 

@@ -90,7 +90,17 @@ def _validate(model: type[_Model], data: Any) -> _Model:
 def parse_scenario(data: Mapping[str, Any] | str | bytes | Scenario) -> Scenario:
     """Validate a scenario document (a mapping, or JSON text) into an immutable ``Scenario``.
 
-    Raises ``ScenarioError`` naming every offending field as a dotted path.
+    Args:
+        data: a ``pathchase.scenario/1`` document as a mapping or JSON text (``str`` or
+            ``bytes``); a ``Scenario`` is returned as it is.
+
+    Returns:
+        The validated scenario, defaults filled in.
+
+    Raises:
+        ScenarioError: the text is not JSON, the document is not an object, or a field is
+            invalid; its ``errors`` name every offending field as a dotted path with list
+            indices (``static_obstacles[2].radius``).
     """
     if isinstance(data, Scenario):
         return data

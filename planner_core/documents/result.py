@@ -22,16 +22,22 @@ class _ByRobot(FrozenModel):
 
 
 class Trajectories(_ByRobot):
+    """Both robots' positions, iteration by iteration."""
+
     target: PointList = Field(description="Target positions; index k is the end of iteration k, 0 the start.")
     chaser: PointList = Field(description="Chaser positions; index k is the end of iteration k, 0 the start.")
 
 
 class Modes(_ByRobot):
+    """What moved each robot, iteration by iteration."""
+
     target: list[str] = Field(description='Per iteration, what moved the target: "pso-ba", "oda", ...')
     chaser: list[str] = Field(description='Per iteration, what moved the chaser: "pso-ba", "oda", ...')
 
 
 class RobotMetrics(FrozenModel):
+    """One robot's path over the run: length, smoothness, clearance, collisions."""
+
     path_length: Annotated[float, Field(ge=0.0, allow_inf_nan=False)] = Field(description="Path length (2).")
     smoothness_deg: Annotated[float, Field(ge=0.0, allow_inf_nan=False)] = Field(
         description="Sum of absolute heading changes between consecutive moves, degrees."
@@ -43,6 +49,8 @@ class RobotMetrics(FrozenModel):
 
 
 class Metrics(_ByRobot):
+    """Both robots' path metrics."""
+
     chaser: RobotMetrics
     target: RobotMetrics
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -41,6 +41,7 @@ class Room(FrozenModel):
         return self.xmin <= x <= self.xmax and self.ymin <= y <= self.ymax
 
     def polygon(self) -> shapely.Polygon:
+        """The room as a rectangle polygon."""
         import shapely
 
         return shapely.box(self.xmin, self.ymin, self.xmax, self.ymax)
@@ -80,6 +81,7 @@ class PolygonShape(FrozenModel):
         return points
 
     def n_vertices(self) -> int:
+        """The number of distinct vertices (a closing vertex not counted)."""
         return len(self.points) - (1 if self.points[0] == self.points[-1] else 0)
 
     def polygon(self, segments: int = CIRCLE_SEGMENTS) -> shapely.Polygon:
@@ -89,11 +91,13 @@ class PolygonShape(FrozenModel):
         return shapely.Polygon(self.points)
 
     def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of the vertices."""
         xs = [p[0] for p in self.points]
         ys = [p[1] for p in self.points]
         return min(xs), min(ys), max(xs), max(ys)
 
     def translated(self, dx: float, dy: float) -> PolygonShape:
+        """The same polygon moved by (dx, dy)."""
         return PolygonShape(type="polygon", points=tuple((x + dx, y + dy) for x, y in self.points))
 
 
@@ -137,6 +141,7 @@ class CircleShape(FrozenModel):
     radius: PositiveLength = Field(description="Radius, > 0.")
 
     def n_vertices(self) -> int:
+        """The vertex count of the polygon standing for the circle (``CIRCLE_SEGMENTS``)."""
         return CIRCLE_SEGMENTS
 
     def polygon(self, segments: int = CIRCLE_SEGMENTS) -> shapely.Polygon:
@@ -157,6 +162,7 @@ class CircleShape(FrozenModel):
         return cx - self.radius, cy - self.radius, cx + self.radius, cy + self.radius
 
     def translated(self, dx: float, dy: float) -> CircleShape:
+        """The same circle moved by (dx, dy)."""
         return CircleShape(type="circle", center=(self.center[0] + dx, self.center[1] + dy), radius=self.radius)
 
 
@@ -174,17 +180,21 @@ class RectangleShape(FrozenModel):
         return self
 
     def n_vertices(self) -> int:
+        """4."""
         return 4
 
     def polygon(self, segments: int = CIRCLE_SEGMENTS) -> shapely.Polygon:
+        """The rectangle as a polygon (``segments`` is ignored; it exists for a uniform interface)."""
         import shapely
 
         return shapely.box(self.min[0], self.min[1], self.max[0], self.max[1])
 
     def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax): the corners."""
         return self.min[0], self.min[1], self.max[0], self.max[1]
 
     def translated(self, dx: float, dy: float) -> RectangleShape:
+        """The same rectangle moved by (dx, dy)."""
         return RectangleShape(
             type="rectangle",
             min=(self.min[0] + dx, self.min[1] + dy),
@@ -192,7 +202,7 @@ class RectangleShape(FrozenModel):
         )
 
 
-Shape = Annotated[Union[PolygonShape, CircleShape, RectangleShape], Field(discriminator="type")]
+Shape = Annotated[PolygonShape | CircleShape | RectangleShape, Field(discriminator="type")]
 SHAPE_TYPES = ("polygon", "circle", "rectangle")
 
 

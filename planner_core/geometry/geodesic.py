@@ -39,10 +39,12 @@ from __future__ import annotations
 import heapq
 import math
 from collections.abc import Sequence
+from typing import cast
 
 import numpy as np
 import shapely
-from shapely import Polygon
+from numpy.typing import NDArray
+from shapely import Geometry, Polygon
 
 from planner_core.geometry import segment_visibility
 
@@ -57,6 +59,7 @@ _TABLE_VERTICES = 300
 
 
 def path_length(points: np.ndarray | Sequence[Sequence[float]]) -> float:
+    """The length of the polyline through ``points`` (0 for fewer than two)."""
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     return float(np.hypot(*np.diff(pts, axis=0).T).sum()) if len(pts) > 1 else 0.0
 
@@ -106,7 +109,7 @@ def outer_reduced(poly: Polygon, max_vertices: int = 16) -> Polygon:
     return shapely.Polygon(p1 + t[:, None] * d1)
 
 
-def graph_polygons(obstacles: Sequence[Polygon] | Sequence[object], reduce_to: int | None = None) -> list[Polygon]:
+def graph_polygons(obstacles: Sequence[Geometry | None], reduce_to: int | None = None) -> list[Polygon]:
     """The polygons a :class:`Geodesic` is built on: multi-part pieces split, anything without
     area (a point, a line) dropped (it bounds nothing), each convex polygon with more than
     ``reduce_to`` vertices replaced by :func:`outer_reduced`. Already such polygons pass
@@ -141,16 +144,19 @@ class Geodesic:
 
     def __init__(
         self,
-        obstacles: Sequence[Polygon] | Sequence[object],  # polygons (a view's pieces are typed object)
+        obstacles: Sequence[Geometry | None],
         room: tuple[float, float, float, float] | None = None,
         *,
         inflate: float = 0.0,
         reduce_to: int | None = None,
     ) -> None:
+        """The graph around ``obstacles`` (any geometries: see :func:`graph_polygons`) inside
+        ``room`` (xmin, ymin, xmax, ymax; unbounded without), grown by ``inflate``, convex
+        obstacles reduced to at most ``reduce_to`` vertices."""
         polys = graph_polygons(obstacles, reduce_to)
         if inflate > 0.0 and polys:
             polys = list(shapely.buffer(np.asarray(polys, dtype=object), inflate, join_style="mitre", mitre_limit=10.0))
-        self.room = None if room is None else tuple(float(v) for v in room)
+        self.room = None if room is None else (float(room[0]), float(room[1]), float(room[2]), float(room[3]))
         self._room = None if room is None else np.asarray(self.room)
         self.inflate = float(inflate)
         united = shapely.union_all(np.asarray(polys, dtype=object)) if polys else shapely.Polygon()
@@ -216,10 +222,12 @@ class Geodesic:
 
     @property
     def n_vertices(self) -> int:
+        """The number of graph vertices (the obstacles' convex vertices off the walls)."""
         return len(self.V)
 
     # ----------------------------------------------------------------- queries
     def in_room(self, pts: np.ndarray) -> np.ndarray:
+        """Whether each point (n, 2) is inside the room, walls included (all, without a room)."""
         pts = np.asarray(pts, dtype=float).reshape(-1, 2)
         if self.room is None:
             return np.ones(len(pts), dtype=bool)
@@ -237,7 +245,7 @@ class Geodesic:
         pts = np.asarray(pts, dtype=float).reshape(-1, 2)
         ok = self.in_room(pts)
         if self._tree is not None and len(pts):
-            geoms = shapely.points(pts)
+            geoms = cast("NDArray[np.object_]", shapely.points(pts))  # (n, 2) points: an array
             qi, oi = self._tree.query(geoms, predicate="intersects")
             if qi.size:
                 inside = ~shapely.touches(geoms[qi], self._test[oi])  # intersects, not on the boundary
@@ -257,7 +265,7 @@ class Geodesic:
         d = v - x
         s1 = d[:, 0] * (self._A[cand, 1] - v[:, 1]) - d[:, 1] * (self._A[cand, 0] - v[:, 0])
         s2 = d[:, 0] * (self._B[cand, 1] - v[:, 1]) - d[:, 1] * (self._B[cand, 0] - v[:, 0])
-        return s1 * s2 >= 0.0
+        return cast("NDArray[np.bool_]", s1 * s2 >= 0.0)
 
     def _tangent_at(self, i: int, w: np.ndarray) -> np.ndarray:
         """Whether the segments from vertex i to the points w are tangent at vertex i."""
@@ -265,7 +273,7 @@ class Geodesic:
         d = w - v
         s1 = d[:, 0] * (self._A[i, 1] - v[1]) - d[:, 1] * (self._A[i, 0] - v[0])
         s2 = d[:, 0] * (self._B[i, 1] - v[1]) - d[:, 1] * (self._B[i, 0] - v[0])
-        return s1 * s2 >= 0.0
+        return cast("NDArray[np.bool_]", s1 * s2 >= 0.0)
 
     def shortest_path(self, a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, *,
                       bound: float = math.inf) -> np.ndarray | None:
@@ -319,7 +327,7 @@ class Geodesic:
                 continue
             vis = self.visible(px, pos[targets])
             dists = np.concatenate([dist, [h[x]]]) if try_goal else dist
-            for w, dw in zip(targets[vis], dists[vis]):
+            for w, dw in zip(targets[vis], dists[vis], strict=True):
                 ng = gx + dw
                 if ng < g[w]:
                     g[w] = ng

@@ -27,14 +27,25 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Literal, TypeVar, cast
 
 import numpy as np
 import shapely
-from shapely import Polygon
+from numpy.typing import NDArray
+from shapely import Geometry, Polygon
 
-__all__ = ["Obstacles", "Room", "StaticIndex", "reflect_step", "segments"]
+__all__ = ["Obstacles", "Room", "StaticIndex", "reflect_step", "segments", "translated"]
 
 _FOCUS_MIN = 16  # below this many moving obstacles, focusing costs more than it saves
+
+#: the spatial predicates the static index answers (STRtree's names)
+Predicate = Literal["dwithin", "intersects"]
+_G = TypeVar("_G", bound=Geometry)
+
+
+def translated(geom: _G, offset: NDArray[np.float64]) -> _G:
+    """``geom`` moved by ``offset``."""
+    return shapely.transform(geom, lambda c: c + offset)
 
 
 def segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -42,7 +53,8 @@ def segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     silently miss degenerate two-point lines)."""
     a = np.asarray(a, dtype=float).reshape(-1, 2)
     b = np.asarray(b, dtype=float).reshape(-1, 2)
-    out = shapely.linestrings(np.stack([a, b], axis=1))
+    # an (n, 2, 2) array gives an array of n lines (the stubs cannot tell it from one line)
+    out = cast("NDArray[np.object_]", shapely.linestrings(np.stack([a, b], axis=1)))
     same = np.all(a == b, axis=1)
     if same.any():
         out[same] = shapely.points(a[same])
@@ -71,12 +83,13 @@ class Room:
     def wall_distance(self, pts: np.ndarray) -> np.ndarray:
         """Distance from each point to the nearest room wall (negative outside)."""
         pts = np.asarray(pts, dtype=float).reshape(-1, 2)
-        return np.minimum.reduce(
+        return cast("NDArray[np.float64]", np.minimum.reduce(
             [pts[:, 0] - self.xmin, self.xmax - pts[:, 0], pts[:, 1] - self.ymin, self.ymax - pts[:, 1]]
-        )
+        ))
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax), shapely's order."""
         return (self.xmin, self.ymin, self.xmax, self.ymax)
 
 
@@ -115,8 +128,9 @@ class StaticIndex:
 
     _TAIL = 8  # entries tested directly before the tree is rebuilt
 
-    def __init__(self, geoms: Sequence[object] = (), owners: Sequence[int] | None = None) -> None:
-        self._geoms: list[object] = list(geoms)
+    def __init__(self, geoms: Sequence[Geometry] = (), owners: Sequence[int] | None = None) -> None:
+        """Index ``geoms``, entry i owned by obstacle ``owners[i]`` (by default: i)."""
+        self._geoms: list[Geometry] = list(geoms)
         self._owners: list[int] = list(range(len(self._geoms)) if owners is None else owners)
         self._arr = np.asarray(self._geoms, dtype=object).reshape(-1)
         self._own = np.asarray(self._owners, dtype=np.int64)
@@ -126,6 +140,7 @@ class StaticIndex:
         self._n_tree = len(self._arr)
 
     def __len__(self) -> int:
+        """The number of entries."""
         return len(self._geoms)
 
     @property
@@ -138,7 +153,8 @@ class StaticIndex:
         """The obstacle id of every entry."""
         return self._own
 
-    def append(self, geoms: Sequence[object], owners: Sequence[int]) -> None:
+    def append(self, geoms: Sequence[Geometry], owners: Sequence[int]) -> None:
+        """Add entries ``geoms``, entry i owned by obstacle ``owners[i]``."""
         if not len(geoms):
             return
         self._geoms.extend(geoms)
@@ -151,15 +167,18 @@ class StaticIndex:
             self._tree = shapely.STRtree(self._arr)
             self._n_tree = len(self._arr)
 
-    def query(self, geoms: np.ndarray | object, predicate: str, distance: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def query(self, geoms: NDArray[np.object_] | Geometry, predicate: Predicate, distance: float | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
         """(query indices, entry indices) of the pairs satisfying ``predicate`` (as STRtree.query)."""
         many = isinstance(geoms, np.ndarray)
-        g = geoms if many else np.asarray([geoms], dtype=object)
+        g = geoms if isinstance(geoms, np.ndarray) else np.asarray([geoms], dtype=object)
         parts_q: list[np.ndarray] = []
         parts_e: list[np.ndarray] = []
         if self._tree is not None:
-            if distance is None:
+            if predicate == "intersects":
                 qi, ei = self._tree.query(g, predicate=predicate)
+            elif distance is None:
+                raise ValueError("the dwithin predicate needs a distance")
             else:
                 qi, ei = self._tree.query(g, predicate=predicate, distance=distance)
             parts_q.append(qi)
@@ -167,8 +186,8 @@ class StaticIndex:
         tail = len(self._arr) - self._n_tree
         if tail > 0 and len(g):
             ti = np.arange(self._n_tree, len(self._arr))
-            qq, tt = np.meshgrid(np.arange(len(g)), ti, indexing="ij")
-            qq, tt = qq.ravel(), tt.ravel()
+            q_grid, t_grid = np.meshgrid(np.arange(len(g)), ti, indexing="ij")
+            qq, tt = q_grid.ravel(), t_grid.ravel()
             if predicate == "dwithin":
                 hit = shapely.dwithin(g[qq], self._arr[tt], float(distance or 0.0))
             elif predicate == "intersects":
@@ -188,7 +207,7 @@ class StaticIndex:
         out = np.full(len(pts), np.inf)
         if not len(self._arr):
             return out
-        g = shapely.points(pts)
+        g = cast("NDArray[np.object_]", shapely.points(pts))  # (n, 2) points: an array
         if self._tree is not None:
             _, dist = self._tree.query_nearest(g, return_distance=True, all_matches=False)
             out = np.minimum(out, dist)
@@ -207,7 +226,8 @@ class Obstacles:
 
     room: Room
 
-    def __init__(self, room: Room, dynamic: Sequence[Polygon] = (), dynamic_bounds: np.ndarray | None = None) -> None:
+    def __init__(self, room: Room, dynamic: Sequence[Polygon] = ()) -> None:
+        """An engine over ``room`` and the ``dynamic`` shapes, as placed at offset 0."""
         self.room = room
         self._set_dynamic(dynamic)
         self._focus: tuple[np.ndarray, np.ndarray, int, int, np.ndarray] | None = None
@@ -239,6 +259,7 @@ class Obstacles:
     # ------------------------------------------------------------------ dynamic obstacles
     @property
     def n_dynamic(self) -> int:
+        """Number of dynamic obstacles."""
         return len(self.dynamic)
 
     @property
@@ -247,7 +268,7 @@ class Obstacles:
         return self._dyn_bounds
 
     # ------------------------------------------------------------------ static entries
-    def static_query(self, geoms: np.ndarray | object, predicate: str, distance: float | None = None
+    def static_query(self, geoms: NDArray[np.object_] | Geometry, predicate: Predicate, distance: float | None = None
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(query indices, entry geometries, owner ids) of the static pairs meeting ``predicate``."""
         qs: list[np.ndarray] = []
@@ -266,6 +287,7 @@ class Obstacles:
         return np.concatenate(qs), np.concatenate(gs), np.concatenate(os)
 
     def has_static(self) -> bool:
+        """Whether any static entry is known."""
         return any(len(i) for i in self._static_indexes())
 
     def static_nearest_distance(self, pts: np.ndarray) -> np.ndarray:
@@ -401,9 +423,9 @@ class Obstacles:
             return np.zeros(0, dtype=int), np.zeros(0)
         return np.concatenate(ids).astype(int), np.concatenate(dists)
 
-    def static_obstacle(self, oid: int) -> object:
+    def static_obstacle(self, oid: int) -> Geometry:
         """Static obstacle ``oid`` as known (its pieces as one geometry)."""
-        parts: list[object] = []
+        parts: list[Geometry] = []
         for index in self._static_indexes():
             sel = np.nonzero(index.owners == oid)[0]
             parts.extend(index.geoms[sel])
@@ -411,13 +433,14 @@ class Obstacles:
             return parts[0]
         return shapely.GeometryCollection(parts)
 
-    def obstacle(self, oid: int, k: int) -> object:
+    def obstacle(self, oid: int, k: int) -> Geometry:
         """Obstacle ``oid`` where it is at iteration k."""
         n = self.n_static
         if oid < n:
             return self.static_obstacle(oid)
         j = oid - n
-        return shapely.transform(self.dynamic[j], lambda c, o=self.offset(k)[j]: c + o)
+        shape: Geometry = self.dynamic[j]
+        return translated(shape, self.offset(k)[j])
 
     def nearest_obstacle_point(
         self, p: np.ndarray, k: int, radius: float, among: set[int] | None = None, *, dynamic: bool = True
@@ -440,10 +463,10 @@ class Obstacles:
         line = shapely.shortest_line(pt, geoms[j])
         return float(dists[j]), shapely.get_coordinates(line)[1].copy(), int(ids[j])
 
-    def nearby(self, p: np.ndarray, k: int, radius: float) -> list[object]:
+    def nearby(self, p: np.ndarray, k: int, radius: float) -> list[Geometry]:
         """The obstacles (pieces of them; dynamic ones placed at iteration k) within ``radius`` of p."""
         pt = shapely.points(np.asarray(p, dtype=float))
-        out: list[object] = []
+        out: list[Geometry] = []
         if self.has_static():
             _, geoms, _ = self.static_query(pt, "dwithin", radius)
             out.extend(geoms)
@@ -451,5 +474,5 @@ class Obstacles:
             off = self.offset(k)
             d = shapely.distance(shapely.points(np.asarray(p) - off), self.dynamic)
             for j in np.nonzero(d <= radius)[0]:
-                out.append(shapely.transform(self.dynamic[j], lambda c, o=off[j]: c + o))
+                out.append(translated(self.dynamic[j], off[j]))
         return out

@@ -30,6 +30,7 @@ from collections.abc import Sequence
 import numpy as np
 import shapely
 from numba import njit
+from numpy.typing import NDArray
 
 __all__ = ["Packed", "pack", "seg_dist2", "tolerance", "visible", "warm_up"]
 
@@ -43,7 +44,7 @@ def tolerance(scale: float) -> float:
     return 1e-9 * max(1.0, float(scale))
 
 
-def pack(polygons: Sequence[object]) -> Packed:
+def pack(polygons: Sequence[object] | NDArray[np.object_]) -> Packed:
     """The polygons as flat arrays: bounding boxes (x0, y0, x1, y1), the first edge of each
     polygon (and one past the last), and every ring's edges (x0, y0, x1, y1). Multi-part
     geometries are split into their parts; parts without area (points, lines) are dropped."""

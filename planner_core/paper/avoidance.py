@@ -17,13 +17,14 @@ the collision-free move (or wait) that keeps the most room from the obstacles.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 import shapely
 
+from planner_core.geometry.obstacles import Obstacles
 from planner_core.paper.repair import repair, valid_moves
 from planner_core.paper.sensors import bearing, gap_bearings, sense
-from planner_core.geometry.obstacles import Obstacles
 
 _TURN = np.radians(15.0)  # heading increment when the preferred heading is blocked (Δ/2)
 _LOOP_START = 10  # wall-following points that mark where an episode started
@@ -82,7 +83,8 @@ def blocking_obstacle(view: Obstacles, p: np.ndarray, goal: np.ndarray, k: int, 
     hits = ids[dists < need]
     if hits.size <= 1:
         return int(hits[0]) if hits.size else None
-    near = [float(shapely.distance(shapely.points(p), view.obstacle(int(i), k))) for i in hits]
+    here_pt = shapely.Point(p)
+    near = [float(shapely.distance(here_pt, view.obstacle(int(i), k))) for i in hits]
     return int(hits[int(np.argmin(near))])
 
 
@@ -241,7 +243,7 @@ def escape(
         moving = np.hypot(*d.T) > 1e-12
         turn = np.abs(np.arctan2(last_move[0] * d[:, 1] - last_move[1] * d[:, 0], d @ last_move))
         score -= np.where(moving, 0.3 * turn / np.pi, 0.0)
-    return qs[int(np.argmax(score))]
+    return cast("np.ndarray", qs[int(np.argmax(score))])
 
 
 def comfortable(view: Obstacles, qs: np.ndarray, k: int, cfg: OdaConfig, horizon: int = 3) -> np.ndarray:

@@ -45,8 +45,8 @@ def goal_distance(candidates: ArrayLike, goal: ArrayLike) -> NDArray[np.float64]
     """Equation (1): the Euclidean distance d(p_i(t), p(N)) from each candidate to the goal."""
     c = _points(candidates)
     g = _points(goal)
-    dx = c[..., 0] - g[0]
-    dy = c[..., 1] - g[1]
+    dx: NDArray[np.float64] = c[..., 0] - g[0]
+    dy: NDArray[np.float64] = c[..., 1] - g[1]
     # sqrt of the sum of squares (not hypot): correctly rounded, identical in the kernel.
     return np.sqrt(dx * dx + dy * dy)
 

@@ -9,10 +9,11 @@ emitted only if :func:`~planner_core.paper.repair.valid_moves` holds, so no emit
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
+from planner_core.geometry.obstacles import Obstacles
 from planner_core.paper.avoidance import (
     OdaConfig,
     WallFollowing,
@@ -25,7 +26,6 @@ from planner_core.paper.avoidance import (
 )
 from planner_core.paper.optimiser import PsoBaConfig, pso_ba_pick
 from planner_core.paper.repair import feasible, repair, valid_moves
-from planner_core.geometry.obstacles import Obstacles
 from planner_core.world.view import View
 
 PSO_BA = "pso-ba"
@@ -71,6 +71,9 @@ class RobotPlanner:
 
     def __init__(self, settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
                  rng: np.random.Generator, proposer: Proposer | None = None, mode: str = PSO_BA) -> None:
+        """A planner for a robot of ``step`` going from ``start`` towards ``first_goal``
+        (which sets ST, §2.1.2), with the LS and ODA constants of ``settings``, proposing with
+        ``proposer`` (by default Algorithm 1's PSO–BA pick) and drawing from ``rng``."""
         self.step = float(step)
         self.rng = rng
         self.propose = proposer if proposer is not None else pso_ba_proposer(settings)
@@ -87,9 +90,10 @@ class RobotPlanner:
         q = self.propose(p, goal, self.step, ref, self.rng)
         moving = float(np.hypot(*(q - p))) > 1e-9  # holding still at the goal needs no LS
         if moving and not feasible(view, p, q, k, self.oda.ls_scale)[0]:
-            q = repair(view, p, q, k, self.oda.ls_scale, self.oda.ds)  # LS (21)–(22)
-            if q is None:
+            repaired = repair(view, p, q, k, self.oda.ls_scale, self.oda.ds)  # LS (21)–(22)
+            if repaired is None:
                 return None
+            q = repaired
         # A moving obstacle about to cross the way: slow down along the same heading (the
         # spirit of (22): shorten the move, keep its direction) rather than swerve.
         # After an escape, hold still until the full move is clear for longer (hysteresis):
@@ -101,7 +105,7 @@ class RobotPlanner:
             return None
         if ok[0]:
             self.evading = False
-        return qs[int(np.argmax(ok))]
+        return cast("np.ndarray", qs[int(np.argmax(ok))])
 
     def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
         """The robot's next position at iteration k (``None``: no collision-free move exists)."""

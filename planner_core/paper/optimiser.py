@@ -265,7 +265,7 @@ def draw_pso_ba(config: PsoBaConfig, rng: np.random.Generator) -> PsoBaDraws:
     buf = rng.random(sum(sizes))
     parts: dict[str, FloatArray] = {}
     start = 0
-    for (name, shape), size in zip(shapes.items(), sizes):
+    for (name, shape), size in zip(shapes.items(), sizes, strict=True):
         parts[name] = buf[start : start + size].reshape(shape)
         start += size
     parts["eps"] = 2.0 * parts["eps"] - 1.0
@@ -423,7 +423,7 @@ FITNESS_PARAMS = len(ROUTE_PARAMS)  # the kernel's parameter slots (the paper's 
 
 
 @njit(cache=True, inline="always")  # inlined into each kernel: no call per evaluation
-def _fitness_of(kind: int, cx: float, cy: float, px: float, py: float, step: float, f: tuple,  # type: ignore[type-arg]
+def _fitness_of(kind: int, cx: float, cy: float, px: float, py: float, step: float, f: tuple[float, ...],
                 field: np.ndarray) -> float:
     """The kernel's fitness: ``f`` is (gx, gy, ref, w1, w2, e, floor, ...) for the paper's,
     :data:`planner_core.paper.route_fitness.PARAMS` for the route's (which also reads ``field``).
@@ -436,7 +436,7 @@ def _fitness_of(kind: int, cx: float, cy: float, px: float, py: float, step: flo
 
 @njit(cache=True)
 def _complete_step(kind: int, bx: float, by: float, bf: float, px: float, py: float, step: float,
-                   f: tuple, field: np.ndarray) -> tuple[float, float, float]:  # type: ignore[type-arg]
+                   f: tuple[float, ...], field: np.ndarray) -> tuple[float, float, float]:
     """Step completion: the best point stretched to the full step along its own heading, kept
     when its fitness is not worse (ties too: prefer the full step)."""
     dx = bx - px

@@ -14,6 +14,8 @@ whichever module proposed it.
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import shapely
 
@@ -117,4 +119,4 @@ def repair(view: Obstacles, p: np.ndarray, q: np.ndarray, k: int, s: float, ds: 
     scale = (dq - ds) / length
     if scale <= 0.0:
         return None
-    return p + (q - p) * min(scale, 1.0)
+    return cast("np.ndarray", p + (q - p) * min(scale, 1.0))

@@ -39,7 +39,7 @@ def clearance_at(field: np.ndarray, ox: float, oy: float, cell: float, x: float,
 
 
 @njit(cache=True, inline="always")
-def route_fitness(cx: float, cy: float, px: float, py: float, step: float, f: tuple,  # type: ignore[type-arg]
+def route_fitness(cx: float, cy: float, px: float, py: float, step: float, f: tuple[float, ...],
                   field: np.ndarray) -> float:
     """1 / (w_length · length + w_security · security + w_turn · turn + e) of waypoint (cx, cy)
     from (px, py): the terms of :mod:`planner_core.planners.predictive`'s module doc. ``f``: the

@@ -13,9 +13,11 @@ radius sr), or ``sr`` when the cone is empty.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import shapely
+from numpy.typing import NDArray
 
 from planner_core.geometry.obstacles import Obstacles
 
@@ -25,7 +27,7 @@ _ARC_POINTS = 4  # polygon edges per cone arc (see _cones)
 def bearing(v: np.ndarray) -> np.ndarray:
     """(24): the bearing of vector(s) v, clockwise from +y, in radians in [0, 2π)."""
     v = np.asarray(v, dtype=float)
-    return np.mod(np.arctan2(v[..., 0], v[..., 1]), 2 * np.pi)
+    return cast("NDArray[np.float64]", np.mod(np.arctan2(v[..., 0], v[..., 1]), 2 * np.pi))
 
 
 def heading_of_bearing(b: np.ndarray | float) -> np.ndarray:
@@ -45,7 +47,7 @@ def gap_vector(vs: np.ndarray) -> np.ndarray:
     Gap i points along the bearing (i + 1)·Δ, the border between the two cones.
     """
     vs = np.asarray(vs, dtype=bool)
-    return ~(vs | np.roll(vs, -1))
+    return cast("NDArray[np.bool_]", ~(vs | np.roll(vs, -1)))
 
 
 def gap_bearings(n: int) -> np.ndarray:

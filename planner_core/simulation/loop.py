@@ -57,10 +57,24 @@ def run(
 ) -> Result:
     """Run one chase and return the ``pathchase.result/1`` document as a :class:`Result`.
 
-    ``callback`` is called after every iteration; ``should_stop`` is polled before every
-    iteration and raises :class:`~planner_core.errors.Cancelled` when it returns true.
     Deterministic: the same scenario and seed give the same result, bit for bit (apart from
     ``elapsed_s``).
+
+    Args:
+        scenario: a validated :class:`Scenario`, or a ``pathchase.scenario/1`` document (a
+            mapping, or its JSON text) to validate first.
+        callback: called after every iteration with a :class:`Progress` (the iteration, both
+            robots' positions and modes, the moving obstacles' offsets).
+        should_stop: polled before every iteration; when it returns true the run stops.
+
+    Returns:
+        The result document: ``outcome`` ``"captured"``, ``"timeout"`` (``max_iterations``
+        reached) or ``"failed"`` (a robot had no collision-free move; ``error`` says which),
+        the trajectories, modes and metrics.
+
+    Raises:
+        ScenarioError: the document is invalid (every offending field named).
+        Cancelled: ``should_stop`` returned true.
     """
     sc = scenario if isinstance(scenario, Scenario) else parse_scenario(scenario)
     warm_up({sc.planner.algorithm, sc.target_planner.algorithm})  # JIT: once per process, not run time

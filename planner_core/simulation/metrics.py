@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 import shapely
 
@@ -32,7 +34,7 @@ def _chunks(n: int, size: int = 512) -> list[slice]:
 def _box_gap(lo: np.ndarray, hi: np.ndarray, qlo: np.ndarray, qhi: np.ndarray) -> np.ndarray:
     """Distance between axis-aligned boxes (broadcast): an exact lower bound of geometry distance."""
     gap = np.maximum(np.maximum(lo - qhi, qlo - hi), 0.0)
-    return np.hypot(gap[..., 0], gap[..., 1])
+    return cast("np.ndarray", np.hypot(gap[..., 0], gap[..., 1]))
 
 
 def collisions(world: World, path: np.ndarray) -> int:
@@ -94,6 +96,7 @@ def min_clearance(world: World, path: np.ndarray) -> float | None:
 
 
 def robot_metrics(world: World, path: np.ndarray) -> dict[str, float | int | None]:
+    """A robot's metrics of spec §3 over ``path`` (its positions, start first) in ``world``."""
     return {
         "path_length": path_length(path),
         "smoothness_deg": smoothness_deg(path),

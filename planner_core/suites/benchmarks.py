@@ -119,15 +119,20 @@ class GridMap:
 
     @property
     def height(self) -> int:
+        """Rows."""
         return int(self.blocked.shape[0])
 
     @property
     def width(self) -> int:
+        """Columns."""
         return int(self.blocked.shape[1])
 
 
 @dataclass(frozen=True)
 class ScenLine:
+    """One problem of a Moving AI ``.scen`` file: a start and a goal cell on a map, with the
+    optimal (octile) path length."""
+
     bucket: int
     map_name: str
     width: int
@@ -231,6 +236,7 @@ def _split(poly: shapely.Polygon, limit: int) -> list[shapely.Polygon]:
     if not poly.interiors and n <= limit and poly.exterior.is_simple:
         return [poly]
     x0, y0, x1, y1 = poly.bounds
+    cut: float
     if x1 - x0 >= y1 - y0:
         cut = math.floor((x0 + x1) / 2)
         if cut <= x0:
@@ -267,7 +273,7 @@ def blocked_polygons(
             continue
         padded = np.concatenate([[False], row, [False]])
         edges = np.flatnonzero(padded[1:] != padded[:-1])
-        for a, b in zip(edges[::2], edges[1::2]):
+        for a, b in zip(edges[::2], edges[1::2], strict=True):  # the padded row starts and ends free
             boxes.append(shapely.box(c0 + a, r, c0 + b, r + 1))
     if not boxes:
         return []
@@ -387,6 +393,8 @@ def parse_barn_world(source: str | bytes | os.PathLike[str]) -> list[tuple[float
         pose = model.find("pose")
         if radius is None or pose is None:
             continue  # the <state> copy: no geometry, already counted
+        if pose.text is None or radius.text is None:
+            raise ValueError(f"world: model {name!r} has an empty <pose> or <radius>")
         x, y = (float(v) for v in pose.text.split()[:2])
         out[name] = (x, y, float(radius.text))
     return list(out.values())

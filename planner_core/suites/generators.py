@@ -37,12 +37,15 @@ Only numpy and shapely are used; all randomness comes from an explicit
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
+from typing import Any
 
 import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon, box
+from shapely.geometry.base import BaseGeometry
 
 __all__ = [
     "FAMILIES",
@@ -67,6 +70,10 @@ CAPTURE_RADIUS = 2.0
 MAX_ITERATIONS = {"open": 1500, "trap": 1500, "busy": 1500, "maze": 3000}
 _ATTEMPTS = 200
 
+Doc = dict[str, Any]  # a JSON-able document or part of one (a shape, a dynamic obstacle)
+PointTest = Callable[[tuple[float, ...]], bool]
+ShapeMaker = Callable[[tuple[float, float]], Doc]
+
 
 class _Retry(Exception):
     """This draw did not fit; draw the case again."""
@@ -76,13 +83,15 @@ class _Retry(Exception):
 class _Geo:
     """A shape for distance queries: a shapely geometry inflated by ``r`` (circles: a point)."""
 
-    geom: object
+    geom: BaseGeometry
     r: float = 0.0
 
     def distance(self, other: _Geo) -> float:
+        """The gap between the two inflated shapes (negative where they overlap)."""
         return float(shapely.distance(self.geom, other.geom)) - self.r - other.r
 
     def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of the inflated shape."""
         x0, y0, x1, y1 = self.geom.bounds
         return x0 - self.r, y0 - self.r, x1 + self.r, y1 + self.r
 
@@ -91,11 +100,11 @@ def _r2(v: float) -> float:
     return round(float(v), 2)
 
 
-def _pt(p) -> list[float]:
+def _pt(p: Sequence[float] | np.ndarray) -> list[float]:
     return [_r2(p[0]), _r2(p[1])]
 
 
-def shape_geo(shape: dict, offset=(0.0, 0.0)) -> _Geo:
+def shape_geo(shape: Doc, offset: Sequence[float] = (0.0, 0.0)) -> _Geo:
     """The distance geometry of a shape dict of spec §2 (translated by ``offset``)."""
     dx, dy = float(offset[0]), float(offset[1])
     t = shape["type"]
@@ -113,17 +122,17 @@ def shape_geo(shape: dict, offset=(0.0, 0.0)) -> _Geo:
 # --------------------------------------------------------------------------- shapes
 
 
-def _circle(rng: np.random.Generator, c, rmin: float, rmax: float) -> dict:
+def _circle(rng: np.random.Generator, c: Sequence[float], rmin: float, rmax: float) -> Doc:
     return {"type": "circle", "center": _pt(c), "radius": _r2(rng.uniform(rmin, rmax))}
 
 
-def _rectangle(rng: np.random.Generator, c, smin: float, smax: float) -> dict:
+def _rectangle(rng: np.random.Generator, c: Sequence[float], smin: float, smax: float) -> Doc:
     w, h = rng.uniform(smin, smax, size=2)
     return {"type": "rectangle", "min": _pt((c[0] - w / 2, c[1] - h / 2)),
             "max": _pt((c[0] + w / 2, c[1] + h / 2))}
 
 
-def _convex_polygon(rng: np.random.Generator, c, rmin: float, rmax: float) -> dict:
+def _convex_polygon(rng: np.random.Generator, c: Sequence[float], rmin: float, rmax: float) -> Doc:
     """A convex polygon (3–7 vertices): the hull of points on a jittered circle."""
     n = int(rng.integers(3, 8))
     radius = rng.uniform(rmin, rmax)
@@ -142,7 +151,7 @@ def _convex_polygon(rng: np.random.Generator, c, rmin: float, rmax: float) -> di
     return {"type": "polygon", "points": [_pt(p) for p in coords]}
 
 
-def _convex_shape(rng: np.random.Generator, c, size: float) -> dict:
+def _convex_shape(rng: np.random.Generator, c: Sequence[float], size: float) -> Doc:
     kind = rng.choice(3)
     if kind == 0:
         return _convex_polygon(rng, c, 0.5 * size, size)
@@ -151,7 +160,7 @@ def _convex_shape(rng: np.random.Generator, c, size: float) -> dict:
     return _rectangle(rng, c, 0.6 * size, 1.8 * size)
 
 
-def _small_moving_shape(rng: np.random.Generator, c) -> dict:
+def _small_moving_shape(rng: np.random.Generator, c: Sequence[float]) -> Doc:
     if rng.random() < 0.6:
         return _circle(rng, c, 2.0, 4.5)
     return _rectangle(rng, c, 3.0, 8.0)
@@ -163,7 +172,8 @@ def _small_moving_shape(rng: np.random.Generator, c) -> dict:
 class _Layout:
     """The room, the robots' points and the shapes placed so far, for gap checks."""
 
-    def __init__(self, room: dict):
+    def __init__(self, room: dict[str, float]) -> None:
+        """An empty layout in ``room`` (xmin, ymin, xmax, ymax)."""
         self.room = room
         self.points: list[_Geo] = []
         self.static: list[_Geo] = []
@@ -171,18 +181,20 @@ class _Layout:
         self.keepout: list[_Geo] = []  # areas scattered obstacles must avoid (e.g. the trap)
 
     def inside(self, g: _Geo, margin: float) -> bool:
+        """Whether ``g`` lies inside the room at least ``margin`` from every wall."""
         x0, y0, x1, y1 = g.bounds()
         r = self.room
         return (x0 >= r["xmin"] + margin and y0 >= r["ymin"] + margin
                 and x1 <= r["xmax"] - margin and y1 <= r["ymax"] - margin)
 
-    def random_point(self, rng: np.random.Generator, margin: float):
+    def random_point(self, rng: np.random.Generator, margin: float) -> tuple[float, float]:
+        """A uniform point of the room at least ``margin`` from the walls."""
         r = self.room
         return (rng.uniform(r["xmin"] + margin, r["xmax"] - margin),
                 rng.uniform(r["ymin"] + margin, r["ymax"] - margin))
 
-    def free_point(self, rng: np.random.Generator, ok: Callable[[tuple], bool] | None = None,
-                   tries: int = 400):
+    def free_point(self, rng: np.random.Generator, ok: PointTest | None = None,
+                   tries: int = 400) -> list[float]:
         """A point ≥ GAP from the walls, ≥ ROBOT_GAP from static obstacles, ≥ ROBOT_GAP+2 from
         dynamic ones, satisfying ``ok``."""
         for _ in range(tries):
@@ -198,7 +210,7 @@ class _Layout:
             return list(p)
         raise _Retry
 
-    def place_static(self, rng: np.random.Generator, make: Callable[[tuple], dict], tries: int = 60):
+    def place_static(self, rng: np.random.Generator, make: ShapeMaker, tries: int = 60) -> Doc | None:
         """A static shape ≥ GAP inside the walls, ≥ OBSTACLE_GAP from other static shapes and
         keep-out areas, ≥ ROBOT_GAP from the robots' points; None if none fits."""
         for _ in range(tries):
@@ -220,8 +232,8 @@ class _Layout:
             return shape
         return None
 
-    def place_dynamic(self, rng: np.random.Generator, make: Callable[[tuple], dict],
-                      speed: float, tries: int = 60):
+    def place_dynamic(self, rng: np.random.Generator, make: ShapeMaker,
+                      speed: float, tries: int = 60) -> Doc | None:
         """A moving shape inside the room (≥ 1 from the walls), clear of static shapes (≥ 2) and
         other moving ones (≥ 1), ≥ ROBOT_GAP from the robots' points; None if none fits."""
         for _ in range(tries):
@@ -242,7 +254,7 @@ class _Layout:
         return None
 
 
-def _room(rng: np.random.Generator, wmin: float = 160.0, hmin: float = 140.0) -> dict:
+def _room(rng: np.random.Generator, wmin: float = 160.0, hmin: float = 140.0) -> dict[str, float]:
     w = float(rng.integers(int(wmin), int(MAX_ROOM[0]) + 1))
     h = float(rng.integers(int(hmin), int(MAX_ROOM[1]) + 1))
     x0 = y0 = 0.0
@@ -251,11 +263,11 @@ def _room(rng: np.random.Generator, wmin: float = 160.0, hmin: float = 140.0) ->
     return {"xmin": x0, "ymin": y0, "xmax": x0 + w, "ymax": y0 + h}
 
 
-def _dist(a, b) -> float:
+def _dist(a: Sequence[float], b: Sequence[float]) -> float:
     return math.hypot(a[0] - b[0], a[1] - b[1])
 
 
-def _robots(rng: np.random.Generator, lay: _Layout):
+def _robots(rng: np.random.Generator, lay: _Layout) -> tuple[list[float], list[float], list[float]]:
     """Target start, goal and chaser start, spread out over the room."""
     r = lay.room
     span = min(r["xmax"] - r["xmin"], r["ymax"] - r["ymin"])
@@ -265,7 +277,8 @@ def _robots(rng: np.random.Generator, lay: _Layout):
     return ts, tg, cs
 
 
-def _document(room, statics, dynamics, ts, tg, cs, chaser_step, max_iterations) -> dict:
+def _document(room: dict[str, float], statics: list[Doc], dynamics: list[Doc], ts: list[float], tg: list[float],
+              cs: list[float], chaser_step: float, max_iterations: int) -> Doc:
     return {
         "schema": SCHEMA,
         "name": "",
@@ -289,14 +302,14 @@ def _chaser_step(rng: np.random.Generator) -> float:
 # --------------------------------------------------------------------------- families
 
 
-def _open(rng: np.random.Generator) -> dict:
+def _open(rng: np.random.Generator) -> Doc:
     lay = _Layout(_room(rng))
     ts, tg, cs = _robots(rng, lay)
     n_static = int(rng.integers(4, 16))
     statics = []
     for _ in range(n_static):
         size = rng.uniform(8.0, 22.0)
-        s = lay.place_static(rng, lambda c, size=size: _convex_shape(rng, c, size))
+        s = lay.place_static(rng, partial(_convex_shape, rng, size=size))
         if s is not None:
             statics.append(s)
     if len(statics) < 4:
@@ -318,7 +331,7 @@ def _u_polygon(inner_half: float, thick: float, length: float) -> np.ndarray:
                      (thick, wi), (length, wi), (length, wo), (0.0, wo)])
 
 
-def _trap(rng: np.random.Generator) -> dict:
+def _trap(rng: np.random.Generator) -> Doc:
     room = _room(rng, 180.0, 160.0)
     lay = _Layout(room)
     thick = rng.uniform(3.0, 6.0)
@@ -354,7 +367,7 @@ def _trap(rng: np.random.Generator) -> dict:
     lay.keepout.append(hull)
     lay.points += [_Geo(Point(cs)), tsg]
 
-    def goal_ok(p) -> bool:
+    def goal_ok(p: tuple[float, ...]) -> bool:
         g = _Geo(Point(p))
         if g.distance(hull) < ROBOT_GAP or _dist(p, ts) < 40.0:
             return False
@@ -367,7 +380,7 @@ def _trap(rng: np.random.Generator) -> dict:
     statics = [u]
     for _ in range(int(rng.integers(2, 9))):
         size = rng.uniform(6.0, 18.0)
-        s = lay.place_static(rng, lambda c, size=size: _convex_shape(rng, c, size))
+        s = lay.place_static(rng, partial(_convex_shape, rng, size=size))
         if s is not None:
             statics.append(s)
     dynamics = []
@@ -380,13 +393,13 @@ def _trap(rng: np.random.Generator) -> dict:
                      MAX_ITERATIONS["trap"])
 
 
-def _busy(rng: np.random.Generator) -> dict:
+def _busy(rng: np.random.Generator) -> Doc:
     lay = _Layout(_room(rng))
     ts, tg, cs = _robots(rng, lay)
     statics = []
     for _ in range(int(rng.integers(0, 5))):
         size = rng.uniform(6.0, 16.0)
-        s = lay.place_static(rng, lambda c, size=size: _convex_shape(rng, c, size))
+        s = lay.place_static(rng, partial(_convex_shape, rng, size=size))
         if s is not None:
             statics.append(s)
     n_dyn = int(rng.integers(10, 26))
@@ -402,7 +415,7 @@ def _busy(rng: np.random.Generator) -> dict:
                      MAX_ITERATIONS["busy"])
 
 
-def _maze(rng: np.random.Generator) -> dict:
+def _maze(rng: np.random.Generator) -> Doc:
     room = _room(rng, 180.0, 160.0)
     lay = _Layout(room)
     vertical = bool(rng.random() < 0.5)  # walls parallel to the y axis (across x) or to x
@@ -412,7 +425,7 @@ def _maze(rng: np.random.Generator) -> dict:
         umin, umax, vmin, vmax = room["ymin"], room["ymax"], room["xmin"], room["xmax"]
     thick = rng.uniform(3.0, 6.0)
     spacing = rng.uniform(26.0, 45.0)  # wall to wall: corridors ≥ 20 wide
-    walls_u = []
+    walls_u: list[float] = []
     u = umin + spacing
     while u + thick <= umax - 20.0:
         walls_u.append(u)
@@ -420,7 +433,7 @@ def _maze(rng: np.random.Generator) -> dict:
     if len(walls_u) < 2:
         raise _Retry
 
-    def rect(u0, u1, v0, v1) -> dict:
+    def rect(u0: float, u1: float, v0: float, v1: float) -> Doc:
         if vertical:
             return {"type": "rectangle", "min": _pt((u0, v0)), "max": _pt((u1, v1))}
         return {"type": "rectangle", "min": _pt((v0, u0)), "max": _pt((v1, u1))}
@@ -438,20 +451,20 @@ def _maze(rng: np.random.Generator) -> dict:
                 if vmax - hi - vmin - lo > 40.0 + w else None
             if c is not None:
                 cuts.insert(1, (c - w / 2, c + w / 2))
-        for (_, a), (b, _) in zip(cuts[:-1], cuts[1:]):
+        for (_, a), (b, _) in zip(cuts[:-1], cuts[1:], strict=True):
             if b - a >= 10.0:
                 s = rect(u0, u0 + thick, a, b)
                 statics.append(s)
                 lay.static.append(shape_geo(s))
     # robots in the corridors: the target and the chaser in different corridors
-    corridors = [(umin, walls_u[0])] + [(a + thick, b) for a, b in zip(walls_u[:-1], walls_u[1:])] \
+    corridors = [(umin, walls_u[0])] + [(a + thick, b) for a, b in zip(walls_u[:-1], walls_u[1:], strict=True)] \
         + [(walls_u[-1] + thick, umax)]
     n = len(corridors)
 
-    def in_corridor(k: int):
+    def in_corridor(k: int) -> PointTest:
         a, b = corridors[k]
 
-        def ok(p) -> bool:
+        def ok(p: tuple[float, ...]) -> bool:
             pu = p[0] if vertical else p[1]
             return a + GAP <= pu <= b - GAP
         return ok
@@ -463,7 +476,7 @@ def _maze(rng: np.random.Generator) -> dict:
     return _document(room, statics, [], ts, tg, cs, _chaser_step(rng), MAX_ITERATIONS["maze"])
 
 
-_BUILDERS: dict[str, Callable[[np.random.Generator], dict]] = {
+_BUILDERS: dict[str, Callable[[np.random.Generator], Doc]] = {
     "open": _open, "trap": _trap, "busy": _busy, "maze": _maze,
 }
 
@@ -471,7 +484,7 @@ _BUILDERS: dict[str, Callable[[np.random.Generator], dict]] = {
 # --------------------------------------------------------------------------- validation
 
 
-def validate_case(doc: dict) -> None:
+def validate_case(doc: Doc) -> None:
     """Check a generated case by geometry; raise ``ValueError`` naming the problem.
 
     The gaps of the module docstring (≥ GAP between static obstacles, from the walls, and from
@@ -486,7 +499,7 @@ def validate_case(doc: dict) -> None:
     for i, s in enumerate(doc.get("static_obstacles", [])):
         if s["type"] == "polygon":
             poly = statics[i].geom
-            if len(s["points"]) < 3 or not poly.is_valid or not poly.exterior.is_simple:
+            if len(s["points"]) < 3 or not isinstance(poly, Polygon) or not poly.is_valid or not poly.exterior.is_simple:
                 raise ValueError(f"static_obstacles[{i}]: polygon not simple")
         if not lay.inside(statics[i], GAP - 1e-9):
             raise ValueError(f"static_obstacles[{i}]: closer than {GAP} to the walls")
@@ -524,7 +537,7 @@ def _u64(v: int) -> int:
     return int(v) & 0xFFFFFFFFFFFFFFFF
 
 
-def generate(family: str, count: int, seed: int) -> list[dict]:
+def generate(family: str, count: int, seed: int) -> list[Doc]:
     """``count`` scenario documents of ``family`` (one of :data:`FAMILIES`) from ``seed``.
 
     Case ``i`` is named ``f"{family}-{i:04d}"`` and carries its own planner ``seed`` (distinct

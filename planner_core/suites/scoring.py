@@ -26,9 +26,12 @@ import math
 import statistics
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from planner_core.geometry.geodesic import Geodesic
 
 EPS = 1e-9
 #: Bootstrap: resamples and the fixed seed (a row's interval must not change between requests).
@@ -40,7 +43,7 @@ BOOTSTRAP_SEED = 20240607
 
 
 def _circle_dist(pts: np.ndarray, center: np.ndarray, r: float) -> np.ndarray:
-    return np.hypot(pts[:, 0] - center[0], pts[:, 1] - center[1]) - r
+    return cast("np.ndarray", np.hypot(pts[:, 0] - center[0], pts[:, 1] - center[1]) - r)
 
 
 def _circle_seg_dist(a: np.ndarray, b: np.ndarray, center: np.ndarray, r: float) -> np.ndarray:
@@ -50,7 +53,7 @@ def _circle_seg_dist(a: np.ndarray, b: np.ndarray, center: np.ndarray, r: float)
         t = np.where(dd > 0, np.einsum("ij,ij->i", center - a, d) / np.where(dd > 0, dd, 1.0), 0.0)
     t = np.clip(t, 0.0, 1.0)
     q = a + t[:, None] * d
-    return np.hypot(q[:, 0] - center[0], q[:, 1] - center[1]) - r
+    return cast("np.ndarray", np.hypot(q[:, 0] - center[0], q[:, 1] - center[1]) - r)
 
 
 def _poly_of(shape: Mapping[str, Any]) -> Any:
@@ -140,17 +143,20 @@ class GeodesicCache:
     planner and seed of one scenario asks about the same world (a visibility graph each)."""
 
     def __init__(self, size: int = 8) -> None:
+        """A cache of at most ``size`` worlds (emptied when full)."""
         self.size = size
-        self._worlds: dict[str, tuple[Any, dict[tuple[float, ...], float]]] = {}
+        self._worlds: dict[str, tuple[Geodesic, dict[tuple[float, ...], float]]] = {}
 
     @staticmethod
     def key(scenario: Mapping[str, Any]) -> str:
+        """The cache key of a scenario document: its room and static obstacles as JSON."""
         return json.dumps([scenario["room"], scenario.get("static_obstacles") or []], sort_keys=True)
 
-    def geodesic(self, scenario: Mapping[str, Any]) -> Any:
+    def geodesic(self, scenario: Mapping[str, Any]) -> Geodesic:
+        """The geodesic graph of the scenario document's static world."""
         return self._entry(scenario)[0]
 
-    def _entry(self, scenario: Mapping[str, Any]) -> tuple[Any, dict[tuple[float, ...], float]]:
+    def _entry(self, scenario: Mapping[str, Any]) -> tuple[Geodesic, dict[tuple[float, ...], float]]:
         key = self.key(scenario)
         if key not in self._worlds:
             from planner_core.documents import parse_scenario
@@ -163,7 +169,9 @@ class GeodesicCache:
             self._worlds[key] = (Geodesic([s.polygon() for s in sc.static_obstacles], (r.xmin, r.ymin, r.xmax, r.ymax)), {})
         return self._worlds[key]
 
-    def distance(self, scenario: Mapping[str, Any], a: Sequence[float], b: Sequence[float]) -> float:
+    def distance(self, scenario: Mapping[str, Any], a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray
+                 ) -> float:
+        """The geodesic distance a → b in the scenario document's static world (memoised)."""
         geo, memo = self._entry(scenario)
         k = (float(a[0]), float(a[1]), float(b[0]), float(b[1]))
         if k not in memo:
@@ -193,6 +201,7 @@ def lower_bound(result: Mapping[str, Any], cache: GeodesicCache | None = None) -
 
 
 def static_target(scenario: Mapping[str, Any]) -> bool:
+    """Whether the scenario document's target stays at its start (start = goal) and no obstacle moves."""
     t = scenario["target"]
     return list(t["start"]) == list(t["goal"]) and not scenario.get("dynamic_obstacles")
 
@@ -220,7 +229,7 @@ def score_result(result: Mapping[str, Any], *, reference: float | None = None, r
     lb = lower_bound(result, cache) if captured else None
     ratio = None
     if captured and lb is not None:
-        ratio = 1.0 if lb == 0 else cap / lb
+        ratio = 1.0 if lb == 0 else cast(int, cap) / lb  # a captured result has its capture iteration
     path = np.asarray(result["trajectories"]["chaser"], dtype=float)
     length = float(np.hypot(*np.diff(path, axis=0).T).sum()) if len(path) > 1 else 0.0
     goal = np.asarray(sc["target"]["goal"], dtype=float)
@@ -279,6 +288,7 @@ def _mean(values: Iterable[float | None]) -> float | None:
 
 
 def median(values: Iterable[float | None]) -> float | None:
+    """The median of the finite values (None without any)."""
     v = _finite(values)
     return statistics.median(v) if v else None
 

@@ -24,6 +24,7 @@ import math
 import numpy as np
 import shapely
 
+from planner_core.geometry.obstacles import translated
 from planner_core.world.truth import World
 from planner_core.world.view import DynamicSighting, Observation, View
 
@@ -33,7 +34,7 @@ _DISC_SEGMENTS = 16  # quarter-circle segments of the range disc (an inscribed 6
 _MEMORY_SPACING = 1.0 / 16.0  # remembered scans of one obstacle: from positions this x range apart
 
 
-def _polygons(g: object) -> list[object]:
+def _polygons(g: shapely.Geometry) -> list[shapely.Polygon]:
     """The polygons of a clipped piece with area (clipping can leave points, lines, several parts)."""
     return [q for q in shapely.get_parts(g) if isinstance(q, shapely.Polygon) and q.area > 0.0]
 
@@ -42,6 +43,8 @@ class Observer:
     """Turns the world into one robot's observations, iteration by iteration."""
 
     def __init__(self, world: World, knowledge: str, sensing_range: float, *, chaser: bool = False) -> None:
+        """The observer of one robot (the chaser when ``chaser``) in ``world``: what it knows
+        (``knowledge``: ``"sensors"`` or ``"map"``, spec §9) within ``sensing_range``."""
         self.world = world
         self.knowledge = knowledge
         self.sr = float(sensing_range)
@@ -83,14 +86,14 @@ class Observer:
             got = self._cells_of[i] = (corners[meet], np.zeros(int(meet.sum()), dtype=bool))
         return got
 
-    def _static(self, p: np.ndarray, first: bool) -> tuple[list[tuple[int, object]], list[tuple[int, object]], frozenset[int]]:
+    def _static(self, p: np.ndarray, first: bool) -> tuple[list[tuple[int, shapely.Geometry]], list[tuple[int, shapely.Geometry]], frozenset[int]]:
         w = self.world
         if self.knowledge == "map":
             if not first:
                 return [], [], frozenset()
             return [(self._vid(i), w.static[i]) for i in range(w.n_static)], [], frozenset()
-        remember: list[tuple[int, object]] = []
-        scan: list[tuple[int, object]] = []
+        remember: list[tuple[int, shapely.Geometry]] = []
+        scan: list[tuple[int, shapely.Geometry]] = []
         done: set[int] = set()
         near, whole = w.sense_static(p, self.sr)
         disc = None
@@ -107,7 +110,7 @@ class Observer:
                 done.add(vid)
                 continue
             if disc is None:
-                disc = shapely.buffer(shapely.points(p), self.sr, quad_segs=_DISC_SEGMENTS)
+                disc = shapely.buffer(shapely.Point(p), self.sr, quad_segs=_DISC_SEGMENTS)
             piece = _polygons(shapely.intersection(g, disc))
             # Known whole once every grid cell it meets has been wholly within range.
             corners, known = self._cells(i)
@@ -149,7 +152,7 @@ class Observer:
                 vid = self._dyn_id[j] = len(self._dyn_id)
                 o = off[j].copy()
                 self._frame[j] = o
-                shape = shapely.transform(w.dynamic[j], lambda xy, o=o: xy + o)
+                shape = translated(w.dynamic[j], o)
                 bounds = w.reflect_bounds[j] + np.concatenate([o, o])
                 out.append(DynamicSighting(oid=vid, offset=np.zeros(2), shape=shape, bounds=bounds))
             else:

@@ -11,12 +11,16 @@ so a query costs O(log n + hits) rather than O(n).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import shapely
 from shapely import Polygon
 
 from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step, segments
+
+if TYPE_CHECKING:
+    from planner_core.documents import Scenario
 
 __all__ = ["Room", "World", "reflect_step", "segments"]
 
@@ -50,14 +54,14 @@ class World(Obstacles):
         self._static_bounds: np.ndarray | None = None
 
     @classmethod
-    def from_scenario(cls, scenario: object) -> World:
+    def from_scenario(cls, scenario: Scenario) -> World:
         """Build the world of a validated :class:`planner_core.documents.Scenario`."""
-        r = scenario.room  # type: ignore[attr-defined]
+        r = scenario.room
         room = Room(float(r.xmin), float(r.ymin), float(r.xmax), float(r.ymax))
         from planner_core.documents import shape_polygons
 
-        static = shape_polygons(scenario.static_obstacles)  # type: ignore[attr-defined]
-        dyn = scenario.dynamic_obstacles  # type: ignore[attr-defined]
+        static = shape_polygons(scenario.static_obstacles)
+        dyn = scenario.dynamic_obstacles
         shapes = shape_polygons([d.shape for d in dyn])
         heading = np.radians([float(d.heading_deg) for d in dyn])
         speed = np.array([float(d.speed) for d in dyn])
@@ -70,6 +74,7 @@ class World(Obstacles):
 
     @property
     def n_static(self) -> int:
+        """Number of static obstacles."""
         return len(self._index)
 
     @property
@@ -104,6 +109,7 @@ class World(Obstacles):
         return self._offsets[:, : k + 1, :]
 
     def offset_range(self, k_from: int, k_to: int) -> np.ndarray:
+        """(n_dynamic, k_to − k_from + 1, 2) translations for iterations k_from..k_to."""
         return self.offsets_until(k_to)[:, k_from : k_to + 1]
 
     # ------------------------------------------------------------------ what a robot senses

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
-from shapely import Polygon
+from shapely import Geometry, Polygon
 
 from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step
 from planner_core.geometry.segment_visibility import tolerance
@@ -67,9 +67,9 @@ class Observation:
     k: int
     position: np.ndarray
     target: np.ndarray | None = None
-    remember: Sequence[tuple[int, object]] = ()  # static pieces (view id, geometry) to keep
+    remember: Sequence[tuple[int, Geometry]] = ()  # static pieces (view id, geometry) to keep
     whole: frozenset[int] = frozenset()  # view ids now known whole: earlier pieces superseded
-    scan: Sequence[tuple[int, object]] = ()  # exact pieces in range now (replaces the last scan)
+    scan: Sequence[tuple[int, Geometry]] = ()  # exact pieces in range now (replaces the last scan)
     dynamic: Sequence[DynamicSighting] = ()
 
 
@@ -107,6 +107,8 @@ class View(Obstacles):
     """One robot's knowledge (spec §9), with the world's query interface."""
 
     def __init__(self, room: Room, knowledge: str, sensing_range: float) -> None:
+        """An empty view of ``room`` for a robot of ``knowledge`` (one of :data:`KNOWLEDGE`)
+        sensing within ``sensing_range``; observations fill it (:meth:`observe`)."""
         super().__init__(room)
         if knowledge not in KNOWLEDGE:
             raise ValueError(f"knowledge: {knowledge!r} is not one of {KNOWLEDGE}")
@@ -116,9 +118,9 @@ class View(Obstacles):
         self._memory = StaticIndex()
         self._scan = StaticIndex()
         self._merged: StaticIndex | None = None
-        self._known: dict[int, list[object]] = {}  # owner -> its remembered pieces united
-        self._united: dict[int, object] = {}  # owner -> that union, as one geometry
-        self._fresh: dict[int, list[object]] = {}  # owner -> pieces remembered since its union
+        self._known: dict[int, list[Geometry]] = {}  # owner -> its remembered pieces united
+        self._united: dict[int, Geometry] = {}  # owner -> that union, as one geometry
+        self._fresh: dict[int, list[Geometry]] = {}  # owner -> pieces remembered since its union
         self._known_version = -1
         self._simplify_tol = tolerance(max(abs(v) for v in room.bounds))
         self._n_static = 0
@@ -205,6 +207,7 @@ class View(Obstacles):
 
     @property
     def n_static(self) -> int:
+        """Number of static obstacle ids seen so far (one past the largest)."""
         return self._n_static
 
     def _static_indexes(self) -> Sequence[StaticIndex]:
@@ -218,11 +221,11 @@ class View(Obstacles):
                                        [*self._memory.owners, *self._scan.owners])
         return (self._merged,)
 
-    def static_geometries(self) -> list[object]:
+    def static_geometries(self) -> list[Geometry]:
         """Every known static piece (remembered and in the current scan), for global planners."""
         return [*self._memory.geoms, *self._scan.geoms]
 
-    def known_obstacles(self, *, scan: bool = True) -> list[object]:
+    def known_obstacles(self, *, scan: bool = True) -> list[Geometry]:
         """The known static obstacles as polygons (each obstacle's remembered pieces united,
         then, with ``scan``, the current scan's pieces), for planners that build a map. The
         remembered part changes only with ``static_version``."""
@@ -235,7 +238,7 @@ class View(Obstacles):
             for oid, fresh in self._fresh.items():
                 prev = self._united.get(oid)
                 parts = fresh if prev is None else [prev, *fresh]
-                united: object = parts[0]
+                united: Geometry = parts[0]
                 if len(parts) > 1:
                     # Without the vertices the overlay leaves on straight edges (where the
                     # range discs' rims cut them: three in four of a sensed maze wall's
@@ -260,6 +263,8 @@ class View(Obstacles):
         return self._pred[:, h, :]
 
     def offset_range(self, k_from: int, k_to: int) -> np.ndarray:
+        """(n_visible, k_to − k_from + 1, 2) translations for iterations k_from..k_to, as
+        :meth:`offset` gives them."""
         h = max(0, int(k_to) - self.k)
         self._predict(h)
         idx = np.clip(np.arange(int(k_from), int(k_to) + 1) - self.k, 0, None)
