@@ -31,7 +31,7 @@ plugins:
         python:
           paths: [.]
           options:
-            docstring_style: numpy
+            docstring_style: google
             show_source: false
             show_root_heading: true
             show_root_full_path: true
@@ -86,7 +86,8 @@ nav:
       - Sweeps: sweeps.md
       - Pictures: pictures.md
       - Viewer: viewer.md
-      - Deployment: deployment.md
+      - Running the service: operations.md
+      - Deployment (container): deployment.md
   - Benchmarks:
       - Running benchmarks: benchmarks.md
       - Results: results.md

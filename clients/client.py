@@ -476,25 +476,17 @@ class PathchaseClient(_Base):
     def submit(self, scenario: ScenarioLike) -> Job:
         """``POST /v1/jobs``: queue a scenario.
 
-        Parameters
-        ----------
-        scenario
-            A dict, JSON text, a ``Path`` to a JSON file, or a pydantic model such as
-            ``planner_core.documents.Scenario``.
+        Args:
+            scenario: a dict, JSON text, a ``Path`` to a JSON file, or a pydantic model such as
+                ``planner_core.documents.Scenario``.
 
-        Returns
-        -------
-        Job
+        Returns:
             The job record (status ``queued``).
 
-        Raises
-        ------
-        InvalidScenarioError
-            422, with every offending field.
-        PayloadTooLargeError
-            413: the body is over the server's limit.
-        RateLimitedError
-            429 after the retries: the queue is full.
+        Raises:
+            InvalidScenarioError: 422, with every offending field.
+            PayloadTooLargeError: 413: the body is over the server's limit.
+            RateLimitedError: 429 after the retries: the queue is full.
         """
         call = _Call("POST", "/v1/jobs", content=_scenario_body(scenario), idempotent=False, submit=True)
         return self._model(Job, call, self._request(call))
@@ -623,35 +615,23 @@ class PathchaseClient(_Base):
     ) -> dict[str, Any]:
         """Wait until the job is terminal; return its result document (a dict).
 
-        Parameters
-        ----------
-        job_id
-            The job's id, or its record.
-        on_progress
-            Called with every iteration's :class:`~clients.models.ProgressEvent`. Given, the
-            events are streamed; when polling, the events carry only ``iteration`` and
-            ``max_iterations``.
-        timeout
-            Seconds to wait at most (``None``: no limit). The job goes on after it.
-        poll_interval
-            Seconds between two reads of the job record when polling.
-        stream
-            ``True`` / ``False`` forces streaming or polling (default: stream when
-            ``on_progress`` is given).
+        Args:
+            job_id: the job's id, or its record.
+            on_progress: called with every iteration's :class:`~clients.models.ProgressEvent`.
+                Given, the events are streamed; when polling, the events carry only
+                ``iteration`` and ``max_iterations``.
+            timeout: seconds to wait at most (``None``: no limit); the job goes on after it.
+            poll_interval: seconds between two reads of the job record when polling.
+            stream: ``True`` / ``False`` forces streaming or polling (default: stream when
+                ``on_progress`` is given).
 
-        Returns
-        -------
-        dict
+        Returns:
             The result document, exactly what ``pathchase run --json`` prints.
 
-        Raises
-        ------
-        JobFailedError
-            The job ended ``failed`` (``exc.job.error`` says why).
-        JobCancelledError
-            The job ended ``cancelled``.
-        WaitTimeoutError
-            ``timeout`` seconds passed first.
+        Raises:
+            JobFailedError: the job ended ``failed`` (``exc.job.error`` says why).
+            JobCancelledError: the job ended ``cancelled``.
+            WaitTimeoutError: ``timeout`` seconds passed first.
         """
         ident = _job_id(job_id)
         deadline = None if timeout is None else time.monotonic() + max(0.0, timeout)

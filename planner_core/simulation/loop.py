@@ -60,27 +60,21 @@ def run(
     Deterministic: the same scenario and seed give the same result, bit for bit (apart from
     ``elapsed_s``).
 
-    Parameters
-    ----------
-    scenario
-        A validated :class:`Scenario`, or a scenario document (a mapping or JSON text), which
-        is validated first.
-    callback
-        Called with a :class:`Progress` after every iteration.
-    should_stop
-        Polled before every iteration; the run stops when it returns true.
+    Args:
+        scenario: a validated :class:`Scenario`, or a ``pathchase.scenario/1`` document (a
+            mapping, or its JSON text) to validate first.
+        callback: called after every iteration with a :class:`Progress` (the iteration, both
+            robots' positions and modes, the moving obstacles' offsets).
+        should_stop: polled before every iteration; when it returns true the run stops.
 
-    Returns
-    -------
-    Result
-        The result document (``result.model_dump(mode="json")`` is its JSON form).
+    Returns:
+        The result document: ``outcome`` ``"captured"``, ``"timeout"`` (``max_iterations``
+        reached) or ``"failed"`` (a robot had no collision-free move; ``error`` says which),
+        the trajectories, modes and metrics.
 
-    Raises
-    ------
-    ScenarioError
-        The document is not a valid scenario (every offending field, as a dotted path).
-    Cancelled
-        ``should_stop`` returned true.
+    Raises:
+        ScenarioError: the document is invalid (every offending field named).
+        Cancelled: ``should_stop`` returned true.
     """
     sc = scenario if isinstance(scenario, Scenario) else parse_scenario(scenario)
     warm_up({sc.planner.algorithm, sc.target_planner.algorithm})  # JIT: once per process, not run time
