@@ -3,8 +3,10 @@
 Nothing happens at import time. The lifespan opens the Redis clients (asyncio for the request
 path, blocking for RQ calls, which run in the thread pool; both bounded, blocking pools of
 ``redis_pool_size``), the readiness probe's own connection and the SSE poller, pre-imports the
-numerics in a thread, and runs two background threads: the dead-worker reaper
-(:func:`service.queue.reap`) and the retention sweep (:func:`service.queue.sweep_expired`).
+numerics in a thread, and runs background threads: the dead-worker reaper
+(:func:`service.queue.reap`), the sweeps' admission round
+(:func:`service.sweeps.store.release_pending`) and the retention sweep of jobs and sweeps
+(:func:`service.queue.sweep_expired`, :func:`service.sweeps.store.expire`).
 CPU work (scenario validation, RQ calls) never runs in the event loop.
 
 The routers get these resources through :mod:`service.deps`; they never import this module.
@@ -30,6 +32,9 @@ log = logging.getLogger("pathchase.api")
 # The retention sweep looks this often (one ZRANGEBYSCORE when there is nothing to remove), so
 # a job is gone within about a second of its retention.
 SWEEP_S = 1.0
+# The admission round: a sweep whose next batches found the queue full is looked at this often
+# (one SMEMBERS when none waits).
+ADMIT_S = 1.0
 
 
 def _loop(svc: Services, name: str, every: float, work: Callable[[], object]) -> None:
@@ -55,6 +60,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     from service import queue as q
     from service.events import EventHub
     from service.probe import Probe
+    from service.sweeps import store as sweeps_store
 
     svc: Services = app.state.services
     settings = svc.settings
@@ -69,9 +75,14 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     gc.freeze()  # start-up objects out of the collector's way: shorter GC pauses on the request path
     conn, queue = svc.redis, svc.queue
     _start_thread(svc, "reaper", settings.reaper_interval_s, lambda: q.reap(conn, queue, settings))
+    _start_thread(svc, "sweep-admission", ADMIT_S, lambda: sweeps_store.release_pending(conn, queue, settings))
     if settings.retention_s > 0:
-        _start_thread(svc, "retention", min(SWEEP_S, settings.reaper_interval_s),
-                      lambda: q.sweep_expired(conn, settings))
+        def retention() -> None:
+            q.index_for_retention(conn)
+            q.sweep_expired(conn, settings)
+            sweeps_store.expire(conn, queue, settings)
+
+        _start_thread(svc, "retention", min(SWEEP_S, settings.reaper_interval_s), retention)
     log.info("service up on queue %s", _safe_url(settings.queue_url))
     try:
         yield
@@ -97,7 +108,7 @@ def _safe_url(url: str) -> str:
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The service's ASGI app. ``settings`` default to ``PATHCHASE_*`` from the environment."""
-    from service.middleware import BodySizeLimit, FastJobGet, HeaderSizeLimit, JsonBodiesOnly
+    from service.middleware import BodySizeLimit, FastJobGet, HeadAsGet, HeaderSizeLimit, JsonBodiesOnly, RelativeRedirects
     from service.openapi import install_openapi
     from service.routers import health, jobs, scenarios, sweeps, viewer
     from service.security import require_token
@@ -123,8 +134,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(sweeps.router, prefix="/v1", dependencies=guard)
     app.include_router(health.router)
     app.include_router(viewer.router)  # GET / and /viewer/*: the page (no token: it asks for one)
-    # Starlette runs the middleware added last first: header size, then the JSON-only rule for
-    # /v1 bodies, the fast GET path, the body size.
+    # Starlette runs the middleware added last first: HEAD as GET, relative redirects, header
+    # size, then the JSON-only rule for /v1 bodies, the fast GET path, the body size.
     app.add_middleware(BodySizeLimit, max_bytes=settings.max_body_bytes)
     token = settings.api_token.get_secret_value() if settings.api_token else None
     app.add_middleware(FastJobGet, token=token, retry_after_s=settings.retry_after_s)
@@ -137,5 +148,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             allow_headers=["Authorization", "Content-Type", "Last-Event-ID"],
         )
     app.add_middleware(HeaderSizeLimit, max_bytes=settings.max_header_bytes)
+    app.add_middleware(RelativeRedirects)
+    app.add_middleware(HeadAsGet)
     install_openapi(app)
     return app

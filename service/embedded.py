@@ -289,6 +289,7 @@ class Supervisor:
 
         from service import queue as q
         from service.app import create_app
+        from service.http import uvicorn_config
         from service.settings import Settings
 
         base = self.settings if isinstance(self.settings, Settings) else Settings()
@@ -316,7 +317,7 @@ class Supervisor:
             where = "embedded redis in " + str(self.data_dir) if self.queue_url is None else "queue " + url
             sys.stderr.write(f"pathchase serve: http://{self.host}:{self.port} ({where}, {self.workers} worker(s))\n")
             sys.stderr.flush()
-            config = uvicorn.Config(app, host=self.host, port=self.port, log_level="warning", access_log=False,
+            config = uvicorn_config(app, self.host, self.port, settings, log_level="warning", access_log=False,
                                     lifespan="on", timeout_graceful_shutdown=5,
                                     # longer than a client's keep-alive expiry (httpx: 5 s): with
                                     # equal times a client may reuse a connection just as the

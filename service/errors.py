@@ -25,6 +25,9 @@ from service.models import error_body
 
 log = logging.getLogger("pathchase.api")
 
+#: At most this many items in one error answer.
+MAX_ITEMS = 50
+
 
 class ApiError(Exception):
     """Raised by handlers: becomes ``status`` with the error shape (and ``headers``)."""
@@ -58,7 +61,10 @@ def unavailable_message(exc: BaseException) -> str:
 def install(app: FastAPI, retry_after_s: int = 5) -> None:
     @app.exception_handler(ApiError)
     async def _api_error(request: Request, exc: ApiError) -> JSONResponse:
-        body = {"detail": exc.items} if exc.items is not None else error_body(exc.message, exc.field)
+        if exc.items is not None:  # each item bounded like any message; a few are enough to act on
+            body = {"detail": [error_body(str(i.get("message")), i.get("field"))["detail"][0] for i in exc.items[:MAX_ITEMS]]}
+        else:
+            body = error_body(exc.message, exc.field)
         return JSONResponse(body, status_code=exc.status, headers=exc.headers)
 
     @app.exception_handler(StarletteHTTPException)
@@ -68,7 +74,8 @@ def install(app: FastAPI, retry_after_s: int = 5) -> None:
 
     @app.exception_handler(RequestValidationError)
     async def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
-        items = [{"field": _loc(tuple(e.get("loc", ()))), "message": str(e.get("msg", "invalid"))} for e in exc.errors()]
+        items = [error_body(str(e.get("msg", "invalid")), _loc(tuple(e.get("loc", ()))))["detail"][0]
+                 for e in exc.errors()[:MAX_ITEMS]]
         return JSONResponse({"detail": items or error_body("invalid request")["detail"]}, status_code=422)
 
     @app.exception_handler(RedisError)

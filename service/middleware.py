@@ -9,11 +9,16 @@ before FastAPI parses anything):
   web page on any site can send to a local instance without a CORS preflight);
 * :class:`BodySizeLimit`: 413, on ``Content-Length`` and on the bytes of a chunked body as they
   arrive;
-* :class:`FastJobGet`: ``GET /v1/jobs/{id}`` without FastAPI's routing.
+* :class:`FastJobGet`: ``GET /v1/jobs/{id}`` without FastAPI's routing;
+* :class:`HeadAsGet`: ``HEAD`` wherever ``GET`` is: the GET's status and headers, no body (a
+  stream ends after its headers);
+* :class:`RelativeRedirects`: a redirect (the trailing-slash one of the router) names its
+  target by path, never by the ``Host`` header the client sent.
 """
 
 from __future__ import annotations
 
+import asyncio
 import json
 from typing import Any
 
@@ -181,3 +186,60 @@ class FastJobGet:
         await send({"type": "http.response.start", "status": 200,
                     "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(raw)).encode())]})
         await send({"type": "http.response.body", "body": raw})
+
+
+class HeadAsGet:
+    """``HEAD`` answered as the ``GET`` of the same URL, without its body (RFC 9110 §9.3.2).
+    A streamed answer (SSE) ends once its headers are out: the app sees the client leave."""
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Any, send: Any) -> None:
+        if scope["type"] != "http" or scope["method"] != "HEAD":
+            await self.app(scope, receive, send)
+            return
+        started = asyncio.Event()
+        finished = False
+
+        async def head_send(message: Any) -> None:
+            nonlocal finished
+            if message["type"] == "http.response.start":
+                started.set()
+                await send(message)
+            elif message["type"] == "http.response.body" and not finished:
+                finished = True
+                await send({"type": "http.response.body", "body": b"", "more_body": False})
+
+        async def head_receive() -> Any:
+            # no body comes with a HEAD; once the headers are out, the client is gone for the app
+            await started.wait()
+            return {"type": "http.disconnect"}
+
+        await self.app(dict(scope, method="GET"), head_receive, head_send)
+
+
+class RelativeRedirects:
+    """A redirect's ``Location`` as a path (and query): the router's trailing-slash redirect
+    builds an absolute URL from the request's ``Host`` header, which the client chose."""
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+
+        async def relative_send(message: Any) -> None:
+            if message["type"] == "http.response.start" and 300 <= message["status"] < 400:
+                headers = []
+                for name, value in message.get("headers", ()):
+                    if name.lower() == b"location" and (value.startswith(b"http://") or value.startswith(b"https://")):
+                        rest = value.split(b"://", 1)[1]
+                        value = b"/" + rest.split(b"/", 1)[1] if b"/" in rest else b"/"
+                    headers.append((name, value))
+                message = dict(message, headers=headers)
+            await send(message)
+
+        await self.app(scope, receive, relative_send)

@@ -81,5 +81,22 @@ class Health(BaseModel):
     detail: str | None = None
 
 
+#: An error message is at most this long, and a value from the request quoted in it at most
+#: ``SHOWN_CHARS``: an error answer never grows with what was sent (a 64 KB path, a long name).
+MAX_MESSAGE_CHARS = 2000
+SHOWN_CHARS = 80
+
+
+def shown(value: str) -> str:
+    """``value`` quoted for an error message, cut to :data:`SHOWN_CHARS` characters."""
+    if len(value) <= SHOWN_CHARS:
+        return repr(value)
+    return repr(value[:SHOWN_CHARS]) + f"… ({len(value)} characters)"
+
+
 def error_body(message: str, field: str | None = None) -> dict[str, Any]:
+    if len(message) > MAX_MESSAGE_CHARS:
+        message = message[:MAX_MESSAGE_CHARS] + f"… ({len(message)} characters)"
+    if field is not None and len(field) > MAX_MESSAGE_CHARS:
+        field = field[:MAX_MESSAGE_CHARS] + "…"
     return {"detail": [{"field": field, "message": message}]}

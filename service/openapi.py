@@ -16,7 +16,7 @@ def install_openapi(app: FastAPI) -> None:
         if app.openapi_schema:
             return app.openapi_schema
         from planner_core.schema import Result, Scenario
-        from service.sweeps import SweepSpec
+        from service.sweeps.spec import SweepSpec
 
         schema = get_openapi(title=app.title, version=app.version, summary=app.summary, routes=app.routes)
         components = schema.setdefault("components", {}).setdefault("schemas", {})

@@ -213,10 +213,10 @@ def fetch_rq(conn: redis.Redis, job_id: str) -> Job | None:
 def reconcile(conn: redis.Redis, queue: Queue, settings: Settings, job_id: str, reason: str | None = None) -> JobRecord | None:
     """Bring the record in line with RQ's view of the job after a failure outside the task
     (a killed work-horse, a lost worker, a stopped job)."""
-    if job_id.startswith("sweep-"):  # a sweep's batch: its runs get rows, there is no job record
-        from service.sweep_queue import reconcile_batch
+    if job_id.startswith("sweep"):  # a sweep's batch (its runs get rows) or result: no job record
+        from service.sweeps.store import reconcile_batch
 
-        reconcile_batch(conn, job_id, reason)
+        reconcile_batch(conn, job_id, reason, settings=settings)
         return None
     rec = store.get_sync(conn, job_id)
     if rec is None or rec.terminal:
@@ -338,6 +338,45 @@ def sweep_expired(conn: redis.Redis, settings: Settings, *, now: float | None = 
         removed += gone
         if len(ids) < batch or gone == 0:
             return removed
+
+
+#: Set once every finished job and sweep of this Redis is in its retention index.
+RETENTION_INDEXED = store.PREFIX + "retention-indexed"
+
+
+def index_for_retention(conn: redis.Redis, *, chunk: int = 500) -> int:
+    """Jobs and sweeps that finished before their finish time was indexed (stored by a release
+    without retention) get it now, from their ``finished_at``, so that retention removes them
+    too. Once per Redis (a marker key); safe to run in several processes at once. Returns how
+    many were indexed."""
+    if conn.exists(RETENTION_INDEXED):
+        return 0
+    from service.sweeps.store import index_for_retention as index_sweeps
+
+    indexed = 0
+    total = int(conn.zcard(store.K_JOBS))
+    for start in range(0, total, chunk):
+        ids = [i.decode() for i in conn.zrange(store.K_JOBS, start, start + chunk - 1)]
+        with conn.pipeline(transaction=False) as pipe:
+            for job_id in ids:
+                pipe.zscore(store.K_FINISHED, job_id)
+            scores = pipe.execute()
+        todo = [i for i, score in zip(ids, scores) if score is None]
+        if not todo:
+            continue
+        marks: dict[str, float] = {}
+        for job_id, raw in zip(todo, conn.mget([store.k_job(i) for i in todo])):
+            rec = store.parse_record(raw)
+            if rec is not None and rec.terminal:
+                marks[job_id] = (rec.finished_at or rec.created_at).timestamp()
+        if marks:
+            conn.zadd(store.K_FINISHED, marks, nx=True)
+            indexed += len(marks)
+    indexed += index_sweeps(conn)
+    conn.set(RETENTION_INDEXED, b"1")
+    if indexed:
+        log.info("%d finished jobs and sweeps from before retention are now in its index", indexed)
+    return indexed
 
 
 def abandon(conn: redis.Redis, queue: Queue, settings: Settings, job_id: str, reason: str) -> None:

@@ -1,6 +1,6 @@
 """The reason an RQ job failed, as one line (shared by the job and sweep queues).
 
-Its own module so that :mod:`service.queue` and :mod:`service.sweep_queue` both use it
+Its own module so that :mod:`service.queue` and :mod:`service.sweeps.store` both use it
 without importing each other (which would be an import circle).
 """
 

@@ -47,7 +47,20 @@ class Settings(BaseSettings):
         16 * 1024, ge=1024, description="Largest total size of a request's headers; larger gets 431."
     )
     job_timeout_s: int = Field(
-        24 * 3600, ge=10, description="Hard limit of one attempt (RQ job_timeout); longer than any allowed chase."
+        24 * 3600, ge=10,
+        description=("Hard limit of one attempt of a job (RQ job_timeout), and of each run of a sweep inside its batch "
+                     "(that run fails, the batch goes on)."),
+    )
+    sweep_window: int = Field(
+        0, ge=0, le=10_000,
+        description=(
+            "Batches of one sweep in the queue or running at once; its next batches are queued as these end. "
+            "0: twice the workers on the queue (at least 2)."
+        ),
+    )
+    header_timeout_s: float = Field(
+        10.0, gt=0, le=600,
+        description="A connection that has not sent a request's complete headers within this long is closed.",
     )
     max_attempts: int = Field(3, ge=1, le=10, description="Attempts of a job whose worker dies (RQ Retry(max=N-1)).")
     dead_worker_s: float = Field(

@@ -125,7 +125,7 @@ def run_worker(url: str, *, settings: Settings | None = None, burst: bool = Fals
     # every forked work-horse inherits the compiled code instead of loading it per job
     warm_up()
     import planner_core.simulation  # noqa: F401  (imported once, before the forks)
-    import service.sweep_tasks  # noqa: F401  (and what a sweep batch needs: scoring, geodesics)
+    import service.sweeps.tasks  # noqa: F401  (and what a sweep batch needs: scoring, geodesics)
     import planner_core.scoring, planner_core.geodesic  # noqa: F401,E401
     import gc
 

@@ -22,7 +22,7 @@ from service import queue as q
 from service import store
 from service.deps import Services, ServicesDep, SettingsDep
 from service.errors import ApiError
-from service.models import ErrorBody, JobList, JobRecord
+from service.models import ErrorBody, JobList, JobRecord, shown
 
 router = APIRouter(tags=["jobs"])
 log = logging.getLogger("pathchase.api")
@@ -35,29 +35,30 @@ _ERR = {"model": ErrorBody}
 
 def _check_id(job_id: str) -> str:
     if not _ID.match(job_id):
-        raise ApiError(404, f"no job {job_id!r}")
+        raise ApiError(404, f"no job {shown(job_id)}")
     return job_id
 
 
 async def _record(svc: Services, job_id: str) -> JobRecord:
     rec = await store.get_async(svc.aredis, _check_id(job_id))
     if rec is None:
-        raise ApiError(404, f"no job {job_id!r}")
+        raise ApiError(404, f"no job {shown(job_id)}")
     return rec
 
 
 def _validate(body: bytes) -> tuple[str, str, int, int]:
     """CPU work (geometry checks): runs in the thread pool."""
     from planner_core.errors import ScenarioError
-    from planner_core.schema import load_document, parse_scenario
+    from planner_core.schema import parse_scenario
+    from service.bodies import load_json
 
+    doc = load_json(body)
     try:
-        doc = load_document(body)
         sc = parse_scenario(doc)
     except ScenarioError as exc:
         raise ApiError(422, str(exc), items=[{"field": e["field"], "message": e["message"]} for e in exc.errors]) from None
-    except (ValueError, RecursionError) as exc:  # e.g. an integer literal with too many digits
-        raise ApiError(422, f"invalid JSON: {exc}", field="document") from None
+    except RecursionError:
+        raise ApiError(422, "invalid JSON: nested too deeply", field="document") from None
     return json.dumps(sc.model_dump(mode="json"), allow_nan=False), sc.name, int(sc.seed), int(sc.max_iterations)
 
 
@@ -104,7 +105,7 @@ async def list_jobs(
 async def get_job(svc: ServicesDep, job_id: str) -> Any:
     raw = await store.get_raw_async(svc.aredis, _check_id(job_id))
     if raw is None:
-        raise ApiError(404, f"no job {job_id!r}")
+        raise ApiError(404, f"no job {shown(job_id)}")
     return Response(raw, media_type=JSON)
 
 
@@ -141,7 +142,7 @@ async def cancel_job(svc: ServicesDep, job_id: str) -> Any:
     if rec is not None and not rec.terminal:
         rec = await run_in_threadpool(q.force_stop, svc.rq_conn, job_id)
     if rec is None:
-        raise ApiError(404, f"no job {job_id!r}")
+        raise ApiError(404, f"no job {shown(job_id)}")
     if rec.status != "cancelled":
         raise ApiError(409, f"job {job_id} already {rec.status}")
     return Response(rec.dumps(), media_type=JSON)

@@ -8,7 +8,7 @@ from fastapi import APIRouter
 from starlette.concurrency import run_in_threadpool
 
 from service.errors import ApiError
-from service.models import ErrorBody, ScenarioInfo
+from service.models import ErrorBody, ScenarioInfo, shown
 
 router = APIRouter(tags=["scenarios"])
 
@@ -36,5 +36,5 @@ async def list_scenarios() -> Any:
 async def get_scenario(name: str) -> Any:
     doc = await run_in_threadpool(_get, name)
     if doc is None:
-        raise ApiError(404, f"no built-in scenario {name!r}")
+        raise ApiError(404, f"no built-in scenario {shown(name)}")
     return doc

@@ -6,7 +6,6 @@ import asyncio
 import json
 import logging
 import re
-import threading
 import time
 from collections.abc import AsyncIterator
 from typing import Any
@@ -16,10 +15,10 @@ from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
 from service import queue as q
-from service import sweep_queue as sq
 from service.errors import ApiError
-from service.models import ErrorBody
-from service.sweep_models import SweepList, SweepRecord, SweepRow, SweepRun
+from service.models import ErrorBody, shown
+from service.sweeps import store as sq
+from service.sweeps.models import SweepList, SweepRecord, SweepRow, SweepRun
 
 router = APIRouter(tags=["sweeps"])
 log = logging.getLogger("pathchase.api")
@@ -29,9 +28,6 @@ JSON = "application/json"
 CSV = "text/csv"
 _ERR = {"model": ErrorBody}
 TERMINAL = ("succeeded", "failed", "cancelled")
-# Full results are recomputed on request (see GET .../result): at most this many at once, so
-# that result requests cannot take every thread of the pool.
-_RECOMPUTE = threading.BoundedSemaphore(2)
 
 
 def _svc(request: Request) -> Any:
@@ -41,24 +37,23 @@ def _svc(request: Request) -> Any:
 async def _record(svc: Any, sid: str) -> SweepRecord:
     rec = await sq.get_async(svc.aredis, sid) if _ID.match(sid) else None
     if rec is None:
-        raise ApiError(404, f"no sweep {sid!r}")
+        raise ApiError(404, f"no sweep {shown(sid)}")
     return rec
 
 
 def _prepare(body: bytes, workers: int) -> tuple[Any, list[tuple[int, int]]]:
     """Parse, expand and validate the sweep, and plan its batches (CPU work: thread pool)."""
-    from planner_core.errors import ScenarioError
-    from planner_core.schema import load_document
+    from service.bodies import load_json
     from service.sweeps import SweepError, plan_batches, prepare
+    from service.sweeps.spec import field_name
 
+    data = load_json(body, field_of=field_name)
     try:
-        plan = prepare(load_document(body))
+        plan = prepare(data)
     except SweepError as exc:
         raise ApiError(422, exc.message, field=exc.field) from None
-    except ScenarioError as exc:  # the body is not JSON
-        raise ApiError(422, str(exc), field="document") from None
-    except (ValueError, RecursionError) as exc:
-        raise ApiError(422, f"invalid JSON: {exc}", field="document") from None
+    except RecursionError:
+        raise ApiError(422, "invalid JSON: nested too deeply", field="document") from None
     return plan, plan_batches(plan, workers)
 
 
@@ -75,15 +70,14 @@ SWEEP_BODY = {
              responses={413: _ERR, 422: _ERR, 429: _ERR, 401: _ERR}, summary="Submit a sweep; its batches are queued")
 async def submit_sweep(request: Request) -> Response:
     svc = _svc(request)
-    depth = int(await svc.aredis.llen(svc.queue.key))
-    if depth >= svc.settings.max_queued:
-        raise ApiError(429, f"queue full ({depth} jobs waiting, limit {svc.settings.max_queued}); retry later",
-                       headers={"Retry-After": str(svc.settings.retry_after_s)})
     body = await request.body()
     workers = int(await svc.aredis.scard(q.QUEUE_WORKERS_KEY)) or 1
     plan, batches = await run_in_threadpool(_prepare, body, workers)
     sid = q.new_job_id()
-    rec = await run_in_threadpool(sq.submit, svc.redis, svc.queue, svc.settings, sid, plan, batches)
+    try:  # the limit is checked in the same atomic step that stores the sweep and queues its first batches
+        rec = await run_in_threadpool(sq.submit, svc.redis, svc.queue, svc.settings, sid, plan, batches)
+    except sq.QueueFull as exc:
+        raise ApiError(429, str(exc), headers={"Retry-After": str(svc.settings.retry_after_s)}) from None
     log.info("sweep %r accepted: %d runs in %d batches", plan.name, plan.total, len(batches), extra={"job_id": sid})
     return Response(rec.model_dump_json(), status_code=202, media_type=JSON, headers={"Location": f"/v1/sweeps/{sid}"})
 
@@ -119,7 +113,7 @@ async def cancel_sweep(request: Request, sweep_id: str) -> Response:
         raise ApiError(409, f"sweep {sweep_id} already {rec.status}")
     rec = await run_in_threadpool(sq.cancel, svc.redis, svc.queue, sweep_id)
     if rec is None:
-        raise ApiError(404, f"no sweep {sweep_id!r}")
+        raise ApiError(404, f"no sweep {shown(sweep_id)}")
     return Response(rec.model_dump_json(), media_type=JSON)
 
 
@@ -134,15 +128,20 @@ async def delete_sweep(request: Request, sweep_id: str) -> Response:
     return Response(status_code=204)
 
 
-async def _rows(svc: Any, sid: str) -> list[dict[str, Any]]:
-    raw = await svc.aredis.hvals(sq.k_rows(sid))
-    return sorted((json.loads(r) for r in raw), key=lambda r: r["index"])
+async def _raw_rows(svc: Any, sid: str) -> list[bytes]:
+    """The run rows as stored (JSON text), in run order: nothing parsed."""
+    raw = await svc.aredis.hgetall(sq.k_rows(sid))
+    return [text for _, text in sorted(raw.items(), key=lambda kv: int(kv[0]))]
+
+
+def _parse_rows(raw: list[bytes]) -> list[dict[str, Any]]:
+    return [json.loads(r) for r in raw]
 
 
 async def _plan(svc: Any, sid: str, bases: list[int] | None = None) -> Any:
     plan = await run_in_threadpool(sq.load_plan, svc.redis, sid, [] if bases is None else bases)
     if plan is None:
-        raise ApiError(404, f"no sweep {sid!r}")
+        raise ApiError(404, f"no sweep {shown(sid)}")
     return plan
 
 
@@ -154,8 +153,8 @@ async def sweep_rows(request: Request, sweep_id: str) -> Response:
     svc = _svc(request)
     await _record(svc, sweep_id)
     plan = await _plan(svc, sweep_id)
-    rows = await _rows(svc, sweep_id)
-    out = await run_in_threadpool(group_rows, plan, rows)
+    raw = await _raw_rows(svc, sweep_id)
+    out = await run_in_threadpool(lambda: group_rows(plan, _parse_rows(raw)))
     return Response(json.dumps(out, allow_nan=False), media_type=JSON)
 
 
@@ -170,27 +169,23 @@ async def sweep_runs(request: Request, sweep_id: str, accept: str | None = Heade
 
     svc = _svc(request)
     rec = await _record(svc, sweep_id)
-    rows = await _rows(svc, sweep_id)
+    raw = await _raw_rows(svc, sweep_id)
     if accept and CSV in accept and JSON not in accept:
-        text = await run_in_threadpool(runs_csv, rows, rec.group_keys)
+        text = await run_in_threadpool(lambda: runs_csv(_parse_rows(raw), rec.group_keys))
         return Response(text, media_type=CSV, headers={"Content-Disposition": f'attachment; filename="sweep-{sweep_id}.csv"'})
-    return Response(json.dumps(rows, allow_nan=False), media_type=JSON)
-
-
-def _recompute(plan: Any, index: int) -> str:
-    from planner_core.simulation import run
-
-    with _RECOMPUTE:
-        return json.dumps(run(plan.document(index)).model_dump(mode="json"), allow_nan=False)
+    return Response(b"[" + b",".join(raw) + b"]", media_type=JSON)
 
 
 @router.get(
     "/sweeps/{sweep_id}/runs/{index}/result",
     responses={200: {"description": "The run's result document (pathchase.result/1)",
-                     "content": {JSON: {"schema": {"$ref": "#/components/schemas/Result"}}}}, 404: _ERR, 409: _ERR},
-    summary="A run's full result document, recomputed (the same as running its scenario alone)",
+                     "content": {JSON: {"schema": {"$ref": "#/components/schemas/Result"}}}},
+               404: _ERR, 409: _ERR, 429: _ERR, 503: _ERR},
+    summary="A run's full result document (computed again by a worker, kept for the retention time)",
 )
 async def sweep_run_result(request: Request, sweep_id: str, index: int) -> Response:
+    from service.sweeps.results import ClientGone, ResultFailed, ResultPending, wait_result
+
     svc = _svc(request)
     rec = await _record(svc, sweep_id)
     if not 0 <= index < rec.runs:
@@ -200,9 +195,17 @@ async def sweep_run_result(request: Request, sweep_id: str, index: int) -> Respo
         raise ApiError(409, f"run {index} of sweep {sweep_id} has not finished")
     if json.loads(row).get("error"):
         raise ApiError(409, f"run {index} of sweep {sweep_id} ended without a result: {json.loads(row)['error']}")
-    plan = await _plan(svc, sweep_id)
-    await run_in_threadpool(sq.fill_bases, svc.redis, sweep_id, plan, [plan.decode(index)[0]])
-    text = await run_in_threadpool(_recompute, plan, index)
+    retry = {"Retry-After": str(svc.settings.retry_after_s)}
+    try:
+        text = await wait_result(svc, request, sweep_id, index)
+    except q.QueueFull as exc:
+        raise ApiError(429, f"{exc}: the result is computed by a worker like a job", headers=retry) from None
+    except ResultPending:
+        raise ApiError(503, f"the result of run {index} is still being computed by a worker; retry", headers=retry) from None
+    except ResultFailed as exc:
+        raise ApiError(503, f"computing the result of run {index} failed ({exc}); retry", headers=retry) from None
+    except ClientGone:
+        return Response(status_code=499)
     return Response(text, media_type=JSON)
 
 

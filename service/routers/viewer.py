@@ -23,7 +23,7 @@ from importlib import resources
 from fastapi import APIRouter, Request, Response
 from fastapi.responses import JSONResponse
 
-from service.models import error_body
+from service.models import error_body, shown
 
 router = APIRouter(include_in_schema=False)
 
@@ -67,7 +67,7 @@ def _answer(request: Request, name: str) -> Response:
     f = files().get(name)
     if f is None:
         # the API's one error shape, here too
-        return JSONResponse(error_body(f"no viewer file {name!r}"), status_code=404)
+        return JSONResponse(error_body(f"no viewer file {shown(name)}"), status_code=404)
     headers = {
         "ETag": f.etag,
         "Cache-Control": "no-cache",  # revalidate: a new release is picked up at once

@@ -4,11 +4,13 @@ computation (``planner_core.run`` of the expanded scenario, our own count of lin
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
 import os
 import subprocess
+from collections.abc import Iterator
 from typing import Any
 
 import pytest
@@ -36,6 +38,22 @@ def drain(redis_url: str, env: dict[str, str] | None = None) -> None:
     """Run a worker until the queue is empty."""
     subprocess.run([PATHCHASE, "worker", "--queue", redis_url, "--burst"], check=True, timeout=600,
                    env=dict(os.environ, **(env or {})), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+@contextlib.contextmanager
+def worker(redis_url: str) -> Iterator[None]:
+    """A worker on the queue while the block runs (full results are computed by workers)."""
+    proc = subprocess.Popen([PATHCHASE, "worker", "--queue", redis_url], env=dict(os.environ),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        yield
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
 
 
 def expected_document(spec: dict[str, Any], scenario: dict[str, Any], seed: int, planner: str) -> dict[str, Any]:
@@ -81,6 +99,8 @@ def test_acceptance_sweep_rows_runs_csv_and_results(redis_url) -> None:
             assert all(key in r for r in runs), key
 
         # three runs' full results: identical to running the scenario alone (pathchase run)
+        results = contextlib.ExitStack()
+        results.enter_context(worker(redis_url))
         for index in (0, 13, 31):
             b, s, p = order[index]
             got = c.get(f"/v1/sweeps/{sweep['id']}/runs/{index}/result").json()
@@ -96,6 +116,7 @@ def test_acceptance_sweep_rows_runs_csv_and_results(redis_url) -> None:
         got = c.get(f"/v1/sweeps/{sweep['id']}/runs/9/result").json()  # scenario 1, seed 10, apf
         got.pop("elapsed_s")
         assert got == from_cli
+        results.close()
 
         # CSV: a header and 32 lines, the same indices
         text = c.get(f"/v1/sweeps/{sweep['id']}/runs", headers={"Accept": "text/csv"})
@@ -145,7 +166,8 @@ def test_knowledge_axis_and_variants_set_the_documents(redis_url) -> None:
         runs = c.get(f"/v1/sweeps/{sweep['id']}/runs").json()
         assert [(r["knowledge"], r["group"]["knowledge"], r["group"]["variant"]) for r in runs] == [
             ("sensors", "sensors", 0), ("sensors", "sensors", 1), ("map", "map", 0), ("map", "map", 1)]
-        result = c.get(f"/v1/sweeps/{sweep['id']}/runs/3/result").json()
+        with worker(redis_url):
+            result = c.get(f"/v1/sweeps/{sweep['id']}/runs/3/result").json()
         assert result["scenario"]["planner"]["knowledge"] == "map" and result["scenario"]["chaser"]["step"] == 1.2
         result.pop("elapsed_s")
         doc = json.loads(json.dumps(TINY))

@@ -26,6 +26,9 @@ class SweepRecord(BaseModel):
     status: JobStatus = Field(description="queued, running, succeeded, failed (some run ended without a result) or cancelled.")
     runs: int = Field(ge=0, description="Number of runs (the product of the axes).")
     batches: int = Field(ge=0, description="Queue jobs the runs are packed into (about a second of work each).")
+    batches_released: int = Field(0, ge=0, description=(
+        "Batches handed to the queue so far: a sweep keeps a few in the queue at once and queues the next as they end "
+        "(they count against PATHCHASE_MAX_QUEUED like jobs)."))
     progress: SweepProgress
     created_at: datetime
     started_at: datetime | None = Field(None, description="When the first batch started.")
