@@ -58,7 +58,7 @@ def _enqueue(conn: Any, queue: Any, settings: Settings, sid: str, index: int) ->
     def build(pipe: Any) -> None:
         pipe.sadd(sq.k_results(sid), str(index))
         queue.enqueue_call(
-            sq.RESULT_TASK, args=(sid, index), job_id=sq.result_job_id(sid, index), timeout=sq.batch_timeout(settings, 1),
+            sq.RESULT_TASK, args=(sid, index, settings.retention_s), job_id=sq.result_job_id(sid, index), timeout=sq.batch_timeout(settings, 1),
             result_ttl=0, failure_ttl=max(60, min(settings.retention_s or 3600, 3600)),
             retry=Retry(max=retries) if retries > 0 else None, description=f"pathchase sweep {sid} result of run {index}",
             pipeline=pipe,

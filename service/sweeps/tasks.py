@@ -169,8 +169,9 @@ def _run_batch(conn: Any, settings: Settings, sweep_id: str, batch: int) -> str:
             f"{len(indices) - len(todo)} already there")
 
 
-def compute_result(sweep_id: str, index: int) -> str:
-    """The RQ task of a run's full result (see the module doc)."""
+def compute_result(sweep_id: str, index: int, keep_s: int = 0) -> str:
+    """The RQ task of a run's full result (see the module doc), kept ``keep_s`` seconds (0: until
+    the sweep is deleted). The API that queues it says how long: it runs the retention."""
     from rq import get_current_job
 
     rq_job = get_current_job()
@@ -216,6 +217,5 @@ def compute_result(sweep_id: str, index: int) -> str:
         raise
     if not conn.exists(sq.k_sweep(sweep_id)):
         return "deleted"
-    ttl = settings.retention_s if settings.retention_s > 0 else None
-    conn.set(sq.k_result(sweep_id, index), text, ex=ttl)
+    conn.set(sq.k_result(sweep_id, index), text, ex=keep_s if keep_s > 0 else None)
     return "computed"
