@@ -2,6 +2,7 @@
 
     .venv/bin/python scripts/soak_service.py load            # the overload burst
     .venv/bin/python scripts/soak_service.py soak --jobs 10000 --retention 5
+    .venv/bin/python scripts/soak_service.py sweeps [--only grid admission deadline results retention]
 
 ``load``: 300 concurrent ``POST /v1/jobs``, then 250 concurrent GETs (a job, the list,
 ``/readyz``) and 150 concurrent SSE streams at once; counts the answers by status (none may be
@@ -11,6 +12,21 @@
 flight, with ``PATHCHASE_RETENTION_S`` small: counts lost jobs and errors, compares every
 100th result with a local ``planner_core.run``, and samples the RSS of the API process and of
 the workers, and Redis' ``used_memory`` and key count, every 1,000 jobs.
+
+``sweeps``: sweeps held to the limits of jobs (issue 24), each figure on its own server:
+
+* ``grid``: ``POST /v1/sweeps`` of 4 grid paths × 100 values (10^8 runs): the answer's time,
+  the API's RSS growth, and ``/healthz`` answered meanwhile;
+* ``admission``: ``PATHCHASE_MAX_QUEUED=20``, 50 concurrent sweep POSTs: answers by status,
+  batches queued (the sum of ``batches_released``, the queue's length), a job's POST after;
+* ``deadline``: ``PATHCHASE_JOB_TIMEOUT_S=10``, one batch of a short run and an endless one (a
+  static target boxed in by four rectangles, ``max_iterations`` 100000): the seconds until the
+  sweep ends, both runs' outcome, RQ's failed attempts;
+* ``results``: 45 concurrent ``GET .../runs/0/result`` of a run of several seconds, and
+  ``POST /v1/jobs`` timed meanwhile; then the clients leave: the API's CPU seconds in the 10 s
+  after, and whether the worker abandoned the computation;
+* ``retention``: ``PATHCHASE_RETENTION_S=5``, a finished sweep (with a kept result) and a
+  cancelled one: their keys before, and the seconds until none is left.
 
 Each prints a JSON document of its figures (``--out FILE`` also writes it).
 """
@@ -270,6 +286,224 @@ def cmd_soak(args: argparse.Namespace) -> dict[str, Any]:
     return {"mode": "soak", "retention_s": args.retention, "window": args.window, **out}
 
 
+# --------------------------------------------------------------------------------------- sweeps
+
+BOXED: dict[str, Any] = {
+    "name": "boxed",
+    "room": {"xmin": 0, "ymin": 0, "xmax": 60, "ymax": 40},
+    "static_obstacles": [
+        {"type": "rectangle", "min": [40, 14], "max": [56, 16]},
+        {"type": "rectangle", "min": [40, 24], "max": [56, 26]},
+        {"type": "rectangle", "min": [40, 14], "max": [42, 26]},
+        {"type": "rectangle", "min": [54, 14], "max": [56, 26]},
+    ],
+    "target": {"start": [48, 20], "goal": [48, 20], "step": 1.0},
+    "chaser": {"start": [8, 20], "step": 1.5},
+    "max_iterations": 100000,
+}
+
+
+def _wait_sweep(c: httpx.Client, sid: str, timeout: float) -> dict[str, Any]:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        rec: dict[str, Any] = c.get(f"/v1/sweeps/{sid}").json()
+        if rec["status"] in ("succeeded", "failed", "cancelled"):
+            return rec
+        time.sleep(0.1)
+    raise SystemExit(f"sweep {sid} did not end in {timeout} s")
+
+
+def _sweep_grid() -> dict[str, Any]:
+    srv = Serve(2, {})
+    try:
+        pid = srv.proc.pid
+        spec = {"scenarios": ["paper"], "grid": {f"planner.x{i}": list(range(100)) for i in range(4)}}
+        with httpx.Client(base_url=srv.url, timeout=60) as c:
+            c.post("/v1/sweeps", json={"scenarios": ["paper"], "grid": {"planner.w1": [0.4]}})  # warm (422)
+            before = rss_mb(pid)
+            health: list[float] = []
+            stop = [False]
+
+            def probe() -> None:
+                with httpx.Client(base_url=srv.url, timeout=60) as h:
+                    while not stop[0]:
+                        t = time.perf_counter()
+                        h.get("/healthz")
+                        health.append(time.perf_counter() - t)
+                        time.sleep(0.005)
+
+            import threading
+
+            th = threading.Thread(target=probe)
+            th.start()
+            time.sleep(0.3)
+            times = []
+            for _ in range(5):
+                t = time.perf_counter()
+                r = c.post("/v1/sweeps", json=spec)
+                times.append(time.perf_counter() - t)
+            stop[0] = True
+            th.join()
+            after = rss_mb(pid)
+        return {"status": r.status_code, "message": r.json()["detail"][0]["message"],
+                "answer_ms": [round(1000 * x, 1) for x in times], "rss_growth_mb": round(after - before, 1),
+                "healthz_max_ms": round(1000 * max(health), 1) if health else None, "body_bytes": len(json.dumps(spec))}
+    finally:
+        srv.stop()
+
+
+async def _post_many(url: str, n: int, spec: dict[str, Any]) -> list[httpx.Response]:
+    async with httpx.AsyncClient(base_url=url, timeout=60) as c:
+        return list(await asyncio.gather(*(c.post("/v1/sweeps", json=spec) for _ in range(n))))
+
+
+def _sweep_admission() -> dict[str, Any]:
+    import threading
+
+    srv = Serve(2, {"PATHCHASE_MAX_QUEUED": "20"})
+    try:
+        spec = {"scenarios": ["paper"], "seeds": {"start": 0, "count": 200}}
+        conn = srv.redis()
+        depths: list[int] = []
+        stop = [False]
+
+        def sample() -> None:
+            while not stop[0]:
+                depths.append(int(conn.llen("rq:queue:pathchase")))
+                time.sleep(0.002)
+
+        th = threading.Thread(target=sample)
+        th.start()
+        answers = asyncio.run(_post_many(srv.url, 50, spec))
+        stop[0] = True
+        th.join()
+        accepted = [a.json() for a in answers if a.status_code == 202]
+        depth = int(conn.llen("rq:queue:pathchase"))
+        # what the workers took meanwhile: every batch ever queued is queued, running or done
+        taken = sum(int(conn.scard(f"pathchase:sweep:{a['id']}:done")) for a in accepted) + int(
+            conn.zcard("rq:wip:pathchase"))
+        with httpx.Client(base_url=srv.url, timeout=30) as c:
+            job = c.post("/v1/jobs", json=SHORT).status_code
+            for a in accepted:
+                c.post(f"/v1/sweeps/{a['id']}/cancel")
+        return {"limit": 20, "answers": dict(Counter(a.status_code for a in answers)),
+                "batches_queued_by_accepted": sum(a["batches_released"] for a in accepted),
+                "batches_of_accepted": sum(a["batches"] for a in accepted), "queue_depth_after": depth,
+                "queue_depth_max_sampled": max(depths), "depth_samples": len(depths), "taken_by_workers_meanwhile": taken,
+                "a_429_says": next((a.json()["detail"][0]["message"] for a in answers if a.status_code == 429), None),
+                "job_post_after": job}
+    finally:
+        srv.stop()
+
+
+def _sweep_deadline() -> dict[str, Any]:
+    timeout = 10
+    srv = Serve(2, {"PATHCHASE_JOB_TIMEOUT_S": str(timeout)})
+    try:
+        spec = {"scenarios": [SHORT], "variants": [{}, BOXED]}
+        with httpx.Client(base_url=srv.url, timeout=30) as c:
+            t = time.monotonic()
+            sweep = c.post("/v1/sweeps", json=spec).json()
+            rec = _wait_sweep(c, sweep["id"], 200)
+            took = time.monotonic() - t
+            runs = c.get(f"/v1/sweeps/{sweep['id']}/runs").json()
+        return {"timeout_s": timeout, "batches": sweep["batches"], "sweep_ended_after_s": round(took, 2),
+                "status": rec["status"], "runs": [{k: r[k] for k in ("index", "outcome", "error")} for r in runs],
+                "rq_failed_attempts": int(srv.redis().zcard("rq:failed:pathchase"))}
+    finally:
+        srv.stop()
+
+
+async def _results(url: str, sid: str, index: int, clients: int, leave_after: float) -> dict[str, Any]:
+    async with httpx.AsyncClient(base_url=url, timeout=leave_after) as c:
+        async def one() -> str:
+            try:
+                return str((await c.get(f"/v1/sweeps/{sid}/runs/{index}/result")).status_code)
+            except httpx.TimeoutException:
+                return "left"
+
+        async def posts() -> list[float]:
+            out = []
+            async with httpx.AsyncClient(base_url=url, timeout=60) as p:
+                for _ in range(8):
+                    await asyncio.sleep(0.5)
+                    t = time.perf_counter()
+                    r = await p.post("/v1/jobs", json=SHORT)
+                    out.append(time.perf_counter() - t)
+                    assert r.status_code == 202, r.text
+            return out
+
+        got = await asyncio.gather(posts(), *(one() for _ in range(clients)))
+        return {"job_post_s": [round(x, 3) for x in got[0]], "result_answers": dict(Counter(got[1:]))}
+
+
+def _sweep_results() -> dict[str, Any]:
+    import psutil
+
+    from service.sweeps.results import WANT_TTL_S
+
+    srv = Serve(2, {})
+    try:
+        # run 0 about as long as the issue's (9.4 s), run 1 longer: its result is abandoned
+        spec = {"scenarios": [dict(BOXED, name="boxed")], "grid": {"max_iterations": [500, 2000]}}
+        with httpx.Client(base_url=srv.url, timeout=60) as c:
+            sweep = c.post("/v1/sweeps", json=spec).json()
+            rec = _wait_sweep(c, sweep["id"], 600)
+            run_s = [r["elapsed_s"] for r in c.get(f"/v1/sweeps/{sweep['id']}/runs").json()]
+        api = psutil.Process(srv.proc.pid)
+        conn = srv.redis()
+        waited = asyncio.run(_results(srv.url, sweep["id"], 0, 45, leave_after=30.0))
+        left = asyncio.run(_results(srv.url, sweep["id"], 1, 45, leave_after=3.0))
+        cpu0 = sum(api.cpu_times()[:2])
+        time.sleep(10)
+        cpu1 = sum(api.cpu_times()[:2])
+        time.sleep(WANT_TTL_S)
+        return {"run_elapsed_s": run_s, "status": rec["status"], "waiting_clients": waited, "leaving_clients": left,
+                "api_cpu_s_in_10_s_after_they_left": round(cpu1 - cpu0, 2),
+                "run_1_result_kept": bool(conn.exists(f"pathchase:sweep:{sweep['id']}:result:1")),
+                "workers_busy_after_abandon": int(conn.zcard("rq:wip:pathchase"))}
+    finally:
+        srv.stop()
+
+
+def _sweep_retention() -> dict[str, Any]:
+    srv = Serve(2, {"PATHCHASE_RETENTION_S": "5"})
+    try:
+        conn = srv.redis()
+
+        def keys(sid: str) -> int:
+            return len(list(conn.scan_iter(match=f"*{sid}*", count=10_000)))
+
+        with httpx.Client(base_url=srv.url, timeout=60) as c:
+            done = c.post("/v1/sweeps", json={"scenarios": [SHORT], "seeds": [1, 2]}).json()["id"]
+            cancelled = c.post("/v1/sweeps", json={"scenarios": ["paper"], "seeds": {"start": 0, "count": 100}}).json()["id"]
+            time.sleep(0.5)
+            c.post(f"/v1/sweeps/{cancelled}/cancel")
+            _wait_sweep(c, done, 60)
+            assert c.get(f"/v1/sweeps/{done}/runs/0/result").status_code == 200
+            before = {"finished": keys(done), "cancelled": keys(cancelled)}
+            t = time.monotonic()
+            while keys(done) or keys(cancelled):
+                if time.monotonic() - t > 60:
+                    break
+                time.sleep(0.2)
+            gone_after = time.monotonic() - t
+            answers = {p: c.get(f"/v1/sweeps/{done}{p}").status_code for p in ("", "/rows", "/runs", "/runs/0/result")}
+        return {"retention_s": 5, "keys_before": before, "keys_after": {"finished": keys(done), "cancelled": keys(cancelled)},
+                "all_gone_after_s": round(gone_after, 1), "answers_after": answers}
+    finally:
+        srv.stop()
+
+
+SWEEP_FIGURES = {"grid": _sweep_grid, "admission": _sweep_admission, "deadline": _sweep_deadline,
+                 "results": _sweep_results, "retention": _sweep_retention}
+
+
+def cmd_sweeps(args: argparse.Namespace) -> dict[str, Any]:
+    names = args.only or list(SWEEP_FIGURES)
+    return {"mode": "sweeps", **{name: SWEEP_FIGURES[name]() for name in names}}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -282,10 +516,12 @@ def main() -> None:
     so.add_argument("--window", type=int, default=32, help="jobs in flight at most")
     so.add_argument("--retention", type=int, default=5, help="PATHCHASE_RETENTION_S of the service")
     so.add_argument("--seeds", type=int, default=20)
-    for p in (lo, so):
+    sw = sub.add_parser("sweeps")
+    sw.add_argument("--only", nargs="*", choices=list(SWEEP_FIGURES), help="some of the figures (default: all)")
+    for p in (lo, so, sw):
         p.add_argument("--out", type=Path)
     args = ap.parse_args()
-    out = cmd_load(args) if args.cmd == "load" else cmd_soak(args)
+    out = {"load": cmd_load, "soak": cmd_soak, "sweeps": cmd_sweeps}[args.cmd](args)
     text = json.dumps(out, indent=2)
     print(text)
     if args.out:

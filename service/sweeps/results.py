@@ -29,8 +29,8 @@ from service.sweeps import store as sq
 WAIT_S = 20.0
 #: The waiters' key lives this long after the last refresh: longer than a client's Retry-After
 #: wait between two tries, so a retried request keeps the computation going.
-WANT_TTL_S = 15
-POLL_S = 0.2
+WANT_TTL_S = 10
+POLL_S = 0.25
 _UNDER_WAY = (b"queued", b"started", b"scheduled", b"deferred")
 REFRESH_S = 2.0
 
@@ -96,10 +96,12 @@ async def wait_result(svc: Any, request: Any, sid: str, index: int) -> bytes:
                         await aredis.delete(want)
                     raise
                 enqueued += 1
-        raw: bytes | None = await aredis.get(sq.k_result(sid, index))
+        async with aredis.pipeline(transaction=False) as pipe:
+            pipe.get(sq.k_result(sid, index))
+            pipe.get(sq.k_result_error(sid, index))
+            raw, error = await pipe.execute()
         if raw is not None:
-            return raw
-        error = await aredis.get(sq.k_result_error(sid, index))
+            return bytes(raw)
         if error is not None:
             raise ResultFailed(error.decode())
         if time.monotonic() - started > WAIT_S:

@@ -11,7 +11,6 @@ import json
 import os
 import subprocess
 import threading
-import time
 import tracemalloc
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -20,10 +19,10 @@ from typing import Any
 import pytest
 import redis
 from fastapi.testclient import TestClient
+from svc_helpers import PATHCHASE, TINY, local_result, wait_until
 
 from service import create_app
 from service.settings import Settings
-from svc_helpers import PATHCHASE, TINY, local_result, wait_until
 
 QUEUE = "rq:queue:pathchase"
 
