@@ -78,7 +78,7 @@ async def lifespan(app: FastAPI) -> AsyncIterator[None]:
     _start_thread(svc, "sweep-admission", ADMIT_S, lambda: sweeps_store.release_pending(conn, queue, settings))
     if settings.retention_s > 0:
         def retention() -> None:
-            q.index_for_retention(conn)
+            q.index_for_retention(conn, index_sweeps=sweeps_store.index_for_retention)
             q.sweep_expired(conn, settings)
             sweeps_store.expire(conn, queue, settings)
 

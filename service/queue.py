@@ -216,7 +216,7 @@ def reconcile(conn: redis.Redis, queue: Queue, settings: Settings, job_id: str, 
     if job_id.startswith("sweep"):  # a sweep's batch (its runs get rows) or result: no job record
         from service.sweeps.store import reconcile_batch
 
-        reconcile_batch(conn, job_id, reason, settings=settings)
+        reconcile_batch(conn, job_id, reason, queue=queue, settings=settings)
         return None
     rec = store.get_sync(conn, job_id)
     if rec is None or rec.terminal:
@@ -344,15 +344,14 @@ def sweep_expired(conn: redis.Redis, settings: Settings, *, now: float | None = 
 RETENTION_INDEXED = store.PREFIX + "retention-indexed"
 
 
-def index_for_retention(conn: redis.Redis, *, chunk: int = 500) -> int:
-    """Jobs and sweeps that finished before their finish time was indexed (stored by a release
-    without retention) get it now, from their ``finished_at``, so that retention removes them
-    too. Once per Redis (a marker key); safe to run in several processes at once. Returns how
-    many were indexed."""
+def index_for_retention(conn: redis.Redis, *, chunk: int = 500,
+                        index_sweeps: Callable[[redis.Redis], int] | None = None) -> int:
+    """Jobs (and, through ``index_sweeps``, sweeps) that finished before their finish time was
+    indexed (stored by a release without retention) get it now, from their ``finished_at``, so
+    that retention removes them too. Once per Redis (a marker key); safe to run in several
+    processes at once. Returns how many were indexed."""
     if conn.exists(RETENTION_INDEXED):
         return 0
-    from service.sweeps.store import index_for_retention as index_sweeps
-
     indexed = 0
     total = int(conn.zcard(store.K_JOBS))
     for start in range(0, total, chunk):
@@ -372,7 +371,8 @@ def index_for_retention(conn: redis.Redis, *, chunk: int = 500) -> int:
         if marks:
             conn.zadd(store.K_FINISHED, marks, nx=True)
             indexed += len(marks)
-    indexed += index_sweeps(conn)
+    if index_sweeps is not None:
+        indexed += index_sweeps(conn)
     conn.set(RETENTION_INDEXED, b"1")
     if indexed:
         log.info("%d finished jobs and sweeps from before retention are now in its index", indexed)

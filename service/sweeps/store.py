@@ -63,6 +63,7 @@ from typing import Any
 import redis
 from rq import Queue, Retry
 from rq.job import Job, JobStatus
+from rq.results import Result
 from rq.serializers import JSONSerializer
 
 from service import store
@@ -241,6 +242,20 @@ return {allowed, depth}
 """
 
 
+# A write that must not re-create the hash of a deleted sweep (a batch or a result computation
+# may end after its sweep was deleted): run only while KEYS[1] exists.
+_IF_EXISTS = """
+if redis.call('EXISTS', KEYS[1]) == 0 then return 0 end
+redis.call(unpack(ARGV))
+return 1
+"""
+
+
+def if_exists(conn: Any, sid: str, *command: Any) -> bool:
+    """Run ``command`` (a Redis command and its arguments) only while the sweep exists."""
+    return bool(conn.eval(_IF_EXISTS, 1, k_sweep(sid), *command))
+
+
 def write_rows(conn: Any, sid: str, rows: Iterable[tuple[int, dict[str, Any], bool]]) -> int:
     """Store these runs' rows (``(index, row, failed)``) unless they exist, in one round trip;
     returns how many this call wrote."""
@@ -392,7 +407,8 @@ def _span(raw: bytes | str) -> tuple[int, int]:
 def batch_ended(conn: Any, queue: Queue, settings: Settings, sid: str, n: int) -> int:
     """Batch ``n`` ended (its runs all have rows, or it stopped for good): count it out of the
     sweep's window and queue the next batches. Returns how many were queued."""
-    conn.sadd(k_done(sid), str(n))
+    if not if_exists(conn, sid, "SADD", k_done(sid), str(n)):
+        return 0
     return release(conn, queue, settings, sid)
 
 
@@ -502,7 +518,8 @@ def mark_finished_if_complete(conn: Any, sid: str) -> bool:
     return False
 
 
-def reconcile_batch(conn: redis.Redis, job_id: str, reason: str | None = None, settings: Settings | None = None) -> None:
+def reconcile_batch(conn: redis.Redis, job_id: str, reason: str | None = None, queue: Queue | None = None,
+                    settings: Settings | None = None) -> None:
     """After RQ handled a failed attempt of a batch: when it will not be retried (FAILED), the
     runs it did not finish get failed rows, so the sweep still ends, and the batch leaves the
     sweep's window."""
@@ -535,10 +552,8 @@ def reconcile_batch(conn: redis.Redis, job_id: str, reason: str | None = None, s
                                for i in missing])
         log.warning("sweep batch %d failed for good; %d runs marked failed", n, len(missing), extra={"job_id": sid})
         mark_finished_if_complete(conn, sid)
-    if settings is not None:
-        from service.queue import make_queue
-
-        batch_ended(conn, make_queue(conn, settings), settings, sid, n)
+    if queue is not None and settings is not None:
+        batch_ended(conn, queue, settings, sid, n)
 
 
 # ============================================================================ cancel, delete, retention
@@ -585,7 +600,9 @@ def delete(conn: redis.Redis, queue: Queue, sid: str) -> None:
         pipe.srem(K_PENDING, sid)
         for start in range(0, len(ids), 1000):
             jobs = ids[start:start + 1000]
-            pipe.delete(*[Job.key_for(i) for i in jobs], *[Job.key_for(i) + ":results" for i in jobs])
+            # RQ's job hash, its results stream and its executions (RQ's own key names)
+            pipe.delete(*[Job.key_for(i) for i in jobs], *[Result.get_key(i) for i in jobs],
+                        *[f"rq:executions:{i}" for i in jobs])
             for registry in (queue.failed_job_registry, queue.canceled_job_registry, queue.finished_job_registry):
                 pipe.zrem(registry.key, *jobs)
         pipe.execute()

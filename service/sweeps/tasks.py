@@ -83,7 +83,7 @@ def _run_batch(conn: Any, settings: Settings, sweep_id: str, batch: int) -> str:
     indices = list(range(start, end))
     have = conn.hmget(sq.k_rows(sweep_id), [str(i) for i in indices])
     todo = [i for i, h in zip(indices, have) if h is None]
-    conn.hsetnx(sq.k_sweep(sweep_id), "started_at", utcnow().isoformat())
+    sq.if_exists(conn, sweep_id, "HSETNX", sq.k_sweep(sweep_id), "started_at", utcnow().isoformat())
     if not todo:
         sq.mark_finished_if_complete(conn, sweep_id)
         return "nothing left"
@@ -209,13 +209,13 @@ def compute_result(sweep_id: str, index: int, keep_s: int = 0) -> str:
         if state["gone"]:
             log.info("result of run %d abandoned: no client waits for it", index, extra={"job_id": sweep_id})
             return "abandoned"
-        conn.set(sq.k_result_error(sweep_id, index),
-                 f"computing the result ran longer than PATHCHASE_JOB_TIMEOUT_S ({settings.job_timeout_s} s)", ex=10)
+        sq.if_exists(conn, sweep_id, "SET", sq.k_result_error(sweep_id, index),
+                     f"computing the result ran longer than PATHCHASE_JOB_TIMEOUT_S ({settings.job_timeout_s} s)", "EX", 10)
         return "timed out"
     except Exception as exc:
-        conn.set(sq.k_result_error(sweep_id, index), " ".join(f"{type(exc).__name__}: {exc}".split()), ex=10)
+        sq.if_exists(conn, sweep_id, "SET", sq.k_result_error(sweep_id, index),
+                     " ".join(f"{type(exc).__name__}: {exc}".split()), "EX", 10)
         raise
-    if not conn.exists(sq.k_sweep(sweep_id)):
+    if not sq.if_exists(conn, sweep_id, "SET", sq.k_result(sweep_id, index), text, *(("EX", keep_s) if keep_s > 0 else ())):
         return "deleted"
-    conn.set(sq.k_result(sweep_id, index), text, ex=keep_s if keep_s > 0 else None)
     return "computed"
