@@ -136,7 +136,7 @@ class Plan:
 def _scenario_sets(spec: SweepSpec) -> tuple[list[dict[str, Any]], list[int], list[str]]:
     from planner_core import scenarios as builtins
     from planner_core.errors import ScenarioError
-    from planner_core.generators import FAMILIES, generate
+    from planner_core.suites.generators import FAMILIES, generate
 
     bases: list[dict[str, Any]] = []
     base_set: list[int] = []
@@ -236,8 +236,8 @@ def _blame(plan: Plan, index: int, field_path: str) -> str:
 def validate(plan: Plan) -> None:
     """Parse every distinct run document (all but the seed vary); raise :class:`SweepError`
     naming the request field and the first run it breaks."""
+    from planner_core.documents import parse_scenario
     from planner_core.errors import ScenarioError
-    from planner_core.schema import parse_scenario
 
     nb, ns, np_, nk, ng, nv = plan.dims
     for b, p, k, g, v in itertools.product(range(nb), range(np_), range(nk), range(ng), range(nv)):

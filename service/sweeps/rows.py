@@ -22,8 +22,8 @@ SCORE_FIELDS: tuple[str, ...] = (
 
 def run_row(plan: Plan, index: int, result: Mapping[str, Any], cache: Any = None) -> dict[str, Any]:
     """One run's compact row from its result document (the result itself is not kept).
-    ``cache``: a :class:`planner_core.scoring.GeodesicCache` shared by the runs of a batch."""
-    from planner_core.scoring import score_result
+    ``cache``: a :class:`planner_core.suites.scoring.GeodesicCache` shared by the runs of a batch."""
+    from planner_core.suites.scoring import score_result
 
     rec = score_result(result, cache=cache)
     sc = result["scenario"]
@@ -50,14 +50,14 @@ def failed_row(plan: Plan, index: int, message: str) -> dict[str, Any]:
 
 
 def _bench_record(row: Mapping[str, Any]) -> dict[str, Any]:
-    """A run row as :func:`planner_core.scoring.summarise` reads it."""
+    """A run row as :func:`planner_core.suites.scoring.summarise` reads it."""
     return {**row, "wall_s": row.get("elapsed_s"), "obstacles": row.get("obstacles") or 0}
 
 
 def group_rows(plan: Plan, rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Spec §7 rows, one per group (scenario set × planner × knowledge × grid point × variant),
     in run order, with ``group``, and means and 95 % bootstrap intervals of the ratios."""
-    from planner_core.scoring import summarise, with_intervals
+    from planner_core.suites.scoring import summarise, with_intervals
 
     groups: dict[str, tuple[dict[str, Any], list[dict[str, Any]]]] = {}
     for row in sorted(rows, key=lambda r: r["index"]):

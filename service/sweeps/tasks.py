@@ -91,8 +91,8 @@ def _run_batch(conn: Any, settings: Settings, sweep_id: str, batch: int) -> str:
     from rq.timeouts import JobTimeoutException
 
     from planner_core.errors import Cancelled
-    from planner_core.scoring import GeodesicCache
-    from planner_core.simulation import run
+    from planner_core.simulation.loop import run
+    from planner_core.suites.scoring import GeodesicCache
     from service.sweeps.rows import failed_row, run_row
 
     plan = sq.load_plan(conn, sweep_id, bases=[])
@@ -185,7 +185,7 @@ def compute_result(sweep_id: str, index: int, keep_s: int = 0) -> str:
         return "abandoned"  # every client gave up before a worker took it
 
     from planner_core.errors import Cancelled
-    from planner_core.simulation import run
+    from planner_core.simulation.loop import run
 
     plan = sq.load_plan(conn, sweep_id, bases=[])
     if plan is None:
