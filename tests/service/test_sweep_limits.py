@@ -54,6 +54,9 @@ def worker(redis_url: str, env: dict[str, str] | None = None) -> Iterator[subpro
     proc = subprocess.Popen([PATHCHASE, "worker", "--queue", redis_url], env=dict(os.environ, **(env or {})),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
+        # registered on the queue (imports and JIT done): a request made now is served
+        conn = redis.Redis.from_url(redis_url)
+        wait_until(lambda: proc.poll() is None and conn.scard("rq:workers:pathchase") > 0, 300, "the worker to start")
         yield proc
     finally:
         proc.terminate()

@@ -14,11 +14,12 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
+import redis
 from fastapi.testclient import TestClient
 
 from service import create_app
 from service.settings import Settings
-from svc_helpers import PATHCHASE, TINY
+from svc_helpers import PATHCHASE, TINY, wait_until
 
 # The acceptance sweep: 2 planners × 4 scenarios (one built-in, three generated) × 4 seeds.
 ACCEPTANCE: dict[str, Any] = {
@@ -46,6 +47,9 @@ def worker(redis_url: str) -> Iterator[None]:
     proc = subprocess.Popen([PATHCHASE, "worker", "--queue", redis_url], env=dict(os.environ),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
+        # registered on the queue (imports and JIT done): a request made now is served
+        conn = redis.Redis.from_url(redis_url)
+        wait_until(lambda: proc.poll() is None and conn.scard("rq:workers:pathchase") > 0, 300, "the worker to start")
         yield
     finally:
         proc.terminate()
