@@ -22,9 +22,9 @@ the workers, and Redis' ``used_memory`` and key count, every 1,000 jobs.
 * ``deadline``: ``PATHCHASE_JOB_TIMEOUT_S=10``, one batch of a short run and an endless one (a
   static target boxed in by four rectangles, ``max_iterations`` 100000): the seconds until the
   sweep ends, both runs' outcome, RQ's failed attempts;
-* ``results``: 45 concurrent ``GET .../runs/0/result`` of a run of several seconds, and
-  ``POST /v1/jobs`` timed meanwhile; then the clients leave: the API's CPU seconds in the 10 s
-  after, and whether the worker abandoned the computation;
+* ``results``: ``POST /v1/jobs`` timed alone, then while 45 concurrent ``GET .../runs/0/result``
+  of a run of several seconds wait; then 45 clients leave a longer run's result after 3 s: the
+  API's CPU seconds in the 10 s after, and whether the worker abandoned the computation;
 * ``retention``: ``PATHCHASE_RETENTION_S=5``, a finished sweep (with a kept result) and a
   cancelled one: their keys before, and the seconds until none is left.
 
@@ -445,20 +445,22 @@ def _sweep_results() -> dict[str, Any]:
     srv = Serve(2, {})
     try:
         # run 0 about as long as the issue's (9.4 s), run 1 longer: its result is abandoned
-        spec = {"scenarios": [dict(BOXED, name="boxed")], "grid": {"max_iterations": [500, 2000]}}
+        spec = {"scenarios": [dict(BOXED, name="boxed")], "grid": {"max_iterations": [600, 1500]}}
         with httpx.Client(base_url=srv.url, timeout=60) as c:
             sweep = c.post("/v1/sweeps", json=spec).json()
             rec = _wait_sweep(c, sweep["id"], 600)
             run_s = [r["elapsed_s"] for r in c.get(f"/v1/sweeps/{sweep['id']}/runs").json()]
         api = psutil.Process(srv.proc.pid)
         conn = srv.redis()
+        baseline = asyncio.run(_results(srv.url, sweep["id"], 0, 0, leave_after=30.0))["job_post_s"]
         waited = asyncio.run(_results(srv.url, sweep["id"], 0, 45, leave_after=30.0))
         left = asyncio.run(_results(srv.url, sweep["id"], 1, 45, leave_after=3.0))
         cpu0 = sum(api.cpu_times()[:2])
         time.sleep(10)
         cpu1 = sum(api.cpu_times()[:2])
         time.sleep(WANT_TTL_S)
-        return {"run_elapsed_s": run_s, "status": rec["status"], "waiting_clients": waited, "leaving_clients": left,
+        return {"run_elapsed_s": run_s, "status": rec["status"], "job_post_s_with_no_result_request": baseline,
+                "waiting_clients": waited, "leaving_clients": left,
                 "api_cpu_s_in_10_s_after_they_left": round(cpu1 - cpu0, 2),
                 "run_1_result_kept": bool(conn.exists(f"pathchase:sweep:{sweep['id']}:result:1")),
                 "workers_busy_after_abandon": int(conn.zcard("rq:wip:pathchase"))}
