@@ -32,6 +32,7 @@ WAIT_S = 20.0
 WANT_TTL_S = 10
 POLL_S = 0.25
 _UNDER_WAY = (b"queued", b"started", b"scheduled", b"deferred")
+_FAILED = (b"failed", b"canceled", b"stopped")
 REFRESH_S = 2.0
 
 
@@ -71,31 +72,11 @@ async def wait_result(svc: Any, request: Any, sid: str, index: int) -> bytes:
     """The run's result document (JSON text): cached, or computed by a worker. Raises
     ``QueueFull``, :class:`ResultPending`, :class:`ResultFailed` or :class:`ClientGone`."""
     aredis = svc.aredis
-    cached: bytes | None = await aredis.get(sq.k_result(sid, index))
-    if cached is not None:
-        return cached
     want, job_key = sq.k_want(sid, index), f"rq:job:{sq.result_job_id(sid, index)}"
     started = time.monotonic()
     refreshed = 0.0
-    enqueued = 0
+    enqueued = rounds = 0
     while True:
-        now = time.monotonic()
-        if now - refreshed >= REFRESH_S:
-            refreshed = now
-            # the computation is queued unless one is under way (queued by an earlier waiter,
-            # perhaps one that gave up: it sees this key and goes on)
-            first = await aredis.set(want, b"1", ex=WANT_TTL_S, nx=True)
-            if not first:
-                await aredis.expire(want, WANT_TTL_S)
-            status = await aredis.hget(job_key, "status")
-            if status not in _UNDER_WAY and enqueued < 3:
-                try:
-                    await run_in_threadpool(_enqueue, svc.rq_conn, svc.rq_queue, svc.settings, sid, index)
-                except Exception:
-                    if first:
-                        await aredis.delete(want)
-                    raise
-                enqueued += 1
         async with aredis.pipeline(transaction=False) as pipe:
             pipe.get(sq.k_result(sid, index))
             pipe.get(sq.k_result_error(sid, index))
@@ -104,6 +85,27 @@ async def wait_result(svc: Any, request: Any, sid: str, index: int) -> bytes:
             return bytes(raw)
         if error is not None:
             raise ResultFailed(error.decode())
+        now = time.monotonic()
+        if now - refreshed >= REFRESH_S:
+            if refreshed:
+                rounds += 1
+            refreshed = now
+            # a computation queued by an earlier waiter that gave up sees this key and goes on
+            first = await aredis.set(want, b"1", ex=WANT_TTL_S, nx=True)
+            if not first:
+                await aredis.expire(want, WANT_TTL_S)
+            status = await aredis.hget(job_key, "status")
+            # one waiter queues it: the first (concurrent ones see its key), or any waiter when
+            # the computation it waited for failed or is gone without a result
+            lost = status in _FAILED or (status is None and rounds > 0)
+            if (first or lost) and status not in _UNDER_WAY and enqueued < 3:
+                try:
+                    await run_in_threadpool(_enqueue, svc.rq_conn, svc.rq_queue, svc.settings, sid, index)
+                except Exception:
+                    if first:
+                        await aredis.delete(want)
+                    raise
+                enqueued += 1
         if time.monotonic() - started > WAIT_S:
             raise ResultPending
         if await request.is_disconnected():
