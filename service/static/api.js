@@ -68,6 +68,9 @@ export class Api {
       const items = data && Array.isArray(data.detail) ? data.detail
         : [{ field: null, message: data && typeof data.detail === "string" ? data.detail : `HTTP ${res.status} ${res.statusText}` }];
       const err = new ApiError(res.status, items);
+      // 429 / 503 say when to come back (seconds); null when they do not
+      const after = Number(res.headers.get("Retry-After"));
+      err.retryAfter = Number.isFinite(after) && after >= 0 ? after : null;
       if (res.status === 401 && this.onUnauthorized) this.onUnauthorized(err);
       throw err;
     }
@@ -87,7 +90,20 @@ export class Api {
   sweep(id) { return this.request("GET", `v1/sweeps/${id}`); }
   sweepRows(id) { return this.request("GET", `v1/sweeps/${id}/rows`); }
   sweepRuns(id) { return this.request("GET", `v1/sweeps/${id}/runs`); }
-  sweepRunResult(id, index) { return this.request("GET", `v1/sweeps/${id}/runs/${index}/result`); }
+  /** A sweep run's full result. A worker computes it on first request: while that takes long
+   *  the service answers 503 (or 429 when its queue is full) with Retry-After, so ask again then,
+   *  a few times, before giving up with that error. */
+  async sweepRunResult(id, index, { tries = 6 } = {}) {
+    for (let attempt = 1; ; attempt++) {
+      try {
+        return await this.request("GET", `v1/sweeps/${id}/runs/${index}/result`);
+      } catch (err) {
+        const busy = err instanceof ApiError && (err.status === 503 || err.status === 429);
+        if (!busy || attempt >= tries) throw err;
+        await new Promise((resolve) => setTimeout(resolve, 1000 * Math.min(30, err.retryAfter ?? 2)));
+      }
+    }
+  }
 
   /** The sweep's runs as the API's CSV (`Accept: text/csv`), as a Blob. */
   async sweepCsv(id) {
