@@ -88,6 +88,7 @@ nav:
       - Viewer: viewer.md
       - Running the service: operations.md
       - Deployment (container): deployment.md
+      - Service limits: service-limits.md
   - Benchmarks:
       - Running benchmarks: benchmarks.md
       - Results: results.md
