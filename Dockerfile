@@ -23,7 +23,7 @@ RUN --mount=type=secret,id=pip-ca \
     && python3 -m venv /opt/pathchase \
     && /opt/pathchase/bin/python -m pip install --no-cache-dir --disable-pip-version-check . \
     && rm -rf README.md planner_core service clients build ./*.egg-info
-COPY README.md ./
+COPY README.md LICENSE ./
 COPY planner_core ./planner_core
 COPY service ./service
 COPY clients ./clients
