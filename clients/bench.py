@@ -46,8 +46,15 @@ from typing import Any
 
 import numpy as np
 
-PLANNER_NAMES: tuple[str, ...] = ("pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility", "ompl", "predictive",
-                                "predictive-pso-ba")
+
+def planner_names() -> tuple[str, ...]:
+    """Every planner that can run here, as registered (pathchase's own in its order, then
+    plugins; ``pathchase planners`` lists them with the broken ones)."""
+    from planner_core.planners.registry import usable
+
+    return tuple(usable())
+
+
 SUITES: tuple[str, ...] = ("paper", "random", "movingai", "barn", "scaling")
 DEFAULT_COUNT = {"paper": 10, "random": 20, "movingai": 3, "barn": 5, "scaling": 3}
 ROW_KEYS = ("suite", "planner", "knowledge", "aim", "runs", "success_rate", "collisions", "median_capture_ratio",
@@ -119,9 +126,14 @@ def with_planner(doc: dict[str, Any], planner: str) -> dict[str, Any]:
     """The case's document with the chaser's ``planner.algorithm`` (and, for a qualified label,
     ``planner.knowledge`` and ``planner.aim``) set. The target's planner is left as the case
     has it, so every planner and knowledge value chases the same target."""
+    from planner_core.planners.registry import fit_settings
+
     algorithm, knowledge, aim = parse_variant(planner)
     out = json.loads(json.dumps(doc))
-    out["planner"] = {**(out.get("planner") or {}), "algorithm": algorithm, "knowledge": knowledge, "aim": aim}
+    # A suite's settings for every planner (its scaled lengths) reduced to the chosen planner's.
+    out["planner"] = fit_settings({**(out.get("planner") or {}), "algorithm": algorithm, "knowledge": knowledge, "aim": aim})
+    if "target_planner" in out:
+        out["target_planner"] = fit_settings(out["target_planner"])
     return out
 
 
@@ -586,7 +598,7 @@ def aggregate(records: Sequence[dict[str, Any]], planners: Sequence[str] | None 
         if r["suite"] == "scaling" and "x_axis" in r:
             key = (r["suite"], label, r["x_axis"], r["x_value"])
         groups.setdefault(key, []).append(r)
-    order = {p: i for i, p in enumerate(planners or PLANNER_NAMES)}
+    order = {p: i for i, p in enumerate(planners or planner_names())}
 
     def rank(label: str) -> tuple[int, int, int, str]:
         algorithm, knowledge, aim = parse_variant(label)
@@ -801,7 +813,7 @@ def records_json(records: Sequence[dict[str, Any]]) -> str:
 __all__ = [
     "BenchError",
     "Case",
-    "PLANNER_NAMES",
+    "planner_names",
     "ROW_KEYS",
     "SUITES",
     "ServerError",

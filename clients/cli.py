@@ -40,7 +40,8 @@ _read_text = read_text
 def _load_scenario(file: Optional[str], name: Optional[str], seed: Optional[int]) -> Scenario:
     from planner_core import scenarios
     from planner_core.errors import ScenarioError
-    from planner_core.documents import load_document, parse_scenario
+    from planner_core import parse_scenario
+    from planner_core.documents import load_document
 
     if (file is None) == (name is None):
         _fail("give either a scenario FILE or --scenario NAME (see `pathchase scenarios`)")
@@ -176,9 +177,9 @@ def main() -> None:
 
 # Every other command lives in its own module with its own Typer app, merged here (one place;
 # none of those modules imports this one).
-from clients import cli_bench, cli_remote, cli_render, cli_server, cli_sweep  # noqa: E402
+from clients import cli_bench, cli_planners, cli_remote, cli_render, cli_server, cli_sweep  # noqa: E402
 
-for _commands in (cli_render.app, cli_remote.app, cli_bench.app, cli_sweep.app, cli_server.app):
+for _commands in (cli_render.app, cli_remote.app, cli_bench.app, cli_sweep.app, cli_server.app, cli_planners.app):
     app.add_typer(_commands)
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ _fail = fail
 @app.command()
 def bench(
     suite: Annotated[str, typer.Option("--suite", help="paper | random | movingai | barn | scaling.")] = "random",
-    planners: Annotated[Optional[str], typer.Option("--planners", help="Comma-separated planners (default: all: pso-ba,pso,ba,pure-pursuit,apf,visibility,ompl,predictive,predictive-pso-ba).")] = None,
+    planners: Annotated[Optional[str], typer.Option("--planners", help="Comma-separated planners (default: every planner found, see `pathchase planners`).")] = None,
     count: Annotated[Optional[int], typer.Option("--count", help="Cases: paper seeds (10), random cases (20), Moving AI problems per map (3), BARN worlds (5), scaling seeds (3).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the suite's cases.")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print the rows (spec §7) as a JSON list on stdout, nothing else.")] = False,
@@ -41,10 +41,11 @@ def bench(
     """Run a suite with several planners side by side; print a table (or --json rows)."""
     from clients import bench as B
 
-    names = [p.strip() for p in (planners or ",".join(B.PLANNER_NAMES)).split(",") if p.strip()]
-    unknown = [p for p in names if p not in B.PLANNER_NAMES]
+    known = B.planner_names()
+    names = [p.strip() for p in (planners or ",".join(known)).split(",") if p.strip()]
+    unknown = [p for p in names if p not in known]
     if unknown or not names:
-        _fail(f"--planners: unknown planner {unknown[0] if unknown else '(none)'!r}; expected some of {','.join(B.PLANNER_NAMES)}")
+        _fail(f"--planners: unknown planner {unknown[0] if unknown else '(none)'!r}; expected some of {','.join(known)}")
     values: dict[str, list[str]] = {}
     for option, given, allowed in (("--knowledge", knowledge, B.KNOWLEDGE), ("--aim", aim, B.AIMS)):
         vals = [v.strip() for v in (given or allowed[0]).split(",") if v.strip()]

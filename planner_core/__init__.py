@@ -8,8 +8,9 @@
 Pure library: no web, queue or environment access; deterministic for a given seed.
 """
 
-from planner_core.documents import Result, Scenario, parse_scenario
+from planner_core.documents import Result, Scenario
 from planner_core.errors import Cancelled, PathchaseError, ScenarioError
+from planner_core.planners.registry import parse_scenario
 from planner_core.simulation.loop import Progress, run
 from planner_core.suites import scenarios
 

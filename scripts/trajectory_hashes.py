@@ -97,7 +97,7 @@ def main() -> int:
         counts[name] = int(n)
     todo = tasks(args.suites.split(","), counts, args.planners.split(","), args.knowledge.split(","),
                  args.aim.split(","), args.data)
-    out = sys.stdout if args.out == "-" else open(args.out, "w", encoding="utf-8")  # noqa: SIM115
+    out = sys.stdout if args.out == "-" else open(args.out, "w", encoding="utf-8")
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         for row in pool.map(_one, todo, chunksize=4):
             out.write(json.dumps(row) + "\n")

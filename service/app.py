@@ -99,7 +99,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     """The service's ASGI app. ``settings`` default to ``PATHCHASE_*`` from the environment."""
     from service.middleware import BodySizeLimit, FastJobGet, HeaderSizeLimit, JsonBodiesOnly
     from service.openapi import install_openapi
-    from service.routers import health, jobs, scenarios, sweeps, viewer
+    from service.routers import health, jobs, planners, scenarios, sweeps, viewer
     from service.security import require_token
 
     settings = settings or get_settings()
@@ -120,6 +120,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     guard = [Depends(require_token)]
     app.include_router(jobs.router, prefix="/v1", dependencies=guard)
     app.include_router(scenarios.router, prefix="/v1", dependencies=guard)
+    app.include_router(planners.router, prefix="/v1", dependencies=guard)
     app.include_router(sweeps.router, prefix="/v1", dependencies=guard)
     app.include_router(health.router)
     app.include_router(viewer.router)  # GET / and /viewer/*: the page (no token: it asks for one)

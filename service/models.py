@@ -75,6 +75,27 @@ class ScenarioInfo(BaseModel):
     description: str
 
 
+class PlannerInfo(BaseModel):
+    """One planner found in the ``pathchase.planners`` entry-point group (spec §11)."""
+
+    name: str = Field(description="Its algorithm name.")
+    distribution: str = Field(description="The installed distribution that provides it.")
+    version: str = Field(description="That distribution's version.")
+    summary: str = Field(description="One line on what it does.")
+    settings: dict[str, dict[str, Any]] = Field(
+        description="Its own settings (the fields of its Params): type, default, bounds, description.")
+    error: str | None = Field(description="Why it cannot be used (failed to import, name provided twice), or null.")
+
+
+class PlannerCatalogue(BaseModel):
+    """Every planner the service's processes can run, and the settings every planner takes."""
+
+    planners: list[PlannerInfo]
+    common_settings: dict[str, dict[str, Any]] = Field(
+        description="The settings of planner every algorithm accepts (algorithm, knowledge, aim, sensing_range, hard_margin).")
+    aliases: dict[str, str] = Field(description="Old algorithm names and the planner each is read as.")
+
+
 class Health(BaseModel):
     status: Literal["ok", "unavailable"]
     redis: bool | None = None

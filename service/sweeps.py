@@ -379,7 +379,7 @@ def _blame(plan: Plan, index: int, field_path: str) -> str:
 def validate(plan: Plan) -> None:
     """Parse every distinct run document (all but the seed vary); raise :class:`SweepError`
     naming the request field and the first run it breaks."""
-    from planner_core.documents import parse_scenario
+    from planner_core import parse_scenario
     from planner_core.errors import ScenarioError
 
     nb, ns, np_, nk, ng, nv = plan.dims

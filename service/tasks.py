@@ -94,7 +94,7 @@ def run_job(job_id: str) -> str:
         return rec.status if rec else "missing"
     log.info("attempt %d of %d started", rec.attempts, rec.max_attempts, extra=extra)
 
-    from planner_core.documents import parse_scenario
+    from planner_core import parse_scenario
     from planner_core.errors import Cancelled
     from planner_core.simulation.loop import run
 

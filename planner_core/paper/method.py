@@ -9,8 +9,6 @@ emitted only if :func:`~planner_core.paper.repair.valid_moves` holds, so no emit
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
-
 import numpy as np
 
 from planner_core.paper.avoidance import (
@@ -38,26 +36,11 @@ _COMFORT = 3  # iterations ahead a move must keep ds from the moving obstacles
 Proposer = Callable[[np.ndarray, np.ndarray, float, float, np.random.Generator], np.ndarray]
 
 
-def oda_config(settings: Any) -> OdaConfig:
-    """The ODA constants of a ``PlannerSettings``."""
-    return OdaConfig(
-        n_sensors=int(settings.n_sensors),
-        sensing_range=float(settings.sensing_range),
-        ds=float(settings.ds),
-        ls_scale=float(settings.ls_scale),
-        wall_distance=float(settings.wall_distance),
-        memory_radius=float(settings.memory_radius),
-        hard_margin=float(settings.hard_margin),
-    )
-
-
-def pso_ba_proposer(settings: Any) -> Proposer:
-    """Algorithm 1's pick with the settings' optimiser configuration."""
-    config: PsoBaConfig = settings.optimiser_config()
-    completion = bool(settings.step_completion)
+def pso_ba_proposer(config: PsoBaConfig, step_completion: bool = True) -> Proposer:
+    """Algorithm 1's pick with this optimiser configuration."""
 
     def propose(p: np.ndarray, goal: np.ndarray, step: float, ref: float, rng: np.random.Generator) -> np.ndarray:
-        q, _ = pso_ba_pick(p, goal, step, ref, config, rng, step_completion=completion)
+        q, _ = pso_ba_pick(p, goal, step, ref, config, rng, step_completion=step_completion)
         return np.asarray(q, dtype=float)
 
     return propose
@@ -69,13 +52,14 @@ class RobotPlanner:
     ``mode`` names the moves the proposer makes (``"pso-ba"`` for the paper's method).
     """
 
-    def __init__(self, settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
-                 rng: np.random.Generator, proposer: Proposer | None = None, mode: str = PSO_BA) -> None:
+    def __init__(self, oda: OdaConfig, step: float, start: np.ndarray, first_goal: np.ndarray,
+                 rng: np.random.Generator, proposer: Proposer, mode: str = PSO_BA) -> None:
+        """One robot's planner: ``proposer`` picks the waypoint, ``oda`` the safety layer's constants."""
         self.step = float(step)
         self.rng = rng
-        self.propose = proposer if proposer is not None else pso_ba_proposer(settings)
+        self.propose = proposer
         self.mode = mode
-        self.oda = oda_config(settings)
+        self.oda = oda
         self.last_move: np.ndarray | None = None
         self.evading = False  # the last move was an escape from a moving obstacle
         # ST of §2.1.2: the distance from the start to the destination.

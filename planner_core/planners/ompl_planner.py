@@ -49,18 +49,21 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import shapely
+from pydantic import Field, Strict
 
+from planner_core.documents.fields import PositiveLength
 from planner_core.errors import ScenarioError
 from planner_core.paper.avoidance import escape
-from planner_core.paper.method import ODA, oda_config
-from planner_core.planners.baselines import _first_safe, head_for_goal, route_move
+from planner_core.paper.method import ODA
+from planner_core.planners.moves import first_safe, head_for_goal, route_move
+from planner_core.planners.params import OdaParams, oda_config
 from planner_core.world.view import View
 
-__all__ = ["OmplPlanner", "available", "missing_message", "solve"]
+__all__ = ["OmplParams", "OmplPlanner", "available", "missing_message", "solve"]
 
 _SEED_MAX = 2**31 - 1  # OMPL seeds are uint_fast32 and must be > 0
 
@@ -198,19 +201,42 @@ def solve(view: View, p: np.ndarray, goal: np.ndarray, k: int, margin: float, it
     return out
 
 
-class OmplPlanner:
-    """RRTConnect + simplification on the known static obstacles, the last plan kept when it
-    is still free and no longer than a new one."""
+class OmplParams(OdaParams):
+    """``"ompl"``'s settings: the inflation it plans around, RRTConnect's budget, and the LS +
+    ODA constants (its safety checks and escape)."""
 
+    visibility_margin: PositiveLength = Field(
+        0.5, description="Inflation of the static obstacles around which the path is planned (at least 2 x hard_margin is used). Ours."
+    )
+    ompl_iterations: Annotated[int, Strict(), Field(ge=1, le=100_000)] = Field(
+        2000, description="RRTConnect iterations per search (the budget of one replanning; a count, never wall time, so runs are deterministic). Ours."
+    )
+
+
+class OmplPlanner:
+    """OMPL's RRTConnect + path simplification on the known static obstacles (a peer baseline;
+    needs the ``peers`` extra).
+
+    The last plan is kept when it is still free and no longer than a new one; moving obstacles
+    are sidestepped, then the escape move.
+    """
+
+    Params = OmplParams
     mode = "ompl"
 
-    def __init__(self, settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
-                 rng: np.random.Generator) -> None:
+    @staticmethod
+    def unavailable() -> str | None:
+        """Why this planner cannot run here (the ``ompl`` bindings are missing), or ``None``."""
+        return None if available() else missing_message()
+
+    def __init__(self, params: OmplParams | None, *, step: float, start: np.ndarray, goal: np.ndarray,
+                 rng: np.random.Generator, sensing_range: float, hard_margin: float, **more: Any) -> None:
         """One robot's OMPL planner; refuses to build without the ``ompl`` bindings."""
         if not available():
             raise ScenarioError("algorithm", missing_message())
+        settings = params if params is not None else OmplParams()
         self.step = float(step)
-        self.cfg = oda_config(settings)
+        self.cfg = oda_config(settings, sensing_range=sensing_range, hard_margin=hard_margin)
         self.margins = (max(float(settings.visibility_margin), 2.0 * self.cfg.hard_margin), 2.0 * self.cfg.hard_margin)
         self.iterations = int(settings.ompl_iterations)
         self.rng = rng
@@ -275,7 +301,7 @@ class OmplPlanner:
         d = path[1] - p
         dist = float(np.hypot(*d))
         if dist > 1e-12:
-            side = _first_safe(view, p, math.atan2(d[1], d[0]), min(self.step, _length(path)), k, cfg)
+            side = first_safe(view, p, math.atan2(d[1], d[0]), min(self.step, _length(path)), k, cfg)
             if side is not None:
                 return side, self.mode
         return escape(view, p, goal, k, self.step, cfg), ODA

@@ -107,18 +107,21 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from pydantic import Field
 
+from planner_core.documents.fields import PositiveLength
 from planner_core.geometry.geodesic import Geodesic, path_length
 from planner_core.paper.avoidance import comfortable, escape
-from planner_core.paper.method import ODA, oda_config
+from planner_core.paper.method import ODA
 from planner_core.paper.optimiser import FITNESS_ROUTE, PsoBaConfig, draw_pso_ba, run_kernel
 from planner_core.paper.repair import valid_moves
 from planner_core.paper.route_fitness import route_fitness_many
 from planner_core.planners import prediction
-from planner_core.planners.baselines import KnownPolygons, advance, leave_disc
+from planner_core.planners.moves import KnownPolygons, advance, leave_disc
+from planner_core.planners.params import OdaParams, OptimiserParams, oda_config, optimiser_config
 from planner_core.world.view import View
 
-__all__ = ["FACTORIES", "KERNELS", "PredictivePlanner", "field_pick", "hedge", "hedge_candidates", "meeting_point",
+__all__ = ["PredictiveParams", "PredictivePlanner", "PredictivePsoBa", "field_pick", "hedge", "hedge_candidates", "meeting_point",
            "stop_mass", "warm_up"]
 
 W_LENGTH = 1.0  # length objective: one step of lost progress costs 1
@@ -351,25 +354,55 @@ def clearance_field(view: View, p: np.ndarray, step: float, k: int, cap: float,
 # ============================================================================ the planner
 
 
+def warm_up() -> None:
+    """Compile (or load from numba's on-disk cache) this planner's kernels."""
+    prediction.warm_up()
+    obj = Objective(np.zeros(2), 1.0, np.array([1.0, 0.0]), np.array([2.0, 0.0]), 0.0, 2.0, None,
+                    np.ones((3, 3)), 1.0)
+    field_pick(obj, PsoBaConfig(pso_particles=1, pso_iterations=2, ba_bats=2, ba_iterations=1),
+               np.random.default_rng(0))
+    obj(np.zeros((1, 2)))
+
+
+class PredictiveParams(OptimiserParams, OdaParams):
+    """The predictive planners' settings: the route's inflation, the optimiser's constants (its
+    PSO–BA pick near moving obstacles, and everywhere for ``"predictive-pso-ba"``), and the LS +
+    ODA constants (its safety checks and escape)."""
+
+    visibility_margin: PositiveLength = Field(
+        0.5, description=('Inflation of the static obstacles the route is planned round under knowledge "sensors", '
+                          '0.6 x it under "map" (at least 2 x hard_margin), and half the clearance the fitness wants. Ours.')
+    )
+
+
 class PredictivePlanner:
-    """Prediction + meeting point + route + the straight step or the PSO–BA pick (module doc)."""
+    """Predicts the target from its observed positions, routes to the earliest reachable
+    meeting point, takes the route's straight step (the PSO–BA pick near moving obstacles).
+
+    It does its own interception whatever ``aim`` says (module doc).
+    """
 
     aims_itself = True  # does its own interception: never wrapped by planner_core.planners.aim.Aimed
 
-    def __init__(self, settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
-                 rng: np.random.Generator, *, optimiser: bool = True) -> None:
-        """One robot's predictive planner (``optimiser``: the PSO–BA pick, ``predictive-pso-ba``)."""
+    Params = PredictiveParams
+    optimiser = False  # the PSO–BA pick everywhere ("predictive-pso-ba"), not only near moving obstacles
+    warm_up = staticmethod(warm_up)
+
+    def __init__(self, params: PredictiveParams | None, *, step: float, start: np.ndarray, goal: np.ndarray,
+                 rng: np.random.Generator, sensing_range: float, hard_margin: float, knowledge: str = "sensors",
+                 capture_radius: float = 0.0, **more: Any) -> None:
+        """One robot's predictive planner (see :mod:`planner_core.planners.protocol` for the keywords)."""
+        settings = params if params is not None else PredictiveParams()
         self.step = float(step)
-        self.cfg = oda_config(settings)
+        self.cfg = oda_config(settings, sensing_range=sensing_range, hard_margin=hard_margin)
         self.rng = rng
-        self.optimiser = bool(optimiser)
-        self.mode = "predictive-pso-ba" if optimiser else "predictive"
-        self.config: PsoBaConfig = settings.optimiser_config()
+        self.mode = "predictive-pso-ba" if self.optimiser else "predictive"
+        self.config: PsoBaConfig = optimiser_config(settings)
         self.completion = bool(settings.step_completion)
         hm = self.cfg.hard_margin
         margin = max(float(settings.visibility_margin), 2.0 * hm)
         self.want = 2.0 * margin  # the clearance the security objective asks for
-        whole_map = getattr(settings, "knowledge", "map") == "map"
+        whole_map = knowledge == "map"
         if whole_map:
             # the whole obstacle is known: plan closer (module doc, item 3)
             margin = max(MAP_ROUTE_SHARE * margin, 2.0 * hm)
@@ -389,7 +422,7 @@ class PredictivePlanner:
         self._meet_time: int | None = None  # the last meeting point's time (target observations)
         #: (the rest of the last route, from the position the last move put us at; its length)
         self._upper: tuple[np.ndarray, float] | None = None
-        self.capture_radius = 0.0  # set by make_planner for the chaser
+        self.capture_radius = float(capture_radius)  # 0.0 for the target
         #: the last aim: the meeting point, or the stop hedge's pick (diagnostics, tests)
         self.meeting: np.ndarray | None = None
         self.route: np.ndarray | None = None  # the last route (diagnostics, tests)
@@ -663,24 +696,8 @@ class PredictivePlanner:
         return np.array(qs[int(np.argmax(fit))], dtype=float)
 
 
-def warm_up() -> None:
-    """Compile (or load from numba's on-disk cache) this planner's kernels."""
-    prediction.warm_up()
-    obj = Objective(np.zeros(2), 1.0, np.array([1.0, 0.0]), np.array([2.0, 0.0]), 0.0, 2.0, None,
-                    np.ones((3, 3)), 1.0)
-    field_pick(obj, PsoBaConfig(pso_particles=1, pso_iterations=2, ba_bats=2, ba_iterations=1),
-               np.random.default_rng(0))
-    obj(np.zeros((1, 2)))
+class PredictivePsoBa(PredictivePlanner):
+    """The predictive planner with the local waypoint picked by the paper's PSO–BA over its
+    fitness everywhere (more clearance, no shorter chases, more CPU than ``"predictive"``)."""
 
-
-def _factory(optimiser: bool) -> Any:
-    def make(settings: Any, step: float, start: np.ndarray, goal: np.ndarray, rng: np.random.Generator) -> Any:
-        return PredictivePlanner(settings, step, start, goal, rng, optimiser=optimiser)
-
-    return make
-
-
-#: planner.algorithm -> factory: "predictive" takes the route's straight step (the default,
-#: measured the better), "predictive-pso-ba" picks the local waypoint by PSO–BA
-FACTORIES: dict[str, Any] = {"predictive": _factory(False), "predictive-pso-ba": _factory(True)}
-KERNELS: dict[str, Any] = {"predictive": (warm_up,), "predictive-pso-ba": (warm_up,)}
+    optimiser = True

@@ -1,76 +1,287 @@
-"""Planners selectable as ``planner.algorithm`` (one registry, one interface).
+"""Every planner, built-in or a plugin, found the same way (spec §11): a class registered under
+the ``pathchase.planners`` entry-point group, named by its ``algorithm``.
 
-A planner is built per robot by :func:`make_planner` and answers ``plan(view, p, goal, k) ->
-(next position or None, mode)``. It sees the world only through ``view``, a
-:class:`~planner_core.world.view.View` of what its robot has observed (spec §9), never the
-simulation's :class:`~planner_core.world.truth.World`. Every planner obeys the same invariant: an
-emitted move satisfies :func:`~planner_core.paper.repair.valid_moves` on what it knows (which, with
-the knowledge rules, keeps it collision-free in the truth; the simulation counts any collision
-anyway); ``None`` means no collision-free move exists (the run then ends ``failed``).
-For the chaser, ``planner.aim = "intercept"`` wraps any planner in
-:class:`~planner_core.planners.aim.Aimed`, which hands it the meeting point as its goal.
+:func:`planners` discovers them once per process; a plugin that fails to import, or a name
+provided twice, is kept as a broken entry with the reason, so the others work and using the
+broken one is bad input saying why. :func:`validate_params` checks a document's ``planner``
+against the chosen planner's ``Params``; :func:`check_scenario` does so for both robots (what
+:func:`planner_core.parse_scenario` and :func:`planner_core.run` call); :func:`make_planner`
+builds one robot's planner (the chaser's aimed by ``planner.aim``, :mod:`~planner_core.planners.aim`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, Protocol
+import functools
+import importlib.metadata as md
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from pydantic import BaseModel, ValidationError
 
+from planner_core.documents import PlannerSettings, Scenario
+from planner_core.documents.loading import parse_scenario as documents_parse
+from planner_core.documents.loading import scenario_error_from_validation
+from planner_core.documents.planner_settings import ALGORITHM_ALIASES, COMMON_SETTINGS
+from planner_core.errors import ScenarioError
 from planner_core.geometry import segment_visibility
-from planner_core.paper import optimiser
-from planner_core.paper.method import RobotPlanner
-from planner_core.planners import baselines, predictive
 from planner_core.planners.aim import Aimed
-from planner_core.planners.ompl_planner import OmplPlanner  # imports ompl itself only when used
-from planner_core.world.view import View
+from planner_core.planners.protocol import Planner
+
+__all__ = [
+    "GROUP",
+    "PlannerEntry",
+    "catalogue",
+    "check_scenario",
+    "entry",
+    "fit_settings",
+    "make_planner",
+    "parse_scenario",
+    "planners",
+    "settings_as_run",
+    "usable",
+    "validate_params",
+    "warm_up",
+]
+
+#: The entry-point group planners are registered in.
+GROUP = "pathchase.planners"
 
 
-class Planner(Protocol):
-    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]: ...
+@dataclass(frozen=True)
+class PlannerEntry:
+    """One planner found in the entry-point group: its class, or why it cannot be used."""
+
+    name: str
+    target: str  # "module:attribute" of the entry point(s)
+    distribution: str
+    version: str
+    cls: type[Any] | None
+    error: str | None = None
+
+    @property
+    def params_model(self) -> type[BaseModel] | None:
+        """The planner's ``Params`` model (``None``: it has no settings of its own)."""
+        params = getattr(self.cls, "Params", None)
+        return params if isinstance(params, type) and issubclass(params, BaseModel) else None
+
+    @property
+    def summary(self) -> str:
+        """The first paragraph of the class's docstring, as one line."""
+        doc = (self.cls.__doc__ or "") if self.cls is not None else ""
+        return " ".join(doc.strip().split("\n\n")[0].split())
+
+    def describe(self) -> dict[str, Any]:
+        """The planner as ``pathchase planners --json`` and ``GET /v1/planners`` list it."""
+        model = self.params_model
+        settings = model.model_json_schema(mode="serialization").get("properties", {}) if model is not None else {}
+        out: dict[str, Any] = {
+            "name": self.name,
+            "distribution": self.distribution,
+            "version": self.version,
+            "summary": self.summary,
+            "settings": {k: _setting(v) for k, v in settings.items()},
+            "error": self.error,
+        }
+        return out
 
 
-#: (settings, step, start, first goal, rng) -> Planner
-Factory = Callable[[Any, float, np.ndarray, np.ndarray, np.random.Generator], Planner]
+def _setting(schema: Mapping[str, Any]) -> dict[str, Any]:
+    keep = ("type", "default", "description", "minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum", "enum")
+    out = {k: schema[k] for k in keep if k in schema}
+    if "type" not in out and "anyOf" in schema:
+        out["type"] = [s.get("type") for s in schema["anyOf"] if "type" in s]
+    return out
 
-PLANNERS: dict[str, Factory] = {
-    "pso-ba": lambda settings, step, start, goal, rng: RobotPlanner(settings, step, start, goal, rng),
-}
+
+def _dist(ep: md.EntryPoint) -> tuple[str, str]:
+    dist = ep.dist
+    if dist is None:
+        return "unknown", "unknown"
+    return str(dist.metadata["Name"] or dist.name), str(dist.version)
 
 
-PLANNERS.update(baselines.FACTORIES)
-PLANNERS["ompl"] = OmplPlanner  # OMPL RRTConnect; the schema refuses it without the peers extra
-PLANNERS.update(predictive.FACTORIES)
+def _load(eps: Iterable[md.EntryPoint]) -> dict[str, PlannerEntry]:
+    by_name: dict[str, list[md.EntryPoint]] = {}
+    for ep in eps:
+        same = by_name.setdefault(ep.name, [])
+        if not any(e.value == ep.value and _dist(e) == _dist(ep) for e in same):
+            same.append(ep)  # an install may list one distribution's entry point twice
+    found: dict[str, PlannerEntry] = {}
+    for name, group in by_name.items():  # registration order: pathchase's own as its pyproject lists them
+        dist, version = _dist(group[0])
+        if len(group) > 1:
+            who = "; ".join(f"{_dist(e)[0]} {_dist(e)[1]} ({e.value})" for e in group)
+            found[name] = PlannerEntry(name, group[0].value, dist, version, None, f"the name is provided twice: by {who}")
+            continue
+        ep = group[0]
+        try:
+            cls = ep.load()
+        except Exception as exc:  # a plugin's import may raise anything; it must not take the rest down
+            found[name] = PlannerEntry(name, ep.value, dist, version, None,
+                                       f"failed to import {ep.value}: {type(exc).__name__}: {_one_line(str(exc))}")
+            continue
+        error = None if callable(cls) and hasattr(cls, "plan") else (
+            f"{ep.value} is not a planner class (it has no plan method)")
+        found[name] = PlannerEntry(name, ep.value, dist, version, cls if error is None else None, error)
+    return found
 
-# The compiled kernels each planner uses; compiling is a one-off per process, not run time.
-_KERNELS: dict[str, tuple[Callable[[], None], ...]] = {
-    "pso-ba": (optimiser.warm_up,),
-    "ba": (optimiser.warm_up,),
-    "pso": (baselines.warm_up,),
-    **predictive.KERNELS,
-}
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+@functools.cache
+def _discovered() -> dict[str, PlannerEntry]:
+    return _load(md.entry_points(group=GROUP))
+
+
+#: Planners added in this process only (:func:`planner_core.testing.temporary_planner`), by name.
+_TEMPORARY: dict[str, PlannerEntry] = {}
+
+
+def planners() -> dict[str, PlannerEntry]:
+    """Every planner registered in the ``pathchase.planners`` group, by name (discovered once
+    per process: install a plugin, then start the process)."""
+    found = _discovered()
+    return {**found, **_TEMPORARY} if _TEMPORARY else found
+
+
+def usable() -> list[str]:
+    """The names of the planners that can run in this process (not broken, not unavailable)."""
+    out = []
+    for name in planners():
+        try:
+            entry(name)
+        except ScenarioError:
+            continue
+        out.append(name)
+    return out
+
+
+def entry(name: str, field: str = "algorithm") -> PlannerEntry:
+    """The usable planner called ``name``; bad input (a ``ScenarioError`` on ``field``) when
+    there is none, or it is broken, or cannot run here."""
+    found = planners()
+    e = found.get(name)
+    if e is None:
+        usable = ", ".join(n for n, x in found.items() if x.error is None)
+        raise ScenarioError(field, f'unknown algorithm "{name}" (expected one of {usable})')
+    if e.error is not None or e.cls is None:
+        raise ScenarioError(field, f'planner "{name}" cannot be used: {e.error}')
+    why = getattr(e.cls, "unavailable", None)
+    reason = why() if callable(why) else None
+    if reason:
+        raise ScenarioError(field, str(reason))
+    return e
+
+
+def validate_params(settings: PlannerSettings, who: str = "planner") -> BaseModel | None:
+    """The chosen planner's validated ``Params`` from a document's ``planner`` (its fields
+    other than the common settings). Raises ``ScenarioError`` naming ``who.field``: a field the
+    planner does not have, or one its ``Params`` refuses."""
+    e = entry(settings.algorithm, f"{who}.algorithm")
+    given = settings.planner_fields
+    model = e.params_model
+    known = set(model.model_fields) if model is not None else set()
+    unknown = [(f"{who}.{k}", f'not a setting of algorithm "{settings.algorithm}"') for k in given if k not in known]
+    if unknown:
+        raise ScenarioError(unknown)
+    if model is None:
+        return None
+    try:
+        return model.model_validate(given, context={"common": settings})
+    except ValidationError as exc:
+        inner = scenario_error_from_validation(exc)
+        raise ScenarioError([(f"{who}.{x['field']}" if x["field"] != "document" else who, x["message"])
+                             for x in inner.errors]) from None
+
+
+def check_scenario(sc: Scenario) -> tuple[BaseModel | None, BaseModel | None]:
+    """Both robots' ``Params`` (chaser's, target's), or a ``ScenarioError`` naming every bad field."""
+    errors: list[tuple[str, str]] = []
+    out: list[BaseModel | None] = []
+    for who, settings in (("planner", sc.planner), ("target_planner", sc.target_planner)):
+        try:
+            out.append(validate_params(settings, who))
+        except ScenarioError as exc:
+            errors.extend((x["field"], x["message"]) for x in exc.errors)
+            out.append(None)
+    if errors:
+        raise ScenarioError(errors)
+    return out[0], out[1]
+
+
+def settings_as_run(settings: PlannerSettings, params: BaseModel | None) -> PlannerSettings:
+    """``settings`` with every setting of the planner filled in (defaults included): the
+    result document's echo of what ran."""
+    common = settings.model_dump(include=set(PlannerSettings.model_fields))
+    extra = params.model_dump(mode="json") if params is not None else {}
+    return PlannerSettings.model_validate({**common, **extra})
 
 
 def warm_up(algorithms: set[str] | None = None) -> None:
-    """Compile (or load from numba's on-disk cache) the kernels of these planners (all: None),
-    and the geodesics' (several planners use them, and every run's hindsight bound, spec §8)."""
+    """Compile (or load from numba's on-disk cache) the kernels of these planners (all usable
+    ones: None), and the geodesics' (several planners use them, and every run's hindsight
+    bound, spec §8). A planner's kernels are its class's static ``warm_up()``, if any."""
     segment_visibility.warm_up()
-    for name in sorted(PLANNERS if algorithms is None else algorithms):
-        for kernel in _KERNELS.get(name, ()):
+    found = planners()
+    for name in sorted(found if algorithms is None else algorithms):
+        e = found.get(name)
+        kernel = getattr(e.cls, "warm_up", None) if e is not None else None
+        if callable(kernel):
             kernel()
 
 
-def make_planner(settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
-                 rng: np.random.Generator, *, chaser: bool = False, capture_radius: float = 0.0) -> Planner:
-    """The planner named by ``settings.algorithm``, for one robot (the chaser's aimed by
-    ``settings.aim``; the target ignores ``aim``)."""
-    planner = PLANNERS[settings.algorithm](settings, float(step), start, first_goal, rng)
-    if not chaser:
-        return planner
-    if getattr(planner, "aims_itself", False):
-        # it finds its own meeting point (an attribute of such planners, not of the protocol)
-        setattr(planner, "capture_radius", float(capture_radius))  # noqa: B010
-    elif getattr(settings, "aim", "target") == "intercept":
-        return Aimed(planner, float(step), float(capture_radius))
+def make_planner(settings: PlannerSettings, step: float, start: np.ndarray, first_goal: np.ndarray,
+                 rng: np.random.Generator, *, chaser: bool = False, capture_radius: float = 0.0,
+                 params: BaseModel | None = None) -> Planner:
+    """One robot's planner, built as spec §11 says (``params``: its validated ``Params``,
+    validated from ``settings`` when not given), the chaser's aimed by ``settings.aim`` (the
+    target ignores ``aim``)."""
+    e = entry(settings.algorithm)
+    assert e.cls is not None  # entry() refuses broken ones
+    if params is None:
+        params = validate_params(settings)
+    radius = float(capture_radius) if chaser else 0.0
+    planner: Planner = e.cls(params, step=float(step), start=start, goal=first_goal, rng=rng, chaser=chaser,
+                             capture_radius=radius, knowledge=settings.knowledge, aim=settings.aim,
+                             sensing_range=float(settings.sensing_range), hard_margin=float(settings.hard_margin))
+    if chaser and settings.aim == "intercept" and not getattr(planner, "aims_itself", False):
+        return Aimed(planner, float(step), radius)
     return planner
+
+
+def parse_scenario(data: Mapping[str, Any] | str | bytes | Scenario) -> Scenario:
+    """Validate a scenario document (a mapping, or JSON text) into an immutable ``Scenario``,
+    both robots' planner settings checked against their planners' ``Params`` (spec §11).
+
+    Raises ``ScenarioError`` naming every offending field as a dotted path.
+    """
+    sc = documents_parse(data)
+    check_scenario(sc)
+    return sc
+
+
+def fit_settings(settings: Mapping[str, Any]) -> dict[str, Any]:
+    """A ``planner`` document reduced to what its algorithm has: the common settings and the
+    fields of the chosen planner's ``Params`` (for documents built for many planners at once,
+    such as the bench suites' scaled lengths; a document a user writes is refused instead)."""
+    name = settings.get("algorithm", PlannerSettings.model_fields["algorithm"].default)
+    e = entry(ALGORITHM_ALIASES.get(name, name), "planner.algorithm")
+    model = e.params_model
+    keep = set(COMMON_SETTINGS) | (set(model.model_fields) if model is not None else set())
+    return {k: v for k, v in settings.items() if k in keep}
+
+
+def catalogue() -> dict[str, Any]:
+    """Every planner found, as ``pathchase planners --json`` and ``GET /v1/planners`` answer:
+    each one's name, distribution and version, one-line summary, settings (defaults, bounds,
+    descriptions) and error (``null``: usable), and the common settings every planner takes."""
+    common = PlannerSettings.model_json_schema(mode="serialization").get("properties", {})
+    return {
+        "planners": [e.describe() for e in planners().values()],
+        "common_settings": {k: _setting(v) for k, v in common.items()},
+        "aliases": dict(ALGORITHM_ALIASES),
+    }

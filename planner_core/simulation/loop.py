@@ -25,8 +25,9 @@ from typing import Any
 import numpy as np
 
 from planner_core.documents import Result, Scenario, parse_scenario
+from planner_core.documents.shapes import Room
 from planner_core.errors import Cancelled
-from planner_core.planners.registry import make_planner, warm_up
+from planner_core.planners.registry import check_scenario, make_planner, settings_as_run, warm_up
 from planner_core.simulation.metrics import robot_metrics
 from planner_core.world.observer import Observer
 from planner_core.world.truth import World
@@ -49,6 +50,44 @@ def _rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
     return np.random.default_rng(target_ss), np.random.default_rng(chaser_ss)
 
 
+#: How far beyond its step a move may be, relative to the step: rounding, not a longer move.
+STEP_ROUNDING = 1e-9
+
+
+class PlannerFault(Exception):
+    """A planner broke the contract of spec §11: the run ends ``failed`` with this message."""
+
+
+def checked_move(who: str, algorithm: str, k: int, planner: Any, view: Any, p: np.ndarray, goal: np.ndarray,
+                 step: float, room: Room) -> tuple[np.ndarray | None, str]:
+    """The planner's answer at iteration ``k``, trusted only once checked: a finite point of
+    shape (2,) within ``step`` of ``p`` (beyond rounding) and inside the room, or ``None``.
+    Anything else, or an exception, is a :class:`PlannerFault` naming planner, iteration and cause."""
+    name = f'{who} planner "{algorithm}" at iteration {k}'
+    try:
+        q, mode = planner.plan(view, p, goal, k)
+    except Exception as exc:  # a planner (a plugin's) may raise anything; the run, not the process, ends
+        raise PlannerFault(f"{name}: raised {type(exc).__name__}: {' '.join(str(exc).split())}") from exc
+    if q is None:
+        return None, str(mode)
+    try:
+        move = np.asarray(q, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PlannerFault(f"{name}: the move is not a point ({type(exc).__name__}: {exc})") from None
+    if move.shape != (2,):
+        raise PlannerFault(f"{name}: the move has shape {move.shape}, not (2,)")
+    if not np.all(np.isfinite(move)):
+        raise PlannerFault(f"{name}: the move {move.tolist()} is not finite")
+    length = float(np.hypot(*(move - p)))
+    if length > step * (1.0 + STEP_ROUNDING):
+        raise PlannerFault(f"{name}: the move is {length:.6g} long, longer than the step {step:g}")
+    if not (room.xmin <= move[0] <= room.xmax and room.ymin <= move[1] <= room.ymax):
+        raise PlannerFault(f"{name}: the move {move.tolist()} is outside the room")
+    if not isinstance(mode, str):
+        raise PlannerFault(f"{name}: the mode is a {type(mode).__name__}, not a string")
+    return move, mode
+
+
 def run(
     scenario: Scenario | Mapping[str, Any] | str | bytes,
     *,
@@ -63,6 +102,7 @@ def run(
     ``elapsed_s``).
     """
     sc = scenario if isinstance(scenario, Scenario) else parse_scenario(scenario)
+    c_params, t_params = check_scenario(sc)  # the planners' own settings (bad input raises ScenarioError)
     warm_up({sc.planner.algorithm, sc.target_planner.algorithm})  # JIT: once per process, not run time
     t0 = time.perf_counter()
     world = World.from_scenario(sc)
@@ -70,17 +110,30 @@ def run(
     tp = np.asarray(sc.target.start, dtype=float)
     cp = np.asarray(sc.chaser.start, dtype=float)
     tgoal = np.asarray(sc.target.goal, dtype=float)
-    target = make_planner(sc.target_planner, sc.target.step, tp, tgoal, t_rng)
-    chaser = make_planner(sc.planner, sc.chaser.step, cp, tp, c_rng, chaser=True,
-                          capture_radius=float(sc.capture_radius))
-    t_obs = Observer(world, sc.target_planner.knowledge, sc.target_planner.sensing_range)
-    c_obs = Observer(world, sc.planner.knowledge, sc.planner.sensing_range, chaser=True)
-    t_obs.observe(0, tp)
-    c_obs.observe(0, cp, tp)
+    echo = sc.model_copy(update={"planner": settings_as_run(sc.planner, c_params),
+                                 "target_planner": settings_as_run(sc.target_planner, t_params)})
+    room = sc.room
+    t_step, c_step = float(sc.target.step), float(sc.chaser.step)
+    t_alg, c_alg = sc.target_planner.algorithm, sc.planner.algorithm
     t_path, c_path = [tp], [cp]
     t_modes: list[str] = []
     c_modes: list[str] = []
     outcome, error, capture = "timeout", None, None
+    try:
+        target = make_planner(sc.target_planner, t_step, tp, tgoal, t_rng, params=t_params)
+    except Exception as exc:  # a planner's constructor is a planner's code too
+        return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0,
+                       f'target planner "{t_alg}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}')
+    try:
+        chaser = make_planner(sc.planner, c_step, cp, tp, c_rng, chaser=True,
+                              capture_radius=float(sc.capture_radius), params=c_params)
+    except Exception as exc:
+        return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0,
+                       f'chaser planner "{c_alg}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}')
+    t_obs = Observer(world, sc.target_planner.knowledge, sc.target_planner.sensing_range)
+    c_obs = Observer(world, sc.planner.knowledge, sc.planner.sensing_range, chaser=True)
+    t_obs.observe(0, tp)
+    c_obs.observe(0, cp, tp)
     radius = float(sc.capture_radius)
     if np.hypot(*(cp - tp)) <= radius:
         outcome, capture = "captured", 0
@@ -89,8 +142,13 @@ def run(
         if should_stop is not None and should_stop():
             raise Cancelled(f"run cancelled before iteration {k + 1}")
         k += 1
-        tq, tm = target.plan(t_obs.observe(k, tp), tp, tgoal, k)
-        cq, cm = chaser.plan(c_obs.observe(k, cp, tp), cp, tp, k)
+        try:
+            tq, tm = checked_move("target", t_alg, k, target, t_obs.observe(k, tp), tp, tgoal, t_step, room)
+            cq, cm = checked_move("chaser", c_alg, k, chaser, c_obs.observe(k, cp, tp), cp, tp, c_step, room)
+        except PlannerFault as fault:
+            outcome, error = "failed", str(fault)
+            k -= 1
+            break
         if tq is None or cq is None:
             who = "target" if tq is None else "chaser"
             outcome = "failed"
@@ -115,7 +173,17 @@ def run(
                     offsets=world.offset(k).tolist(),
                 )
             )
-    iterations = k
+    return _result(echo, world, k, outcome, capture, error, t_path, c_path, t_modes, c_modes, t0)
+
+
+def _failed(sc: Scenario, world: World, t_path: list[np.ndarray], c_path: list[np.ndarray], t_modes: list[str],
+            c_modes: list[str], t0: float, error: str) -> Result:
+    return _result(sc, world, 0, "failed", None, error, t_path, c_path, t_modes, c_modes, t0)
+
+
+def _result(sc: Scenario, world: World, iterations: int, outcome: str, capture: int | None, error: str | None,
+            t_path: list[np.ndarray], c_path: list[np.ndarray], t_modes: list[str], c_modes: list[str],
+            t0: float) -> Result:
     t_arr, c_arr = np.asarray(t_path), np.asarray(c_path)
     offsets = world.offsets_until(iterations)
     metrics = {

@@ -76,8 +76,10 @@ __all__ = [
 PASSABLE = frozenset(".GS")
 MAX_POLYGON_VERTICES = 500  # below the schema's 1000 per polygon
 PAPER_CHASER_STEP = 1.5
-LENGTH_SETTINGS = ("ds", "ls_scale", "sensing_range", "wall_distance", "memory_radius", "hard_margin",
-                   "apf_influence", "visibility_margin")
+#: The built-in planners' length settings and their defaults (at the paper's scale).
+LENGTH_SETTINGS: dict[str, float] = {"ds": 0.5, "ls_scale": 1.0, "sensing_range": 10.0, "wall_distance": 1.5,
+                                     "memory_radius": 1.0, "hard_margin": 0.05, "apf_influence": 5.0,
+                                     "visibility_margin": 0.5}
 
 BARN_START = (-2.25, 3.0)
 BARN_GOAL = (-2.25, 13.0)
@@ -94,15 +96,13 @@ def read_text(source: str | bytes | os.PathLike[str]) -> str:
 
 
 def scaled_planner(step: float, algorithm: str = "pso-ba", **extra: Any) -> dict[str, Any]:
-    """A ``planner`` document with every length setting scaled by ``step / 1.5``."""
-    from planner_core.documents import PlannerSettings
-
+    """A ``planner`` document with every length setting of any built-in planner scaled by
+    ``step / 1.5`` (the defaults times that): the same for every planner the bench runs on the
+    case, each taking those it has (``planner_core.planners.registry.fit_settings``)."""
     f = float(step) / PAPER_CHASER_STEP
-    fields = PlannerSettings.model_fields
     out: dict[str, Any] = {"algorithm": algorithm}
-    for name in LENGTH_SETTINGS:
-        if name in fields:
-            out[name] = float(fields[name].default) * f
+    for name, default in LENGTH_SETTINGS.items():
+        out[name] = default * f
     out.update(extra)
     return out
 

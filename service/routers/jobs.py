@@ -48,7 +48,8 @@ async def _record(svc: Services, job_id: str) -> JobRecord:
 
 def _validate(body: bytes) -> tuple[str, str, int, int]:
     """CPU work (geometry checks): runs in the thread pool."""
-    from planner_core.documents import load_document, parse_scenario
+    from planner_core import parse_scenario
+    from planner_core.documents import load_document
     from planner_core.errors import ScenarioError
 
     try:

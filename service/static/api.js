@@ -76,6 +76,7 @@ export class Api {
   }
 
   scenarios() { return this.request("GET", "v1/scenarios"); }
+  planners() { return this.request("GET", "v1/planners"); }
   scenario(name) { return this.request("GET", `v1/scenarios/${encodeURIComponent(name)}`); }
   submit(docText) { return this.request("POST", "v1/jobs", { body: docText }); }
   job(id) { return this.request("GET", `v1/jobs/${id}`); }

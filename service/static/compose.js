@@ -5,8 +5,9 @@
 
 import { errorText } from "./api.js";
 
-const MAIN_PLANNER = ["w1", "w2", "pso_particles", "pso_iterations", "ba_bats", "ba_iterations", "ds", "n_sensors", "sensing_range"];
-const ALGORITHMS = ["pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility"];  // until /openapi.json answers
+// Shown first where the chosen planner has them; its other settings go under "more". The
+// algorithms and their settings come from GET /v1/planners (built-ins and plugins alike).
+const MAIN_PLANNER = ["knowledge", "aim", "w1", "w2", "pso_particles", "pso_iterations", "ba_bats", "ba_iterations", "ds", "n_sensors", "sensing_range"];
 
 const BASICS = [
   { path: "name", label: "Name", kind: "text" },
@@ -86,7 +87,8 @@ export class Composer {
     this.builtin = root.querySelector("#builtin");
     this.upload = root.querySelector("#upload");
     this.summary = root.querySelector("#compose-errors");
-    this.plannerSchema = null;
+    this.catalogue = null;     // GET /v1/planners
+    this.builtFor = null;      // the algorithm the planner form shows the settings of
 
     this.build(root.querySelector("#fields-basics"), BASICS);
     this.build(root.querySelector("#fields-room"), ROOM);
@@ -94,7 +96,7 @@ export class Composer {
     this.register("document", { path: "document" }, [this.text], root.querySelector("#box-document"));
     this.register("planner", { path: "planner" }, [], root.querySelector("#fs-planner"));
     this.register("target_planner", { path: "target_planner" }, [], root.querySelector("#fs-target-planner"));
-    this.buildPlanner(null);
+    this.buildPlanner();
 
     this.timer = null;
     this.text.addEventListener("input", () => {
@@ -118,14 +120,35 @@ export class Composer {
     try { this.onChange(this.doc); } catch (err) { console.warn("preview:", err); }
   }
 
-  /** Planner fields from the service's own schema (defaults, bounds, descriptions). */
+  /** The algorithms and each one's settings (defaults, bounds, descriptions) from the service. */
   async loadSchema() {
-    try {
-      const spec = await this.api.openapi();
-      this.plannerSchema = spec.components.schemas.PlannerSettings.properties;
-    } catch { this.plannerSchema = null; }
-    this.buildPlanner(this.plannerSchema);
+    try { this.catalogue = await this.api.planners(); } catch { this.catalogue = null; }
+    this.buildPlanner();
     if (this.doc) this.fill();
+  }
+
+  algorithm() {
+    const a = this.doc && this.doc.planner && this.doc.planner.algorithm;
+    return typeof a === "string" ? ((this.catalogue && this.catalogue.aliases[a]) || a) : "pso-ba";
+  }
+
+  /** The common settings and those of the planner named ``algorithm`` (null: not known). */
+  plannerSchema(algorithm) {
+    if (!this.catalogue) return null;
+    const info = this.catalogue.planners.find((p) => p.name === algorithm);
+    return { ...this.catalogue.common_settings, ...(info ? info.settings : {}) };
+  }
+
+  /** After the algorithm changed: drop the settings the new planner does not have (the service
+   * refuses a setting of another planner), then show the new planner's. */
+  switchPlanner() {
+    const schema = this.plannerSchema(this.algorithm());
+    if (schema && this.doc && this.doc.planner && typeof this.doc.planner === "object") {
+      for (const name of Object.keys(this.doc.planner)) if (!(name in schema)) delete this.doc.planner[name];
+      this.text.value = JSON.stringify(this.doc, null, 2);
+    }
+    this.buildPlanner();
+    this.fill();
   }
 
   async loadBuiltins(preferred) {
@@ -212,23 +235,28 @@ export class Composer {
     }
   }
 
-  buildPlanner(schema) {
+  buildPlanner() {
     for (const [path, f] of [...this.fields]) if (/^(target_)?planner\./.test(path)) { f.err.remove(); this.fields.delete(path); }
-    const algos = schema && schema.algorithm && schema.algorithm.enum ? schema.algorithm.enum : ALGORITHMS;
+    const current = this.algorithm();
+    const schema = this.plannerSchema(current);
+    this.builtFor = current;
+    const usable = this.catalogue ? this.catalogue.planners.filter((p) => !p.error).map((p) => p.name) : [];
+    const algos = usable.length ? usable : [current];
     const spec = (name) => {
       const p = schema ? schema[name] : null;
-      const kind = name === "algorithm" ? "select" : p && p.type === "boolean" ? "bool" : p && p.type === "integer" ? "int" : "num";
+      const kind = name === "algorithm" || (p && p.enum) ? "select" : p && p.type === "boolean" ? "bool" : p && p.type === "integer" ? "int" : "num";
       const dflt = p && p.default !== undefined ? String(p.default) : "";
       const bounds = p ? [p.minimum !== undefined ? `≥ ${p.minimum}` : p.exclusiveMinimum !== undefined ? `> ${p.exclusiveMinimum}` : "",
         p.maximum !== undefined ? `≤ ${p.maximum}` : p.exclusiveMaximum !== undefined ? `< ${p.exclusiveMaximum}` : ""].filter(Boolean).join(", ") : "";
       return {
-        path: `planner.${name}`, label: name, kind, options: algos,
+        path: `planner.${name}`, label: name, kind, options: name === "algorithm" ? algos : (p && p.enum) || [],
         placeholder: name === "algorithm" ? `${dflt || "pso-ba"} (default)` : dflt,
         title: p ? `${p.description || ""}${bounds ? ` [${bounds}]` : ""}${dflt ? ` Default ${dflt}.` : ""}` : "",
       };
     };
     const rest = schema ? Object.keys(schema).filter((n) => n !== "algorithm" && !MAIN_PLANNER.includes(n)) : [];
-    this.build(this.root.querySelector("#fields-planner"), ["algorithm", ...MAIN_PLANNER].map(spec));
+    const main = schema ? MAIN_PLANNER.filter((n) => n in schema) : [];
+    this.build(this.root.querySelector("#fields-planner"), ["algorithm", ...main].map(spec));
     this.build(this.root.querySelector("#fields-planner-more"), rest.map(spec));
     this.root.querySelector("#more-planner").hidden = !rest.length;
     this.build(this.root.querySelector("#fields-target-planner"), [{ ...spec("algorithm"), path: "target_planner.algorithm", label: "algorithm" }]);
@@ -236,6 +264,7 @@ export class Composer {
 
   /** Form values from the document. */
   fill() {
+    if (this.catalogue && this.builtFor !== this.algorithm()) { this.buildPlanner(); }
     for (const [path, f] of this.fields) {
       if (!f.spec.kind) continue;
       const v = getPath(this.doc, path);
@@ -266,6 +295,7 @@ export class Composer {
     setPath(this.doc, path, value);
     this.clearError(path);
     this.text.value = JSON.stringify(this.doc, null, 2);
+    if (path === "planner.algorithm") this.switchPlanner();
     this.changed();
   }
 

@@ -543,6 +543,7 @@ const sweeps = new SweepsList(api, document, { onError: reportError });
 
 let started = false;
 async function start() {
+  composer.loadSchema();  // the planners and their settings (GET /v1/planners, behind the token too)
   try {
     await composer.loadBuiltins("paper");
   } catch (err) { reportError(err); return; }
@@ -556,5 +557,4 @@ async function start() {
 }
 
 buildLegend();
-composer.loadSchema();
 start();

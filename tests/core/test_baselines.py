@@ -3,46 +3,48 @@
 from __future__ import annotations
 
 import math
-import typing
 
 import independent_geometry as ig
 import numpy as np
 import pytest
 
-from planner_core.documents import PlannerSettings, parse_scenario
-from planner_core.planners import baselines as B
-from planner_core.planners.registry import PLANNERS
+from planner_core import parse_scenario
+from planner_core.documents import PlannerSettings
+from planner_core.planners import ba as BA
+from planner_core.planners import pso as PS
+from planner_core.planners import pure_pursuit as PP
+from planner_core.planners.apf import ApfParams, ApfPlanner
+from planner_core.planners.params import PsoBaParams, optimiser_config
+from planner_core.planners.registry import planners
 from planner_core.simulation.loop import run
 from planner_core.suites.generators import generate
 
 BASELINES = ("pso", "ba", "pure-pursuit", "apf", "visibility", "ompl")
 
 
-def test_registry_matches_the_schema() -> None:
-    literal = typing.get_args(PlannerSettings.model_fields["algorithm"].annotation)
-    assert set(PLANNERS) == {"pso-ba", *BASELINES, "predictive", "predictive-pso-ba"}
-    assert set(literal) == set(PLANNERS) | {"predictive-step"}  # an alias, read as "predictive"
-    assert PlannerSettings(algorithm="predictive-step").algorithm == "predictive"
+def test_registry_holds_every_built_in_planner() -> None:
+    built_in = {n for n, e in planners().items() if e.distribution == "pathchase"}
+    assert built_in == {"pso-ba", *BASELINES, "predictive", "predictive-pso-ba"}
+    assert PlannerSettings(algorithm="predictive-step").algorithm == "predictive"  # an alias, read as "predictive"
 
 
 def test_pso_kernel_matches_the_reference() -> None:
-    cfg = PlannerSettings().optimiser_config()
+    cfg = optimiser_config(PsoBaParams())
     rng = np.random.default_rng(5)
     for _ in range(20):
         p = rng.uniform(-50, 50, 2)
         goal = p + rng.uniform(-30, 30, 2)
         step, ref = float(rng.uniform(0.5, 2.0)), float(rng.uniform(5, 80))
-        draws = B.draw_pso(12, 9, rng)
-        q, f = B.pso_pick(p, goal, step, ref, cfg, 12, 9, draws)
-        q2, f2 = B.pso_pick_reference(p, goal, step, ref, cfg, draws)
+        draws = PS.draw_pso(12, 9, rng)
+        q, f = PS.pso_pick(p, goal, step, ref, cfg, 12, 9, draws)
+        q2, f2 = PS.pso_pick_reference(p, goal, step, ref, cfg, draws)
         np.testing.assert_allclose(q, q2, rtol=0, atol=1e-9)
         assert f == pytest.approx(f2, rel=1e-9)
         assert np.hypot(*(q - p)) <= step * (1 + 1e-12)
 
 
 def test_pso_alone_goes_straight_and_lands_on_a_near_goal() -> None:
-    s = PlannerSettings(algorithm="pso")
-    propose = B.pso_proposer(s)
+    propose = PS.pso_proposer(PS.PsoParams())
     rng = np.random.default_rng(0)
     p, goal = np.array([0.0, 0.0]), np.array([30.0, 40.0])
     q = propose(p, goal, 1.5, 50.0, rng)
@@ -54,17 +56,16 @@ def test_pso_alone_goes_straight_and_lands_on_a_near_goal() -> None:
 
 
 def test_budgets_and_ba_alone() -> None:
-    s = PlannerSettings()
-    assert B.pso_budget(s) == (50, 50)
-    c = B.ba_config(PlannerSettings(algorithm="ba", ba_alpha=0.8, ba_gamma=1.3))
+    assert PS.pso_budget(PS.PsoParams()) == (50, 50)
+    c = BA.ba_config(BA.BaParams(ba_alpha=0.8, ba_gamma=1.3))
     assert (c.pso_particles, c.pso_iterations, c.ba_bats, c.ba_iterations) == (1, 1, 50, 50)
     assert c.alpha_min == c.alpha_max == 0.8 and c.gamma_min == c.gamma_max == 1.3
-    q = B.ba_proposer(s)(np.zeros(2), np.array([10.0, 0.0]), 1.0, 10.0, np.random.default_rng(1))
+    q = BA.ba_proposer(BA.BaParams())(np.zeros(2), np.array([10.0, 0.0]), 1.0, 10.0, np.random.default_rng(1))
     assert q[0] == pytest.approx(1.0, abs=1e-3) and abs(q[1]) < 1e-2
 
 
 def test_pure_pursuit() -> None:
-    propose = B.pure_pursuit_proposer(PlannerSettings())
+    propose = PP.pure_pursuit_proposer
     q = propose(np.zeros(2), np.array([3.0, 4.0]), 1.0, 5.0, None)
     assert q.tolist() == pytest.approx([0.6, 0.8])
     assert propose(np.zeros(2), np.array([0.3, 0.4]), 1.0, 5.0, None).tolist() == [0.3, 0.4]
@@ -78,7 +79,8 @@ def test_apf_force_pushes_away_from_a_near_wall() -> None:
            "target": {"start": [90, 50], "goal": [90, 50], "step": 1.0}, "chaser": {"start": [50, 50], "step": 1.0}}
     sc = parse_scenario(doc)
     w = World.from_scenario(sc)
-    apf = B.ApfPlanner(sc.planner, 1.0, np.array([50.0, 50.0]), np.array([90.0, 50.0]), np.random.default_rng(0))
+    apf = ApfPlanner(ApfParams(), step=1.0, start=np.array([50.0, 50.0]), goal=np.array([90.0, 50.0]),
+                     rng=np.random.default_rng(0), sensing_range=sc.planner.sensing_range, hard_margin=sc.planner.hard_margin)
     f = apf.force(w, np.array([50.0, 50.0]), np.array([90.0, 50.0]), 0)
     assert f[0] == pytest.approx(1.0) and f[1] > 0.5  # pull along +x, push up from the block 2 below
     q, mode = apf.plan(w, np.array([50.0, 50.0]), np.array([90.0, 50.0]), 1)

@@ -10,6 +10,7 @@ import pytest
 import shapely
 
 from planner_core.documents import PlannerSettings, parse_scenario
+from planner_core.planners.registry import fit_settings, planners, validate_params
 from planner_core.suites import benchmarks as B
 
 DATA = Path(__file__).resolve().parents[3] / "shared" / "benchmarks"
@@ -67,7 +68,19 @@ def test_scaled_planner() -> None:
     assert d["algorithm"] == "apf"
     assert d["ds"] == pytest.approx(0.05) and d["hard_margin"] == pytest.approx(0.005)
     assert d["sensing_range"] == pytest.approx(1.0) and d["apf_influence"] == pytest.approx(0.5)
-    PlannerSettings(**d)  # still consistent
+    validate_params(PlannerSettings(**fit_settings(d)))  # still consistent, reduced to apf's settings
+
+
+def test_length_settings_are_the_planners_defaults() -> None:
+    """The suites' scale applies to the built-in planners' own defaults (one source: Params)."""
+    seen: set[str] = set()
+    for e in planners().values():
+        fields = {**PlannerSettings.model_fields, **(e.params_model.model_fields if e.params_model else {})}
+        for name, default in B.LENGTH_SETTINGS.items():
+            if name in fields:
+                assert fields[name].default == default, (e.name, name)
+                seen.add(name)
+    assert seen == set(B.LENGTH_SETTINGS)
 
 
 @needs_data

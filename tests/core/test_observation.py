@@ -18,17 +18,16 @@ import numpy as np
 import pytest
 import shapely
 
-from planner_core import scenarios
-from planner_core.documents import parse_scenario
+from planner_core import parse_scenario, scenarios
 from planner_core.errors import ScenarioError
-from planner_core.planners.registry import PLANNERS
+from planner_core.planners.registry import planners as registered
 from planner_core.simulation.loop import run
 from planner_core.suites.generators import generate
 from planner_core.world.truth import Room, World, reflect_step
 from planner_core.world.view import View, estimate_velocity
 
 REPO = Path(__file__).resolve().parents[2]
-ALGORITHMS = sorted(PLANNERS)
+ALGORITHMS = sorted(n for n, e in registered().items() if e.distribution == "pathchase")
 
 
 def _doc(base: str | dict, algorithm: str, knowledge: str = "sensors", aim: str = "target") -> dict:

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import shapely
 
-from planner_core.documents import parse_scenario
+from planner_core import parse_scenario
 from planner_core.errors import ScenarioError
 from planner_core.planners import ompl_planner
 from planner_core.planners.registry import make_planner
@@ -185,11 +185,9 @@ def test_missing_ompl_is_a_422_from_the_service(no_ompl: None) -> None:
 
 
 def test_missing_ompl_refuses_to_build_the_planner(no_ompl: None) -> None:
-    from planner_core.documents import PlannerSettings
-
-    settings = PlannerSettings.model_construct(**{**PlannerSettings().model_dump(), "algorithm": "ompl"})
     with pytest.raises(ScenarioError, match="peers"):
-        ompl_planner.OmplPlanner(settings, 1.0, np.zeros(2), np.ones(2), np.random.default_rng(0))
+        ompl_planner.OmplPlanner(ompl_planner.OmplParams(), step=1.0, start=np.zeros(2), goal=np.ones(2),
+                                 rng=np.random.default_rng(0), sensing_range=10.0, hard_margin=0.05)
 
 
 def test_a_goal_or_start_inside_a_known_obstacle_is_no_plan() -> None:

@@ -1,5 +1,6 @@
-"""The optimiser's parameters have one source of truth, ``PlannerSettings``: it defines and
-validates them; ``PsoBaConfig`` only carries them (same names and defaults, no rule of its own)."""
+"""The optimiser's parameters have one source of truth, pso-ba's ``Params`` (``PsoBaParams``):
+it defines and validates them; ``PsoBaConfig`` only carries them (same names and defaults, no
+rule of its own)."""
 
 from __future__ import annotations
 
@@ -9,10 +10,11 @@ import math
 
 import pytest
 
-from planner_core import scenarios
-from planner_core.documents import PlannerSettings, parse_scenario
+from planner_core import parse_scenario, scenarios
 from planner_core.errors import ScenarioError
 from planner_core.paper.optimiser import PsoBaConfig
+from planner_core.planners.params import PsoBaParams, optimiser_config
+from planner_core.planners.registry import validate_params
 
 
 def with_planner(**change: object) -> dict:
@@ -22,19 +24,19 @@ def with_planner(**change: object) -> dict:
 
 
 def test_every_config_field_is_a_planner_setting_with_the_same_default() -> None:
-    settings = PlannerSettings.model_fields
+    settings = PsoBaParams.model_fields
     for f in dataclasses.fields(PsoBaConfig):
         assert f.name in settings, f.name
         assert f.default == settings[f.name].default, f.name
-    assert PlannerSettings().optimiser_config() == PsoBaConfig()
-    changed = PlannerSettings(alpha_min=0.2, ba_bats=7, w1=0.25, w2=0.75).optimiser_config()
+    assert optimiser_config(PsoBaParams()) == PsoBaConfig()
+    changed = optimiser_config(PsoBaParams(alpha_min=0.2, ba_bats=7, w1=0.25, w2=0.75))
     assert (changed.alpha_min, changed.ba_bats, changed.w1, changed.w2) == (0.2, 7, 0.25, 0.75)
 
 
 def test_the_config_carries_without_validating() -> None:
     """The "ba" baseline's fixed alpha and gamma are a degenerate box: the carrier takes it."""
     assert not hasattr(PsoBaConfig, "__post_init__")
-    fixed = dataclasses.replace(PlannerSettings().optimiser_config(), alpha_min=0.9, alpha_max=0.9, gamma_min=0.9, gamma_max=0.9)
+    fixed = dataclasses.replace(optimiser_config(PsoBaParams()), alpha_min=0.9, alpha_max=0.9, gamma_min=0.9, gamma_max=0.9)
     assert fixed.alpha_min == fixed.alpha_max == 0.9
 
 
@@ -58,4 +60,5 @@ def test_planner_settings_validate_the_optimiser_parameters(change: dict, field:
 
 
 def test_equal_frequencies_are_allowed() -> None:
-    assert parse_scenario(with_planner(f_min=1.0, f_max=1.0)).planner.optimiser_config().f_max == 1.0
+    params = validate_params(parse_scenario(with_planner(f_min=1.0, f_max=1.0)).planner)
+    assert isinstance(params, PsoBaParams) and optimiser_config(params).f_max == 1.0

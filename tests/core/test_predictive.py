@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 import shapely
 
-from planner_core.documents import PlannerSettings, parse_scenario
+from planner_core import parse_scenario
 from planner_core.geometry.obstacles import Room
+from planner_core.paper.optimiser import PsoBaConfig
 from planner_core.planners import prediction as P
 from planner_core.planners import predictive as PR
 from planner_core.simulation.loop import run
@@ -34,8 +35,12 @@ def _view(statics: list[object], track: list[tuple[float, float]], p: tuple[floa
 
 
 def _planner(step: float, **settings: object) -> PR.PredictivePlanner:
-    s = PlannerSettings(algorithm="predictive", **settings)
-    return PR.PredictivePlanner(s, step, np.zeros(2), np.zeros(2), np.random.default_rng(0))
+    """A "predictive-pso-ba" planner (``settings``: its Params and the common knowledge,
+    sensing_range, hard_margin)."""
+    common = {k: settings.pop(k) for k in ("knowledge", "sensing_range", "hard_margin") if k in settings}
+    return PR.PredictivePsoBa(PR.PredictiveParams(**settings), step=step, start=np.zeros(2), goal=np.zeros(2),
+                                rng=np.random.default_rng(0), sensing_range=float(common.get("sensing_range", 10.0)),
+                                hard_margin=float(common.get("hard_margin", 0.05)), knowledge=str(common.get("knowledge", "sensors")))
 
 
 # ----------------------------------------------------------------------------- prediction
@@ -371,7 +376,7 @@ def test_hedge_is_used_under_map_only_and_only_in_sight() -> None:
 
 
 def test_corner_cut_is_a_full_step_on_the_route() -> None:
-    from planner_core.planners.baselines import advance, leave_disc
+    from planner_core.planners.moves import advance, leave_disc
 
     path = np.array([[0.0, 0.0], [0.6, 0.0], [0.6, 5.0]])
     q, i = leave_disc(path, 1.0)
@@ -396,8 +401,8 @@ def test_the_route_keeps_less_from_a_wholly_known_map(knowledge: str, kept: floa
     box = shapely.box(-5.0, -5.0, 5.0, 5.0)
     p, target = np.array([-20.0, 0.0]), (20.0, 0.0)
     view = _view([box], [target] * 3, tuple(p), knowledge=knowledge)
-    settings = PlannerSettings(algorithm="predictive", knowledge=knowledge)
-    planner = PR.PredictivePlanner(settings, 1.5, p, p, np.random.default_rng(0), optimiser=False)
+    planner = PR.PredictivePlanner(PR.PredictiveParams(), step=1.5, start=p, goal=p, rng=np.random.default_rng(0),
+                                   sensing_range=10.0, hard_margin=0.05, knowledge=knowledge)
     planner.plan(view, p, np.zeros(2), 2)
     route = shapely.LineString(planner.route)
     assert route.distance(box) == pytest.approx(kept, abs=1e-6)
@@ -412,12 +417,12 @@ def test_a_corner_whose_chord_is_blocked_is_rounded_with_a_full_step() -> None:
     target = (0.5, -20.0)  # seen standing still, below the wall
     p = np.array([-0.8, 0.5])  # on the top of the wall's inflation, the corner 1.3 ahead
     view = _view([wall], [target] * 3, tuple(p))
-    planner = PR.PredictivePlanner(PlannerSettings(algorithm="predictive"), 1.5, p, p, np.random.default_rng(0),
-                                   optimiser=False)
+    planner = PR.PredictivePlanner(PR.PredictiveParams(), step=1.5, start=p, goal=p, rng=np.random.default_rng(0),
+                                   sensing_range=10.0, hard_margin=0.05)
     q, _ = planner.plan(view, p, np.zeros(2), 2)
     path = planner.route
     np.testing.assert_allclose(path[1], [0.5, 0.5], atol=1e-6)  # the route turns at the corner
-    from planner_core.planners.baselines import advance, leave_disc
+    from planner_core.planners.moves import advance, leave_disc
 
     cut, _ = leave_disc(path, 1.5)
     hm = planner.cfg.hard_margin
@@ -617,7 +622,7 @@ def _wall_objective(y: float, want: float = 1.0) -> PR.Objective:
 
 
 def test_clearance_changes_the_pick() -> None:
-    cfg = PlannerSettings().optimiser_config()
+    cfg = PsoBaConfig()
     # far from the wall: the straight step is the optimum and the pick stays on it
     far = _wall_objective(5.0)
     q, f = PR.field_pick(far, cfg, np.random.default_rng(1))
@@ -637,7 +642,7 @@ def test_clearance_changes_the_pick() -> None:
 
 
 def test_the_pick_is_never_worse_than_the_straight_step() -> None:
-    cfg = PlannerSettings().optimiser_config()
+    cfg = PsoBaConfig()
     rng = np.random.default_rng(7)
     for _ in range(30):
         y = float(rng.uniform(0.0, 2.0))

@@ -23,9 +23,10 @@ from planner_core.documents import (
     Result,
     Scenario,
     parse_result,
-    parse_scenario,
 )
 from planner_core.errors import ScenarioError
+from planner_core.planners.params import PsoBaParams, optimiser_config
+from planner_core.planners.registry import parse_scenario, planners, settings_as_run, validate_params
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -110,26 +111,34 @@ def test_defaults_filled_in() -> None:
     assert sc.planner == PlannerSettings() and sc.target_planner == PlannerSettings()
     dumped = sc.model_dump(mode="json")
     assert dumped["schema"] == "pathchase.scenario/1"
-    assert dumped["planner"]["e"] == 0.001 and dumped["planner"]["n_sensors"] == 12
-    assert dumped["planner"]["distance_floor"] == 0.3
+    # the planner's own settings are filled in where it runs: the result echoes them
+    as_run = settings_as_run(sc.planner, validate_params(sc.planner)).model_dump(mode="json")
+    assert as_run["e"] == 0.001 and as_run["n_sensors"] == 12
+    assert as_run["distance_floor"] == 0.3 and as_run["knowledge"] == "sensors"
 
 
 def test_planner_defaults() -> None:
-    p = PlannerSettings()
+    p = settings_as_run(PlannerSettings(), validate_params(PlannerSettings()))
     expected = dict(
         algorithm="pso-ba", w1=0.5, w2=0.5, e=0.001, distance_floor=0.3, pso_particles=5,
         pso_iterations=5, pso_c1=2.0, pso_c2=2.0, pso_inertia=1.0, alpha_min=0.1, alpha_max=0.99,
         gamma_min=0.1, gamma_max=2.0, ba_bats=10, ba_iterations=10, f_min=0.0, f_max=2.0,
         loudness=1.0, pulse_rate=0.5, ba_sigma=0.1, step_completion=True, ds=0.5, ls_scale=1.0, n_sensors=12,
         sensing_range=10.0, wall_distance=1.5, memory_radius=1.0, hard_margin=0.05,
-        ba_alpha=0.9, ba_gamma=0.9, apf_gain=0.2, apf_influence=5.0, visibility_margin=0.5, ompl_iterations=2000,  # baselines
         knowledge="sensors", aim="target",  # spec §9
     )
     assert p.model_dump() == expected
-    for name, info in PlannerSettings.model_fields.items():
-        if name == "algorithm":
-            continue
-        assert info.description and re.search(r"\b(Paper's value|Ours)\b", info.description), name
+    baselines = {"ba": dict(ba_alpha=0.9, ba_gamma=0.9), "apf": dict(apf_gain=0.2, apf_influence=5.0),
+                 "visibility": dict(visibility_margin=0.5), "ompl": dict(visibility_margin=0.5, ompl_iterations=2000)}
+    for name, own in baselines.items():
+        params = planners()[name].params_model
+        assert params is not None and {k: params.model_fields[k].default for k in own} == own, name
+    for e in planners().values():
+        fields = {**PlannerSettings.model_fields, **(e.params_model.model_fields if e.params_model else {})}
+        for name, info in fields.items():
+            if name == "algorithm":
+                continue
+            assert info.description and re.search(r"\b(Paper's value|Ours)\b", info.description), (e.name, name)
 
 
 @pytest.mark.parametrize("source", ["dict", "str", "bytes"])
@@ -350,8 +359,8 @@ def test_optimiser_config_carries_the_settings() -> None:
     pytest.importorskip("planner_core.paper.optimiser")
     from dataclasses import fields
 
-    p = PlannerSettings(pso_particles=7, w1=0.3, w2=0.7)
-    cfg = p.optimiser_config()
+    p = PsoBaParams(pso_particles=7, w1=0.3, w2=0.7)
+    cfg = optimiser_config(p)
     for f in fields(cfg):
         assert getattr(cfg, f.name) == getattr(p, f.name), f.name
     assert cfg.pso_particles == 7 and cfg.w1 == 0.3
@@ -417,8 +426,10 @@ def test_result_consistency(over: dict[str, Any], field: str) -> None:
 
 def test_readme_documents_every_planner_field_and_limit() -> None:
     readme = (REPO / "README.md").read_text(encoding="utf-8")
-    for name in PlannerSettings.model_fields:
-        assert f"`{name}`" in readme, name
+    for e in planners().values():
+        fields = {**PlannerSettings.model_fields, **(e.params_model.model_fields if e.params_model else {})}
+        for name in fields:
+            assert f"`{name}`" in readme, (e.name, name)
     for name in LIMITS.as_dict():
         assert f"`{name}`" in readme, name
 

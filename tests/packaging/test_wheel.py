@@ -8,11 +8,8 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import signal
-import socket
 import subprocess
-import sys
 import time
 import zipfile
 from collections.abc import Iterator
@@ -20,47 +17,17 @@ from pathlib import Path
 
 import httpx
 import pytest
+from installed import free_port as _free_port
+from installed import user_env
 
 REPO = Path(__file__).resolve().parents[2]
 STATIC = REPO / "service" / "static"
 
-# one worker builds the wheel and the venv once for the module (make test: --dist loadgroup)
+# one worker builds the wheel and the venv once (make test: --dist loadgroup)
 pytestmark = pytest.mark.xdist_group("wheel")
 
 
-@pytest.fixture(scope="module")
-def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The wheel, built from a copy of the files the build reads (the repo stays clean)."""
-    src = tmp_path_factory.mktemp("src")
-    for name in ("pyproject.toml", "README.md"):
-        shutil.copy(REPO / name, src)
-    for package in ("planner_core", "service", "clients"):
-        shutil.copytree(REPO / package, src / package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-    out = tmp_path_factory.mktemp("dist")
-    r = subprocess.run([sys.executable, "-m", "build", "--wheel", "--outdir", str(out), str(src)],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
-    (found,) = out.glob("pathchase-*.whl")
-    return found
-
-
-@pytest.fixture(scope="module")
-def venv(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A fresh venv (no site packages of this one) with the wheel and its dependencies."""
-    root = tmp_path_factory.mktemp("user") / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(root)], check=True, timeout=300)
-    r = subprocess.run([str(root / "bin" / "python"), "-m", "pip", "install", "--quiet", str(wheel)],
-                       capture_output=True, text=True, timeout=900)
-    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
-    return root
-
-
-def user_env(tmp: Path) -> dict[str, str]:
-    """The environment of a user in ``tmp``: no PYTHONPATH into this tree."""
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV", "PATHCHASE_"))}
-    env["HOME"] = str(tmp)
-    env["NUMBA_CACHE_DIR"] = str(tmp / "numba-cache")
-    return env
+# the wheel and the venv: session fixtures of conftest.py (one venv per test session)
 
 
 def test_the_wheel_holds_the_packages_and_the_viewer(wheel: Path) -> None:
@@ -91,12 +58,6 @@ def test_the_installed_cli_runs_the_paper_scenario(venv: Path, tmp_path: Path) -
     doc = json.loads(r.stdout)
     assert doc["schema"] == "pathchase.result/1" and doc["scenario"]["name"] == "paper"
     assert doc["outcome"] == "captured" and len(doc["trajectories"]["chaser"]) == doc["iterations"] + 1
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 @pytest.fixture

@@ -158,7 +158,12 @@ def test_knowledge_axis_and_variants_set_the_documents(redis_url) -> None:
 
 
 @pytest.mark.parametrize("spec,field,needle", [
-    ({"scenarios": ["paper"], "grid": {"planner.w9": [0.1]}}, 'grid["planner.w9"]', "Extra inputs"),
+    ({"scenarios": ["paper"], "grid": {"planner.w9": [0.1]}}, 'grid["planner.w9"]', 'not a setting of algorithm "pso-ba"'),
+    # a setting only some of the sweep's planners have is refused up front, naming the pair
+    ({"scenarios": ["paper"], "planners": ["pso-ba", "visibility"], "grid": {"planner.w1": [0.5]}}, 'grid["planner.w1"]',
+     'planner.w1: not a setting of algorithm "visibility"'),
+    ({"scenarios": ["paper"], "planners": ["apf", "pso-ba"], "variants": [{"planner": {"apf_gain": 0.3}}]}, "variants[0]",
+     'planner.apf_gain: not a setting of algorithm "pso-ba"'),
     ({"scenarios": ["paper"], "grid": {"chaser.step": [1.0, -2.0]}}, 'grid["chaser.step"]', "run 1 (scenario paper, chaser.step=-2.0)"),
     ({"scenarios": ["paper"], "grid": {"planner.w1": [0.3]}}, 'grid["planner.w1"]', "w1 + w2"),
     ({"scenarios": ["paper", "nowhere"]}, "scenarios[1]", "unknown scenario"),

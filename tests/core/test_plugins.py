@@ -1,0 +1,313 @@
+"""Planners as plugins (spec §11): settings validated against the chosen planner's Params,
+discovery through entry points (broken and duplicate plugins reported by name), a simulation
+that trusts no planner, and the contract check (one planner made to break each rule)."""
+
+from __future__ import annotations
+
+import copy
+import importlib.metadata as md
+import inspect
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from pydantic import BaseModel, Field
+
+from planner_core import parse_scenario, run, scenarios
+from planner_core.errors import ScenarioError
+from planner_core.planners import registry
+from planner_core.testing import PlannerCheckError, check_planner, temporary_planner
+from planner_core.world.truth import World
+from planner_core.world.view import View
+
+
+def _paper(planner: dict[str, Any], **over: Any) -> dict[str, Any]:
+    doc = scenarios.get("paper")
+    doc["planner"] = planner
+    doc.update(over)
+    return doc
+
+
+# ------------------------------------------------------------------ settings against Params
+
+
+@pytest.mark.parametrize("planner, field, message", [
+    ({"algorithm": "pso-ba", "ompl_iterations": 10}, "planner.ompl_iterations", 'not a setting of algorithm "pso-ba"'),
+    ({"algorithm": "visibility", "w1": 0.5}, "planner.w1", 'not a setting of algorithm "visibility"'),
+    ({"algorithm": "pure-pursuit", "apf_gain": 0.5}, "planner.apf_gain", 'not a setting of algorithm "pure-pursuit"'),
+    ({"algorithm": "pso", "alpha_min": 0.2}, "planner.alpha_min", 'not a setting of algorithm "pso"'),
+])
+def test_a_setting_of_another_planner_is_bad_input_naming_it(planner: dict, field: str, message: str) -> None:
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(_paper(planner))
+    assert info.value.field == field
+    assert str(info.value) == f"{field}: {message}"
+
+
+def test_the_target_planner_is_checked_too() -> None:
+    doc = _paper({"algorithm": "pso-ba"})
+    doc["target_planner"] = {"algorithm": "apf", "visibility_margin": 1.0}
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(doc)
+    assert str(info.value) == 'target_planner.visibility_margin: not a setting of algorithm "apf"'
+
+
+@pytest.mark.parametrize("planner, field, words", [
+    ({"w1": 0.6}, "planner.w2", "w1 + w2 must be 1"),
+    ({"ds": 0.01}, "planner.ds", "must be at least hard_margin"),
+    ({"wall_distance": 12.0}, "planner.wall_distance", "must be less than sensing_range"),
+    ({"algorithm": "apf", "wall_distance": 0.01}, "planner.wall_distance", "must be greater than hard_margin"),
+    ({"sensing_range": 1.5}, "planner.sensing_range", "must exceed the robot's step"),
+    ({"algorithm": "apf", "apf_gain": -1.0}, "planner.apf_gain", "greater than 0"),
+    ({"algorithm": "dijkstra"}, "planner.algorithm", 'unknown algorithm "dijkstra"'),
+])
+def test_cross_field_checks_keep_their_fields_and_messages(planner: dict, field: str, words: str) -> None:
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(_paper(planner))
+    assert info.value.field == field
+    assert words in str(info.value)
+
+
+def test_the_alias_and_each_planners_own_settings_are_accepted() -> None:
+    assert parse_scenario(_paper({"algorithm": "predictive-step"})).planner.algorithm == "predictive"
+    sc = parse_scenario(_paper({"algorithm": "apf", "apf_gain": 0.3, "knowledge": "map"}))
+    assert sc.planner.planner_fields == {"apf_gain": 0.3}
+
+
+def test_the_result_echoes_the_settings_as_run() -> None:
+    result = run(_paper({"algorithm": "apf", "apf_gain": 0.3}, max_iterations=3))
+    echoed = result.model_dump(mode="json")["scenario"]["planner"]
+    assert echoed["apf_gain"] == 0.3 and echoed["apf_influence"] == 5.0 and echoed["ds"] == 0.5
+    assert echoed["knowledge"] == "sensors" and echoed["algorithm"] == "apf"
+    assert "w1" not in echoed and "visibility_margin" not in echoed
+    # the echo is a valid document that runs the same chase
+    again = run(result.scenario)
+    assert again.trajectories == result.trajectories
+
+
+# ------------------------------------------------------------------ discovery
+
+
+class _Good:
+    """A planner that stands still."""
+
+    def __init__(self, params: Any, **kw: Any) -> None:
+        pass
+
+    def plan(self, view: Any, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray, str]:
+        return p.copy(), "still"
+
+
+def test_broken_and_duplicate_plugins_are_reported_by_name_and_the_rest_work() -> None:
+    eps = [
+        md.EntryPoint("good", f"{__name__}:_Good", registry.GROUP),
+        md.EntryPoint("broken", "no_such_module_for_pathchase:Planner", registry.GROUP),
+        md.EntryPoint("twice", f"{__name__}:_Good", registry.GROUP),
+        md.EntryPoint("twice", "another_module:Other", registry.GROUP),
+        md.EntryPoint("notaplanner", "math:pi", registry.GROUP),
+    ]
+    found = registry._load(eps)
+    assert found["good"].error is None and found["good"].cls is _Good
+    assert "failed to import no_such_module_for_pathchase:Planner: ModuleNotFoundError" in (found["broken"].error or "")
+    assert "provided twice" in (found["twice"].error or "") and "another_module:Other" in (found["twice"].error or "")
+    assert "not a planner class" in (found["notaplanner"].error or "")
+    assert found["good"].describe()["summary"] == "A planner that stands still."
+
+
+def test_using_a_broken_plugin_is_bad_input_saying_why(monkeypatch: pytest.MonkeyPatch) -> None:
+    broken = registry.PlannerEntry("broken", "x:Y", "someone", "1.0", None, "failed to import x:Y: ImportError: no")
+    monkeypatch.setitem(registry._TEMPORARY, "broken", broken)
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(_paper({"algorithm": "broken"}))
+    assert info.value.field == "planner.algorithm"
+    assert 'planner "broken" cannot be used: failed to import x:Y: ImportError: no' in str(info.value)
+    assert parse_scenario(_paper({"algorithm": "pso-ba"})).planner.algorithm == "pso-ba"
+    listed = {p["name"]: p for p in registry.catalogue()["planners"]}
+    assert listed["broken"]["error"].startswith("failed to import")
+    assert "broken" not in registry.usable()
+
+
+def test_the_built_ins_are_found_through_the_entry_point_group() -> None:
+    eps = {ep.name: ep.value for ep in md.entry_points(group=registry.GROUP)}
+    for name in ("pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility", "ompl", "predictive", "predictive-pso-ba"):
+        assert name in eps, name
+        assert eps[name].startswith("planner_core.planners.")
+    listed = {p["name"]: p for p in registry.catalogue()["planners"]}
+    assert listed["pso-ba"]["distribution"] == "pathchase"
+    w1 = listed["pso-ba"]["settings"]["w1"]
+    assert w1["default"] == 0.5 and w1["minimum"] == 0.0 and w1["maximum"] == 1.0 and "(4)" in w1["description"]
+
+
+# ------------------------------------------------------------------ the simulation trusts no planner
+
+
+class _Params(BaseModel):
+    at: int = Field(5, ge=1, description="The iteration it misbehaves at.")
+
+
+class _Misbehaving:
+    """Heads straight for the goal, a step at a time, until iteration ``at``."""
+
+    Params = _Params
+    how = "raise"
+
+    def __init__(self, params: _Params, *, step: float, **more: Any) -> None:
+        self.at = params.at
+        self.step = step
+
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[Any, Any]:
+        d = goal - p
+        n = float(np.hypot(*d))
+        q = p + d * min(1.0, self.step / n) if n > 0 else p.copy()
+        if k < self.at:
+            return q, "straight"
+        if self.how == "raise":
+            raise RuntimeError("lost\nits way")
+        if self.how == "long":
+            return p + 2.0 * (q - p), "straight"
+        if self.how == "nan":
+            return np.array([math.nan, 1.0]), "straight"
+        if self.how == "outside":
+            return np.array([-1e6, -1e6]), "straight"
+        return np.zeros(3), "straight"
+
+
+@pytest.mark.parametrize("how, cause", [
+    ("raise", "raised RuntimeError: lost its way"),
+    ("long", "longer than the step 1.5"),
+    ("nan", "is not finite"),
+    ("outside", "outside the room"),
+    ("shape", "has shape (3,), not (2,)"),
+])
+def test_a_misbehaving_planner_ends_the_run_failed_naming_it(how: str, cause: str) -> None:
+    cls = type(f"Mis_{how}", (_Misbehaving,), {"how": how})
+    with temporary_planner("misbehaving", cls):
+        doc = _paper({"algorithm": "misbehaving", "at": 5})
+        doc["dynamic_obstacles"] = []
+        result = run(doc)
+        assert result.outcome == "failed"
+        assert result.error is not None and "\n" not in result.error
+        assert result.error.startswith('chaser planner "misbehaving" at iteration 5: '), result.error
+        assert cause in result.error
+        assert result.iterations == 4 and len(result.trajectories.chaser) == 5
+        # the process lives on: the next run of a good planner is unaffected
+        assert run(_paper({"algorithm": "pso-ba"}, max_iterations=3)).outcome == "timeout"
+
+
+def test_a_move_within_rounding_of_the_step_is_accepted() -> None:
+    class Exact(_Misbehaving):
+        def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[Any, Any]:
+            d = goal - p
+            return p + d * (self.step * (1.0 + 1e-12) / float(np.hypot(*d))), "exact"
+
+    with temporary_planner("exact", Exact):
+        result = run(_paper({"algorithm": "exact"}, max_iterations=5, dynamic_obstacles=[]))
+        assert result.outcome != "failed", result.error
+
+
+# ------------------------------------------------------------------ the contract, one rule at a time
+
+
+class _Straight:
+    """Straight at the goal, one step at a time, ignoring obstacles."""
+
+    def __init__(self, params: Any, *, step: float, rng: np.random.Generator, **more: Any) -> None:
+        self.step = step
+        self.rng = rng
+
+    def heading(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        d = goal - p
+        n = float(np.hypot(*d))
+        return d / n if n > 0 else np.zeros(2)
+
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray, str]:
+        d = float(np.hypot(*(goal - p)))
+        return p + self.heading(view, p, goal) * min(self.step, d), "straight"
+
+
+class _Unseeded(_Straight):
+    def heading(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        a = np.random.default_rng().uniform(-0.3, 0.3)  # not its own generator: not reproducible
+        u = super().heading(view, p, goal)
+        return np.array([u[0] * math.cos(a) - u[1] * math.sin(a), u[0] * math.sin(a) + u[1] * math.cos(a)])
+
+
+class _TooLong(_Straight):
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray, str]:
+        return p + 2.0 * self.step * self.heading(view, p, goal), "long"
+
+
+class _Still(_Straight):
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray, str]:
+        return p.copy(), "still"
+
+
+class _Cheat(_Straight):
+    """Reads the simulation's ground truth (the world in a caller's frame): every static
+    obstacle, sensed or not, tilts its heading."""
+
+    def heading(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        frame = inspect.currentframe()
+        count = 0
+        while frame is not None:
+            world = frame.f_locals.get("world")
+            if isinstance(world, World):
+                count = len(world.static)
+                break
+            frame = frame.f_back
+        u = super().heading(view, p, goal)
+        a = 0.001 * count
+        return np.array([u[0] * math.cos(a) - u[1] * math.sin(a), u[0] * math.sin(a) + u[1] * math.cos(a)])
+
+
+SUITE = ("static-target",)  # open ground: a straight chase captures there
+
+
+def test_a_straight_chaser_passes_the_contract_on_open_ground() -> None:
+    with temporary_planner("straight", _Straight):
+        report = check_planner("straight", suite=SUITE, raise_on_failure=False)
+    # it drives through obstacles: the capture rule is the only one it breaks, if any
+    assert not report.failures["determinism"] and not report.failures["step"] and not report.failures["far-obstacle"]
+
+
+@pytest.mark.parametrize("cls, rule", [
+    (_Unseeded, "determinism"),
+    (_TooLong, "step"),
+    (_Still, "capture"),
+    (_Cheat, "far-obstacle"),
+])
+def test_check_planner_fails_a_planner_made_to_break_each_rule(cls: type, rule: str) -> None:
+    with temporary_planner("breaker", cls):
+        with pytest.raises(PlannerCheckError) as info:
+            check_planner("breaker", suite=SUITE)
+        report = check_planner("breaker", suite=SUITE, raise_on_failure=False)
+    assert report.failures[rule], report.lines()
+    assert f"{rule}: FAILED" in str(info.value)
+
+
+def test_check_planner_names_bad_settings() -> None:
+    with pytest.raises(ScenarioError) as info:
+        check_planner("pso-ba", settings={"ompl_iterations": 3})
+    assert info.value.field == "planner.ompl_iterations"
+
+
+BUILT_IN = [n for n, e in registry.planners().items() if e.distribution == "pathchase" and n in registry.usable()]
+
+
+@pytest.mark.parametrize("name", BUILT_IN)
+def test_every_built_in_planner_passes_the_contract(name: str) -> None:
+    report = check_planner(name)
+    assert report.ok, report.lines()
+
+
+def test_the_far_obstacle_is_really_far_and_really_added() -> None:
+    """The rule's own machinery: the obstacle it adds is outside every sensing disc."""
+    from planner_core import testing as T
+
+    doc = scenarios.get("static-target")
+    first = run(copy.deepcopy(doc))
+    spot = T._far_spot(doc, first, 11.0)
+    assert spot is not None
+    pts = np.concatenate([np.asarray(first.trajectories.chaser), np.asarray(first.trajectories.target)])
+    assert float(np.min(np.hypot(*(pts - np.asarray(spot)).T))) > 11.0 + math.sqrt(2.0)
