@@ -32,7 +32,8 @@ _ESCAPE_HORIZON = 6  # iterations of dynamic obstacles an escape move looks ahea
 
 @dataclass(frozen=True)
 class OdaConfig:
-    """The ODA constants of a planner (see ``PlannerSettings``)."""
+    """The ODA constants of a planner (its ``OdaParams`` and the common ``sensing_range`` and
+    ``hard_margin``: :func:`planner_core.planners.params.oda_config`)."""
 
     n_sensors: int
     sensing_range: float

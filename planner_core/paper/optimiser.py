@@ -75,15 +75,15 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class PsoBaConfig:
-    """Every tuning constant of PSO–BA: a plain carrier, built by
-    ``PlannerSettings.optimiser_config()``.
+    """Every tuning constant of PSO–BA: a plain carrier, built from pso-ba's ``Params``
+    (:func:`planner_core.planners.params.optimiser_config`).
 
-    ``planner_core.documents.PlannerSettings`` is the one place these parameters are defined
-    (names, defaults, bounds) and validated; this class repeats its field names and defaults
-    (tests/core/test_optimiser_settings.py checks they agree) and validates nothing itself, so
-    internal derivations such as the ``"ba"`` baseline's fixed alpha and gamma
+    ``planner_core.planners.params.OptimiserParams`` is the one place these parameters are
+    defined (names, defaults, bounds) and validated; this class repeats its field names and
+    defaults (tests/core/test_optimiser_settings.py checks they agree) and validates nothing
+    itself, so internal derivations such as the ``"ba"`` baseline's fixed alpha and gamma
     (``alpha_min == alpha_max``) can be carried. Direct library use: build it with
-    ``PlannerSettings(...).optimiser_config()`` (plus ``dataclasses.replace`` for such a
+    ``optimiser_config(PsoBaParams(...))`` (plus ``dataclasses.replace`` for such a
     derivation), which validates.
 
     The four sizes were chosen by measurement (``docs/optimiser_budget.md``): 5×5×10×10 takes

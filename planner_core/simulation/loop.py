@@ -13,6 +13,11 @@ has two observations of every moving obstacle it sees from the start when it fir
 target's goal is its own fixed goal; the chaser's goal is the target's position at the start
 of the iteration (both robots decide on the same state of the world). Every move is executed
 as emitted and checked against the truth by the metrics: a collision is counted, never hidden.
+
+The loop trusts no planner (spec §11, :func:`checked_move`): a move that is not a finite point,
+is longer than the robot's step (beyond rounding) or outside the room, or an exception raised by
+a planner (its constructor, ``warm_up`` or ``plan``), ends the run ``failed`` with a one-line
+``error`` naming the robot, the planner, the iteration and the cause; the process lives on.
 """
 
 from __future__ import annotations
@@ -103,7 +108,12 @@ def run(
     """
     sc = scenario if isinstance(scenario, Scenario) else parse_scenario(scenario)
     c_params, t_params = check_scenario(sc)  # the planners' own settings (bad input raises ScenarioError)
-    warm_up({sc.planner.algorithm, sc.target_planner.algorithm})  # JIT: once per process, not run time
+    fault: str | None = None
+    for who, algorithm in (("target", sc.target_planner.algorithm), ("chaser", sc.planner.algorithm)):
+        try:
+            warm_up({algorithm})  # JIT: once per process, not run time
+        except Exception as exc:  # a planner's own warm_up is a planner's code too
+            fault = fault or f'{who} planner "{algorithm}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}'
     t0 = time.perf_counter()
     world = World.from_scenario(sc)
     t_rng, c_rng = _rngs(int(sc.seed))
@@ -119,6 +129,8 @@ def run(
     t_modes: list[str] = []
     c_modes: list[str] = []
     outcome, error, capture = "timeout", None, None
+    if fault is not None:
+        return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0, fault)
     try:
         target = make_planner(sc.target_planner, t_step, tp, tgoal, t_rng, params=t_params)
     except Exception as exc:  # a planner's constructor is a planner's code too

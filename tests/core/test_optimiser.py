@@ -82,7 +82,7 @@ def test_config_defaults() -> None:
         c.w1 = 0.2  # type: ignore[misc]
 
 
-# The parameters' validation (PlannerSettings, the one place): tests/core/test_optimiser_settings.py
+# The parameters' validation (pso-ba's Params, the one place): tests/core/test_optimiser_settings.py
 
 
 # --- one function per equation ------------------------------------------------------------------
