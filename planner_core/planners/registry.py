@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import importlib.metadata as md
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -188,6 +189,10 @@ def validate_params(settings: PlannerSettings, who: str = "planner") -> BaseMode
     unknown = [(f"{who}.{k}", f'not a setting of algorithm "{settings.algorithm}"') for k in given if k not in known]
     if unknown:
         raise ScenarioError(unknown)
+    # The document's numbers are finite (spec §2), whatever a plugin's Params would accept.
+    infinite = [(f"{who}.{k}", "NaN or infinite numbers are not allowed") for k, v in given.items() if not _finite(v)]
+    if infinite:
+        raise ScenarioError(infinite)
     if model is None:
         return None
     try:
@@ -196,6 +201,16 @@ def validate_params(settings: PlannerSettings, who: str = "planner") -> BaseMode
         inner = scenario_error_from_validation(exc)
         raise ScenarioError([(f"{who}.{x['field']}" if x["field"] != "document" else who, x["message"])
                              for x in inner.errors]) from None
+
+
+def _finite(value: Any) -> bool:
+    if isinstance(value, float):
+        return math.isfinite(value)
+    if isinstance(value, (list, tuple)):
+        return all(_finite(v) for v in value)
+    if isinstance(value, dict):
+        return all(_finite(v) for v in value.values())
+    return True
 
 
 def check_scenario(sc: Scenario) -> tuple[BaseModel | None, BaseModel | None]:

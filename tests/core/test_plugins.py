@@ -69,6 +69,18 @@ def test_cross_field_checks_keep_their_fields_and_messages(planner: dict, field:
     assert words in str(info.value)
 
 
+def test_a_plugin_setting_is_finite_whatever_its_params_accept() -> None:
+    class Loose(BaseModel):
+        gain: float = 1.0  # a plain float: pydantic alone would take NaN
+
+    cls = type("LooseStill", (_Good,), {"Params": Loose})
+    with temporary_planner("loose", cls):
+        with pytest.raises(ScenarioError) as info:
+            parse_scenario(_paper({"algorithm": "loose", "gain": math.nan}))
+        assert str(info.value) == "planner.gain: NaN or infinite numbers are not allowed"
+        assert parse_scenario(_paper({"algorithm": "loose", "gain": 2.0})).planner.planner_fields == {"gain": 2.0}
+
+
 def test_the_alias_and_each_planners_own_settings_are_accepted() -> None:
     assert parse_scenario(_paper({"algorithm": "predictive-step"})).planner.algorithm == "predictive"
     sc = parse_scenario(_paper({"algorithm": "apf", "apf_gain": 0.3, "knowledge": "map"}))
