@@ -117,7 +117,7 @@ def check_planner(name: str, *, settings: dict[str, Any] | None = None, suite: S
         first = run(doc)
         step = float(doc["chaser"]["step"])
         where = f"{scenario}"
-        if first.outcome == "failed" and first.error and "planner" in first.error:
+        if first.outcome == "failed" and first.error and first.error.startswith(f'chaser planner "{name}"'):
             fail["step"].append(f"{where}: {first.error}")
         moves = _moves(first, "chaser")
         if len(moves) > 1:

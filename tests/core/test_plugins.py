@@ -181,28 +181,29 @@ class _Misbehaving:
         if self.how == "nan":
             return np.array([math.nan, 1.0]), "straight"
         if self.how == "outside":
-            return np.array([-1e6, -1e6]), "straight"
+            return p - np.array([self.step, 0.0]), "straight"  # a step west, through the west wall
         return np.zeros(3), "straight"
 
 
-@pytest.mark.parametrize("how, cause", [
-    ("raise", "raised RuntimeError: lost its way"),
-    ("long", "longer than the step 1.5"),
-    ("nan", "is not finite"),
-    ("outside", "outside the room"),
-    ("shape", "has shape (3,), not (2,)"),
+@pytest.mark.parametrize("how, at, cause", [
+    ("raise", 5, "raised RuntimeError: lost its way"),
+    ("long", 5, "longer than the step 1.5"),
+    ("nan", 5, "is not finite"),
+    ("outside", 1, "outside the room"),  # from a start half a step from the west wall
+    ("shape", 5, "has shape (3,), not (2,)"),
 ])
-def test_a_misbehaving_planner_ends_the_run_failed_naming_it(how: str, cause: str) -> None:
+def test_a_misbehaving_planner_ends_the_run_failed_naming_it(how: str, at: int, cause: str) -> None:
     cls = type(f"Mis_{how}", (_Misbehaving,), {"how": how})
     with temporary_planner("misbehaving", cls):
-        doc = _paper({"algorithm": "misbehaving", "at": 5})
+        doc = _paper({"algorithm": "misbehaving", "at": at})
         doc["dynamic_obstacles"] = []
+        doc["chaser"]["start"] = [0.75, 50.0]
         result = run(doc)
         assert result.outcome == "failed"
         assert result.error is not None and "\n" not in result.error
-        assert result.error.startswith('chaser planner "misbehaving" at iteration 5: '), result.error
+        assert result.error.startswith(f'chaser planner "misbehaving" at iteration {at}: '), result.error
         assert cause in result.error
-        assert result.iterations == 4 and len(result.trajectories.chaser) == 5
+        assert result.iterations == at - 1 and len(result.trajectories.chaser) == at
         # the process lives on: the next run of a good planner is unaffected
         assert run(_paper({"algorithm": "pso-ba"}, max_iterations=3)).outcome == "timeout"
 
