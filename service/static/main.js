@@ -614,6 +614,7 @@ sweeps.onUpdate = (rec) => sweepView.update(rec);
 
 let started = false;
 async function start() {
+  composer.loadSchema();  // the planners and their settings (GET /v1/planners, behind the token too)
   try {
     await composer.loadBuiltins("paper");
   } catch (err) { reportError(err); return; }
@@ -635,5 +636,4 @@ async function start() {
 }
 
 buildLegend();
-composer.loadSchema();
 start();
