@@ -26,10 +26,12 @@ independently of the planner's own metrics:
   world and computing the metrics, which ``elapsed_s`` includes).
 
 Suites (:func:`build_suite`): ``paper`` (the paper's Figure 15 scenario, ``count`` seeds),
-``random`` (``count`` generated cases, the four families in turn), ``movingai`` (``count``
-problems per map, see :func:`movingai_cases`), ``barn`` (the BARN worlds), ``scaling``
-(obstacle count 6 → 1000 at constant density, 40 % of them moving or all static, and run
-length 100 → 3000 iterations).
+``random`` (``count`` generated cases, the four goal-driven families in turn), ``movingai``
+(``count`` problems per map, see :func:`movingai_cases`), ``barn`` (the BARN worlds),
+``scaling`` (obstacle count 6 → 1000 at constant density, 40 % of them moving or all static,
+and run length 100 → 3000 iterations), ``patrol`` and ``track`` (``count`` cases of the
+generated family of that name: targets patrolling a route for ever, or following a recorded
+track that stops and starts).
 """
 
 from __future__ import annotations
@@ -48,8 +50,8 @@ import numpy as np
 
 PLANNER_NAMES: tuple[str, ...] = ("pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility", "ompl", "predictive",
                                 "predictive-pso-ba")
-SUITES: tuple[str, ...] = ("paper", "random", "movingai", "barn", "scaling")
-DEFAULT_COUNT = {"paper": 10, "random": 20, "movingai": 3, "barn": 5, "scaling": 3}
+SUITES: tuple[str, ...] = ("paper", "random", "movingai", "barn", "scaling", "patrol", "track")
+DEFAULT_COUNT = {"paper": 10, "random": 20, "movingai": 3, "barn": 5, "scaling": 3, "patrol": 20, "track": 20}
 ROW_KEYS = ("suite", "planner", "knowledge", "aim", "runs", "success_rate", "collisions", "median_capture_ratio",
             "median_path_ratio", "median_wall_s", "median_iteration_ms")
 KNOWLEDGE: tuple[str, ...] = ("sensors", "map")  # planner.knowledge (spec §9); the first is the default
@@ -91,8 +93,9 @@ class Case:
 
     @property
     def static_target(self) -> bool:
-        t = self.doc["target"]
-        return list(t["start"]) == list(t["goal"]) and not self.doc.get("dynamic_obstacles")
+        from planner_core.suites.scoring import static_target
+
+        return static_target(self.doc)
 
     @property
     def obstacles(self) -> int:
@@ -144,16 +147,23 @@ def paper_cases(count: int, seed: int) -> list[Case]:
 
 
 def random_cases(count: int, seed: int) -> list[Case]:
-    from planner_core.suites.generators import FAMILIES, generate
+    from planner_core.suites.generators import RANDOM_FAMILIES, generate
 
-    per = -(-count // len(FAMILIES))
-    docs = {f: generate(f, per, seed) for f in FAMILIES}
+    per = -(-count // len(RANDOM_FAMILIES))
+    docs = {f: generate(f, per, seed) for f in RANDOM_FAMILIES}
     out = []
     for i in range(count):
-        fam = FAMILIES[i % len(FAMILIES)]
-        doc = docs[fam][i // len(FAMILIES)]
+        fam = RANDOM_FAMILIES[i % len(RANDOM_FAMILIES)]
+        doc = docs[fam][i // len(RANDOM_FAMILIES)]
         out.append(Case("random", doc["name"], doc, group=fam))
     return out
+
+
+def family_cases(family: str, count: int, seed: int) -> list[Case]:
+    """``count`` cases of one generated family (the ``patrol`` and ``track`` suites)."""
+    from planner_core.suites.generators import generate
+
+    return [Case(family, doc["name"], doc, group=family) for doc in generate(family, count, seed)]
 
 
 def find_data(data: str | os.PathLike[str] | None) -> Path:
@@ -339,6 +349,8 @@ def build_suite(suite: str, count: int | None = None, seed: int = 0, data: str |
         return paper_cases(n, seed)
     if suite == "random":
         return random_cases(n, seed)
+    if suite in ("patrol", "track"):
+        return family_cases(suite, n, seed)
     if suite == "scaling":
         return scaling_cases(n, seed)
     folder = find_data(data)

@@ -23,7 +23,7 @@ _fail = fail
 
 @app.command()
 def bench(
-    suite: Annotated[str, typer.Option("--suite", help="paper | random | movingai | barn | scaling.")] = "random",
+    suite: Annotated[str, typer.Option("--suite", help="paper | random | movingai | barn | scaling | patrol | track.")] = "random",
     planners: Annotated[Optional[str], typer.Option("--planners", help="Comma-separated planners (default: all: pso-ba,pso,ba,pure-pursuit,apf,visibility,ompl,predictive,predictive-pso-ba).")] = None,
     count: Annotated[Optional[int], typer.Option("--count", help="Cases: paper seeds (10), random cases (20), Moving AI problems per map (3), BARN worlds (5), scaling seeds (3).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the suite's cases.")] = 0,

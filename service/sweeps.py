@@ -62,7 +62,7 @@ class GeneratorSpec(BaseModel):
     """A generated family (``pathchase scenarios --generate``): ``count`` cases from ``seed``."""
 
     model_config = ConfigDict(extra="forbid")
-    generate: StrictStr = Field(description="The family: open, trap, busy or maze.")
+    generate: StrictStr = Field(description="The family: open, trap, busy, maze, patrol or track.")
     count: StrictInt = Field(1, ge=1, le=MAX_GENERATED, description="How many cases.")
     seed: StrictInt = Field(0, ge=0, le=MAX_SEED, description="The generator's seed (case i depends only on family, seed and i).")
 

@@ -4,6 +4,7 @@ the documented size limits."""
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
+from typing import Any
 
 from planner_core.documents.limits import LIMITS
 from planner_core.documents.shapes import CircleShape, DynamicObstacle, PolygonShape, RectangleShape, Room
@@ -66,3 +67,102 @@ def first_hit(shapes: list[PolygonShape | CircleShape | RectangleShape], p: tupl
             return i
     return None
 
+
+
+def motion_errors(
+    *,
+    room: Room,
+    static: Sequence[PolygonShape | CircleShape | RectangleShape],
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    step: float,
+    route: Sequence[tuple[float, float]],
+    loop: bool,
+    track: Sequence[tuple[float, float]],
+) -> list[tuple[str, str]]:
+    """Checks of the target's motion (spec §2): ``route`` waypoints and ``track`` points in the
+    room and outside every static obstacle, each track step within ``step`` and clear of the
+    static obstacles, a track given instead of (not beside) a route, ``loop`` only with a route.
+    Each error names the field and index of the first offending point."""
+    errors: list[tuple[str, str]] = []
+    if track:
+        if route:
+            errors.append(("target.route", "a target follows either a track or a route, not both"))
+        if loop:
+            errors.append(("target.loop", "a track is followed once, it cannot loop"))
+        if tuple(goal) != tuple(track[-1]):
+            errors.append(("target.goal", f"with a track the goal is its last point {list(track[-1])}: omit it"))
+    elif loop and not route:
+        errors.append(("target.loop", "a patrol needs target.route (at least one waypoint)"))
+    shapes = list(static)
+    for field, pts in (("target.route", route), ("target.track", track)):
+        bad = _first_bad_point(room, shapes, pts)
+        if bad is not None:
+            errors.append((f"{field}[{bad[0]}]", bad[1]))
+    if track and not errors:
+        bad = _first_bad_step(shapes, start, step, track)
+        if bad is not None:
+            errors.append((f"target.track[{bad[0]}]", bad[1]))
+    return errors
+
+
+def _polygons(shapes: Sequence[PolygonShape | CircleShape | RectangleShape]) -> list[Any]:
+    return [s.polygon() for s in shapes]
+
+
+def _first_bad_point(
+    room: Room, shapes: Sequence[PolygonShape | CircleShape | RectangleShape], pts: Sequence[tuple[float, float]]
+) -> tuple[int, str] | None:
+    """(index, message) of the first point outside the room or in (or on) a static obstacle."""
+    if not pts:
+        return None
+    import numpy as np
+    import shapely
+
+    xy = np.asarray(pts, dtype=float).reshape(-1, 2)
+    outside = (xy[:, 0] < room.xmin) | (xy[:, 0] > room.xmax) | (xy[:, 1] < room.ymin) | (xy[:, 1] > room.ymax)
+    first_out = int(np.argmax(outside)) if outside.any() else len(xy)
+    first_in, hit = len(xy), -1
+    if shapes:
+        tree = shapely.STRtree(_polygons(shapes))
+        pi, si = tree.query(shapely.points(xy), predicate="intersects")
+        if pi.size:
+            j = int(np.argmin(pi))
+            first_in, hit = int(pi[j]), int(si[pi == pi[j]].min())
+    if first_out == len(xy) and first_in == len(xy):
+        return None
+    if first_out <= first_in:
+        return first_out, f"{xy[first_out].tolist()} is outside the room"
+    return first_in, f"inside static_obstacles[{hit}]"
+
+
+def _first_bad_step(
+    shapes: Sequence[PolygonShape | CircleShape | RectangleShape],
+    start: tuple[float, float],
+    step: float,
+    track: Sequence[tuple[float, float]],
+) -> tuple[int, str] | None:
+    """(index, message) of the first track step longer than ``step`` or through a static obstacle
+    (its straight segment, spec §1), the first step from ``start``."""
+    import numpy as np
+    import shapely
+
+    xy = np.asarray(track, dtype=float).reshape(-1, 2)
+    prev = np.vstack([np.asarray(start, dtype=float)[None, :], xy[:-1]])
+    length = np.hypot(*(xy - prev).T)
+    # Rounding: a track written out with a few decimals may exceed the step by a hair.
+    long = length > step * (1.0 + 1e-9) + 1e-12
+    first_long = int(np.argmax(long)) if long.any() else len(xy)
+    first_cross, hit = len(xy), -1
+    if shapes:
+        segs = shapely.linestrings(np.stack([prev, xy], axis=1))
+        pi, si = shapely.STRtree(_polygons(shapes)).query(segs, predicate="intersects")
+        if pi.size:
+            j = int(np.argmin(pi))
+            first_cross, hit = int(pi[j]), int(si[pi == pi[j]].min())
+    if first_long == len(xy) and first_cross == len(xy):
+        return None
+    if first_long <= first_cross:
+        before = "start" if first_long == 0 else "the point before"
+        return first_long, f"{length[first_long]:.6g} from {before}, over target.step {step:g}"
+    return first_cross, f"the step to it from the point before crosses static_obstacles[{hit}]"

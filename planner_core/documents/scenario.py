@@ -3,11 +3,11 @@ their planners."""
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Field, Strict, model_validator
 
-from planner_core.documents.checks import geometry_errors
+from planner_core.documents.checks import geometry_errors, motion_errors
 from planner_core.documents.fields import FrozenModel, Point, PositiveLength
 from planner_core.documents.limits import LIMITS, SCENARIO_SCHEMA
 from planner_core.documents.planner_settings import PlannerSettings
@@ -18,12 +18,47 @@ _MaxIterations = Annotated[int, Strict(), Field(ge=1, le=LIMITS.max_iterations)]
 _Seed = Annotated[int, Strict(), Field(ge=0, le=LIMITS.seed)]
 
 
+def _goal_optional(schema: dict[str, Any]) -> None:
+    # The goal may be left out when a track is given (it is then the track's last point).
+    required = schema.get("required")
+    if isinstance(required, list) and "goal" in required:
+        required.remove("goal")
+
+
 class Target(FrozenModel):
-    """Robot 1: drives from start to its own fixed goal."""
+    """Robot 1: drives from start to its own fixed goal, through ``route``'s waypoints first
+    (for ever round them with ``loop``), or follows a recorded ``track`` exactly."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", json_schema_extra=_goal_optional)
 
     start: Point = Field(description="Start position [x, y] (paper: (120, 120)).")
-    goal: Point = Field(description="Its fixed goal [x, y] (paper: (20, 60)); equal to start for a static target.")
+    goal: Point = Field(
+        description="Its fixed goal [x, y] (paper: (20, 60)); equal to start for a static target. With a track: "
+        "optional, the track's last point (if given, it must be that point)."
+    )
     step: PositiveLength = Field(description="Largest move per iteration, > 0.")
+    route: tuple[Point, ...] = Field(
+        (), max_length=LIMITS.route_points,
+        description="Waypoints [[x, y], ...] the target drives to in order before its goal, each planned by its "
+        "own planner as the goal is; a waypoint counts as reached within half a step.",
+    )
+    loop: bool = Field(
+        False, description="With a route: after the goal, drive back to the first waypoint and round again, for ever."
+    )
+    track: tuple[Point, ...] = Field(
+        (), max_length=LIMITS.track_points,
+        description="A recorded track instead of goal and route: the position at iterations 1, 2, ..., each within "
+        "step of the one before (the first of start), followed exactly; then the target stays at its last point.",
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _goal_of_track(cls, data: Any) -> Any:
+        if isinstance(data, dict) and data.get("goal") is None:
+            track = data.get("track")
+            if isinstance(track, (list, tuple)) and track:
+                return {**data, "goal": track[-1]}
+        return data
 
 
 class Chaser(FrozenModel):
@@ -66,8 +101,13 @@ class Scenario(FrozenModel):
         errors = list(geometry_errors(
             room=self.room, static=self.static_obstacles, dynamic=self.dynamic_obstacles,
             max_iterations=self.max_iterations,
-            points=(("target.start", self.target.start), ("target.goal", self.target.goal), ("chaser.start", self.chaser.start)),
+            points=(("target.start", self.target.start),
+                    *(() if self.target.track else (("target.goal", self.target.goal),)),
+                    ("chaser.start", self.chaser.start)),
         ))
+        errors += motion_errors(room=self.room, static=self.static_obstacles, start=self.target.start,
+                                goal=self.target.goal, step=self.target.step, route=self.target.route,
+                                loop=self.target.loop, track=self.target.track)
         # A robot that moves further in one iteration than it can sense could drive into an
         # obstacle it has not seen yet: under "sensors" its range must exceed its step.
         for who, robot, ps in (("planner", self.chaser, self.planner), ("target_planner", self.target, self.target_planner)):

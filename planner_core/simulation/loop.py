@@ -10,15 +10,17 @@ has an :class:`~planner_core.world.observer.Observer` that, every iteration, giv
 target's observed positions for the chaser, the static obstacles per ``planner.knowledge``, the
 moving obstacles where they are now). The first observation is of iteration 0, so a planner
 has two observations of every moving obstacle it sees from the start when it first moves. The
-target's goal is its own fixed goal; the chaser's goal is the target's position at the start
-of the iteration (both robots decide on the same state of the world). Every move is executed
+target's goal is its own: the current waypoint of its course (:class:`Course`: ``target.route``
+in order, then ``target.goal``, round again with ``target.loop``), or, with ``target.track``,
+no planner at all until the track's last point; the chaser's goal is the target's position at
+the start of the iteration (both robots decide on the same state of the world). Every move is executed
 as emitted and checked against the truth by the metrics: a collision is counted, never hidden.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,6 +44,42 @@ class Progress:
     chaser: tuple[float, float]
     modes: dict[str, str]
     offsets: list[list[float]]
+
+
+#: A route's waypoint counts as reached within this fraction of the target's step. The paper's
+#: planner lands on a goal exactly once it is within a step and the way is clear; the slack
+#: lets a planner that stops near a point, or a target pushed aside by a moving obstacle, go on.
+WAYPOINT_TOLERANCE = 0.5
+
+#: The mode of a target's move taken from its recorded track.
+TRACK = "track"
+
+
+class Course:
+    """The target's goals in turn: its route's waypoints, then its goal; with ``loop``, back to
+    the first waypoint and round again, for ever. Without a route it is the goal alone."""
+
+    def __init__(self, route: Sequence[Sequence[float]], goal: Sequence[float], loop: bool, step: float) -> None:
+        """The course of a target with ``route``, ``goal``, ``loop`` and ``step`` (spec §2)."""
+        self.points = [np.asarray(p, dtype=float) for p in route] + [np.asarray(goal, dtype=float)]
+        self.loop = bool(loop) and len(self.points) > 1
+        self.tolerance = WAYPOINT_TOLERANCE * float(step)
+        self.index = 0
+
+    @property
+    def current(self) -> np.ndarray:
+        """The point the target heads for now."""
+        return self.points[self.index]
+
+    def goal_at(self, p: np.ndarray) -> np.ndarray:
+        """The goal to hand the target's planner at position ``p``: the first point of the course
+        from the current one on that ``p`` has not reached (the last one is kept, unless looping)."""
+        for _ in range(len(self.points)):  # every point within reach at once: stop after one round
+            last = self.index == len(self.points) - 1
+            if (last and not self.loop) or float(np.hypot(*(p - self.current))) > self.tolerance:
+                break
+            self.index = (self.index + 1) % len(self.points)
+        return self.current
 
 
 def _rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -69,8 +107,9 @@ def run(
     t_rng, c_rng = _rngs(int(sc.seed))
     tp = np.asarray(sc.target.start, dtype=float)
     cp = np.asarray(sc.chaser.start, dtype=float)
-    tgoal = np.asarray(sc.target.goal, dtype=float)
-    target = make_planner(sc.target_planner, sc.target.step, tp, tgoal, t_rng)
+    course = Course(sc.target.route, sc.target.goal, sc.target.loop, sc.target.step)
+    track = np.asarray(sc.target.track, dtype=float).reshape(-1, 2)
+    target = make_planner(sc.target_planner, sc.target.step, tp, course.current, t_rng)
     chaser = make_planner(sc.planner, sc.chaser.step, cp, tp, c_rng, chaser=True,
                           capture_radius=float(sc.capture_radius))
     t_obs = Observer(world, sc.target_planner.knowledge, sc.target_planner.sensing_range)
@@ -89,7 +128,11 @@ def run(
         if should_stop is not None and should_stop():
             raise Cancelled(f"run cancelled before iteration {k + 1}")
         k += 1
-        tq, tm = target.plan(t_obs.observe(k, tp), tp, tgoal, k)
+        t_view = t_obs.observe(k, tp)  # observed even along a track: its planner takes over at the end
+        if k <= len(track):
+            tq, tm = track[k - 1].copy(), TRACK
+        else:
+            tq, tm = target.plan(t_view, tp, course.goal_at(tp), k)
         cq, cm = chaser.plan(c_obs.observe(k, cp, tp), cp, tp, k)
         if tq is None or cq is None:
             who = "target" if tq is None else "chaser"

@@ -1,4 +1,5 @@
-"""Generated scenario families: ``open``, ``trap``, ``busy`` and ``maze``.
+"""Generated scenario families: ``open``, ``trap``, ``busy`` and ``maze`` (a target driving to one
+goal), ``patrol`` and ``track`` (a target that turns back, stops and starts).
 
 ``generate(family, count, seed)`` returns ``count`` scenario documents
 (``pathchase.scenario/1``, spec §2) as plain JSON-able dicts. They are used by the tests,
@@ -29,6 +30,14 @@ Families:
 ``busy``  10–25 small moving obstacles (circles and rectangles) with speeds up to 0.8 × the
           target's step, 0–4 static ones.
 ``maze``  parallel walls made of long rectangles (corridors ≥ 12 wide) with openings; static.
+``patrol`` a target patrolling a route for ever (``target.route``, ``target.loop``): back and
+          forth along one corridor of a maze, through a maze's openings to other corridors and
+          back, or between far apart points of a room with scattered obstacles (and 0–2 slow
+          moving ones). The waypoints keep the gaps of the starts and goal.
+``track`` a recorded track (``target.track``, no goal): a correlated random walk (its turn rate
+          an AR(1) process, turned away from anything nearer than :data:`TRACK_MARGIN`) with
+          legs at 0.5–0.95 × the target's step and pauses, 500–1300 points, through a room with
+          scattered obstacles or a maze; static obstacles only (a track does not dodge).
 
 Only numpy and shapely are used; all randomness comes from an explicit
 ``numpy.random.Generator``.
@@ -39,6 +48,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import shapely
@@ -46,6 +56,8 @@ from shapely.geometry import Point, Polygon, box
 
 __all__ = [
     "FAMILIES",
+    "RANDOM_FAMILIES",
+    "TRACK_MARGIN",
     "GAP",
     "OBSTACLE_GAP",
     "ROBOT_GAP",
@@ -54,7 +66,11 @@ __all__ = [
     "validate_case",
 ]
 
-FAMILIES: tuple[str, ...] = ("open", "trap", "busy", "maze")
+#: The families of a goal-driven target: the bench's ``random`` suite takes these in turn.
+RANDOM_FAMILIES: tuple[str, ...] = ("open", "trap", "busy", "maze")
+#: Every family (``pathchase scenarios --generate``, the sweeps' generator specs); a family's
+#: place here is part of its cases' seeds, so new ones go at the end.
+FAMILIES: tuple[str, ...] = RANDOM_FAMILIES + ("patrol", "track")
 
 SCHEMA = "pathchase.scenario/1"
 GAP = 6.0  #: minimum gap between a static obstacle and the room's walls
@@ -64,7 +80,9 @@ DYNAMIC_START_GAP = 3.0  #: validated clearance of the starts and goal from dyna
 MAX_ROOM = (300.0, 240.0)
 TARGET_STEP = 1.0
 CAPTURE_RADIUS = 2.0
-MAX_ITERATIONS = {"open": 1500, "trap": 1500, "busy": 1500, "maze": 3000}
+MAX_ITERATIONS = {"open": 1500, "trap": 1500, "busy": 1500, "maze": 3000, "patrol": 3000,
+                  "track": 1500}  # track: iterations after its last point
+TRACK_MARGIN = 4.0  #: clearance of every track point from the static obstacles and the walls
 _ATTEMPTS = 200
 
 
@@ -402,7 +420,31 @@ def _busy(rng: np.random.Generator) -> dict:
                      MAX_ITERATIONS["busy"])
 
 
-def _maze(rng: np.random.Generator) -> dict:
+@dataclass
+class _Maze:
+    """A maze's layout: parallel walls across ``u`` with openings; corridors run along ``v``."""
+
+    room: dict
+    lay: _Layout
+    statics: list[dict]
+    vertical: bool  # walls parallel to the y axis (u is x)
+    corridors: list[tuple[float, float]]  # (u0, u1) of each corridor
+    vrange: tuple[float, float]
+
+    def in_corridor(self, k: int, v_from: float | None = None, v_to: float | None = None) -> Callable[[tuple], bool]:
+        """A test that a point lies in corridor ``k`` (≥ GAP from its walls), between ``v_from`` and
+        ``v_to`` along it when given."""
+        a, b = self.corridors[k]
+        lo = self.vrange[0] if v_from is None else v_from
+        hi = self.vrange[1] if v_to is None else v_to
+
+        def ok(p) -> bool:
+            pu, pv = (p[0], p[1]) if self.vertical else (p[1], p[0])
+            return a + GAP <= pu <= b - GAP and lo <= pv <= hi
+        return ok
+
+
+def _maze_layout(rng: np.random.Generator) -> _Maze:
     room = _room(rng, 180.0, 160.0)
     lay = _Layout(room)
     vertical = bool(rng.random() < 0.5)  # walls parallel to the y axis (across x) or to x
@@ -443,28 +485,174 @@ def _maze(rng: np.random.Generator) -> dict:
                 s = rect(u0, u0 + thick, a, b)
                 statics.append(s)
                 lay.static.append(shape_geo(s))
-    # robots in the corridors: the target and the chaser in different corridors
     corridors = [(umin, walls_u[0])] + [(a + thick, b) for a, b in zip(walls_u[:-1], walls_u[1:])] \
         + [(walls_u[-1] + thick, umax)]
-    n = len(corridors)
+    return _Maze(room, lay, statics, vertical, corridors, (vmin, vmax))
 
-    def in_corridor(k: int):
-        a, b = corridors[k]
 
-        def ok(p) -> bool:
-            pu = p[0] if vertical else p[1]
-            return a + GAP <= pu <= b - GAP
-        return ok
-
+def _maze(rng: np.random.Generator) -> dict:
+    m = _maze_layout(rng)
+    lay, n = m.lay, len(m.corridors)
+    # robots in the corridors: the target and the chaser in different corridors
     order = rng.permutation(n)
-    ts = lay.free_point(rng, in_corridor(int(order[0])))
-    tg = lay.free_point(rng, lambda p: in_corridor(int(order[1 % n]))(p) and _dist(p, ts) >= 40.0)
-    cs = lay.free_point(rng, lambda p: in_corridor(int(order[2 % n]))(p) and _dist(p, ts) >= 30.0)
-    return _document(room, statics, [], ts, tg, cs, _chaser_step(rng), MAX_ITERATIONS["maze"])
+    ts = lay.free_point(rng, m.in_corridor(int(order[0])))
+    tg = lay.free_point(rng, lambda p: m.in_corridor(int(order[1 % n]))(p) and _dist(p, ts) >= 40.0)
+    cs = lay.free_point(rng, lambda p: m.in_corridor(int(order[2 % n]))(p) and _dist(p, ts) >= 30.0)
+    return _document(m.room, m.statics, [], ts, tg, cs, _chaser_step(rng), MAX_ITERATIONS["maze"])
+
+
+# --------------------------------------------------------------------------- targets that turn back
+
+
+def _patrol_corridor(rng: np.random.Generator) -> tuple:
+    """Back and forth along one corridor of a maze: start mid-way, waypoint at one end, goal at
+    the other, round again."""
+    m = _maze_layout(rng)
+    lay, n = m.lay, len(m.corridors)
+    v0, v1 = m.vrange
+    order = rng.permutation(n)
+    k = int(order[0])
+    end = rng.uniform(18.0, 30.0)
+    ts = lay.free_point(rng, m.in_corridor(k, v0 + 0.35 * (v1 - v0), v1 - 0.35 * (v1 - v0)))
+    ends = [lay.free_point(rng, m.in_corridor(k, v0 + GAP, v0 + end)),
+            lay.free_point(rng, m.in_corridor(k, v1 - end, v1 - GAP))]
+    if rng.random() < 0.5:
+        ends.reverse()
+    cs = lay.free_point(rng, lambda p: m.in_corridor(int(order[1 % n]))(p) and _dist(p, ts) >= 30.0)
+    return m.room, m.statics, [], ts, [ends[0]], ends[1], cs
+
+
+def _patrol_maze(rng: np.random.Generator) -> tuple:
+    """Through the maze's openings to another corridor and back to the start's, round again."""
+    m = _maze_layout(rng)
+    lay, n = m.lay, len(m.corridors)
+    order = rng.permutation(n)
+    ts = lay.free_point(rng, m.in_corridor(int(order[0])))
+    route = [lay.free_point(rng, lambda p: m.in_corridor(int(order[1 % n]))(p) and _dist(p, ts) >= 40.0)]
+    if rng.random() < 0.5 and n > 2:
+        route.append(lay.free_point(rng, lambda p: m.in_corridor(int(order[2]))(p) and _dist(p, route[0]) >= 30.0))
+    tg = lay.free_point(rng, lambda p: m.in_corridor(int(order[0]))(p) and _dist(p, ts) >= 30.0)
+    cs = lay.free_point(rng, lambda p: m.in_corridor(int(order[-1]))(p) and _dist(p, ts) >= 30.0
+                        and all(_dist(p, w) >= 15.0 for w in route))
+    return m.room, m.statics, [], ts, route, tg, cs
+
+
+def _patrol_rooms(rng: np.random.Generator) -> tuple:
+    """Between far apart points of an open room with scattered obstacles, turning back at each."""
+    lay = _Layout(_room(rng))
+    r = lay.room
+    span = min(r["xmax"] - r["xmin"], r["ymax"] - r["ymin"])
+    ts = lay.free_point(rng)
+    route = [lay.free_point(rng, lambda p: _dist(p, ts) >= 0.4 * span)]
+    if rng.random() < 0.5:  # a third corner: the way back is not the way out
+        route.append(lay.free_point(rng, lambda p: _dist(p, route[0]) >= 0.4 * span))
+    tg = lay.free_point(rng, lambda p: _dist(p, route[-1]) >= 0.4 * span)
+    cs = lay.free_point(rng, lambda p: _dist(p, ts) >= 0.3 * span and _dist(p, tg) >= 0.2 * span)
+    statics = []
+    for _ in range(int(rng.integers(3, 12))):
+        size = rng.uniform(8.0, 20.0)
+        s = lay.place_static(rng, lambda c, size=size: _convex_shape(rng, c, size))
+        if s is not None:
+            statics.append(s)
+    dynamics = []
+    for _ in range(int(rng.integers(0, 3))):
+        d = lay.place_dynamic(rng, lambda c: _small_moving_shape(rng, c), rng.uniform(0.1, 0.5) * TARGET_STEP)
+        if d is not None:
+            dynamics.append(d)
+    return lay.room, statics, dynamics, ts, route, tg, cs
+
+
+def _patrol(rng: np.random.Generator) -> dict:
+    kind = int(rng.integers(3))
+    room, statics, dynamics, ts, route, tg, cs = (_patrol_corridor, _patrol_maze, _patrol_rooms)[kind](rng)
+    doc = _document(room, statics, dynamics, ts, tg, cs, _chaser_step(rng), MAX_ITERATIONS["patrol"])
+    doc["target"]["route"] = route
+    doc["target"]["loop"] = True
+    return doc
+
+
+def _track_points(rng: np.random.Generator, lay: _Layout, start, n: int) -> list[list[float]]:
+    """A correlated random walk of ``n`` points from ``start`` that stops and starts: its turn rate
+    drifts (an AR(1) process), its speed ramps to a cruise speed ≤ 0.95 step per leg and down to
+    0 for pauses; every point keeps TRACK_MARGIN from the static obstacles and the walls (the
+    heading is turned, by the smallest angle that keeps it, when the walk would come closer)."""
+    parts: list[Any] = [g.geom.buffer(g.r) if g.r else g.geom for g in lay.static]
+    static = shapely.union_all(parts) if parts else None
+    if static is not None:
+        shapely.prepare(static)
+    r = lay.room
+    lo_x, lo_y = r["xmin"] + TRACK_MARGIN, r["ymin"] + TRACK_MARGIN
+    hi_x, hi_y = r["xmax"] - TRACK_MARGIN, r["ymax"] - TRACK_MARGIN
+
+    def clear(q) -> bool:
+        if not (lo_x <= q[0] <= hi_x and lo_y <= q[1] <= hi_y):
+            return False
+        return static is None or float(shapely.distance(static, Point(q))) >= TRACK_MARGIN
+
+    p = [float(start[0]), float(start[1])]
+    heading = rng.uniform(-math.pi, math.pi)
+    turn, speed = 0.0, 0.0
+    offsets = np.concatenate([[0.0], np.repeat(np.linspace(0.15, math.pi, 21), 2) * np.tile([1.0, -1.0], 21)])
+    out: list[list[float]] = []
+    leg, cruise, paused = 0, 0.0, False
+    while len(out) < n:
+        if leg <= 0:  # a new leg: a move at a new cruise speed, or a pause (the second leg always)
+            if not out or (paused and cruise == 0.0):
+                moving = True
+            else:
+                moving = paused and rng.random() < 0.7
+            paused = paused or not moving
+            cruise = rng.uniform(0.5, 0.95) * TARGET_STEP if moving else 0.0
+            leg = int(rng.integers(60, 260)) if moving else int(rng.integers(10, 60))
+        leg -= 1
+        speed += float(np.clip(cruise - speed, -0.08 * TARGET_STEP, 0.05 * TARGET_STEP))
+        turn = float(np.clip(0.92 * turn + rng.normal(0.0, 0.012), -0.06, 0.06))
+        if speed > 1e-9:
+            side = 1.0 if turn >= 0.0 else -1.0
+            for off in offsets:
+                h = heading + turn + side * off
+                q = _pt((p[0] + speed * math.cos(h), p[1] + speed * math.sin(h)))
+                if clear(q):
+                    if off:
+                        turn = 0.0
+                    heading = h
+                    p = q
+                    break
+            else:  # hemmed in: wait for the next leg
+                speed = 0.0
+        out.append([p[0], p[1]])
+    return out
+
+
+def _track(rng: np.random.Generator) -> dict:
+    n = int(rng.integers(500, 1300))
+    if rng.random() < 0.35:
+        m = _maze_layout(rng)
+        lay, room, statics = m.lay, m.room, m.statics
+        ts = lay.free_point(rng)
+    else:
+        lay = _Layout(_room(rng))
+        room = lay.room
+        ts = lay.free_point(rng)
+        statics = []
+        for _ in range(int(rng.integers(4, 14))):
+            size = rng.uniform(8.0, 20.0)
+            s = lay.place_static(rng, lambda c, size=size: _convex_shape(rng, c, size))
+            if s is not None:
+                statics.append(s)
+    span = min(room["xmax"] - room["xmin"], room["ymax"] - room["ymin"])
+    cs = lay.free_point(rng, lambda p: _dist(p, ts) >= 0.3 * span)
+    track = _track_points(rng, lay, ts, n)
+    if _dist(track[-1], ts) < 0.2 * span:  # a walk that stayed put is no chase
+        raise _Retry
+    doc = _document(room, statics, [], ts, track[-1], cs, _chaser_step(rng), n + MAX_ITERATIONS["track"])
+    del doc["target"]["goal"]  # a track has no goal set beforehand
+    doc["target"]["track"] = track
+    return doc
 
 
 _BUILDERS: dict[str, Callable[[np.random.Generator], dict]] = {
-    "open": _open, "trap": _trap, "busy": _busy, "maze": _maze,
+    "open": _open, "trap": _trap, "busy": _busy, "maze": _maze, "patrol": _patrol, "track": _track,
 }
 
 
@@ -498,8 +686,11 @@ def validate_case(doc: dict) -> None:
             raise ValueError(f"dynamic_obstacles[{j}]: outside the room")
         if not 0.0 < d["speed"] <= 0.8 * doc["target"]["step"] + 1e-9:
             raise ValueError(f"dynamic_obstacles[{j}].speed: not in (0, 0.8 x target step]")
-    points = {"target.start": doc["target"]["start"], "target.goal": doc["target"]["goal"],
-              "chaser.start": doc["chaser"]["start"]}
+    target = doc["target"]
+    points = {"target.start": target["start"], "chaser.start": doc["chaser"]["start"]}
+    if "goal" in target:
+        points["target.goal"] = target["goal"]
+    points.update({f"target.route[{i}]": w for i, w in enumerate(target.get("route") or [])})
     for name, p in points.items():
         g = _Geo(Point(p))
         if not lay.inside(g, 0.0):
@@ -510,11 +701,34 @@ def validate_case(doc: dict) -> None:
         for j, s in enumerate(dynamics):
             if g.distance(s) < DYNAMIC_START_GAP:
                 raise ValueError(f"{name}: closer than {DYNAMIC_START_GAP} to dynamic_obstacles[{j}]")
+    track = target.get("track") or []
+    if track:
+        _validate_track(lay, doc.get("static_obstacles", []), target["start"], float(target["step"]), track)
     if doc["chaser"]["step"] < 1.3 * doc["target"]["step"] - 1e-9:
         raise ValueError("chaser.step: not at least 1.3 x target step")
     w, h = room["xmax"] - room["xmin"], room["ymax"] - room["ymin"]
     if not (0 < w <= MAX_ROOM[0] and 0 < h <= MAX_ROOM[1]):
         raise ValueError("room: size out of range")
+
+
+def _validate_track(lay: _Layout, statics: list[dict], start, step: float, track: list) -> None:
+    """Every step within ``step``, every point TRACK_MARGIN clear of the walls and the obstacles."""
+    xy = np.asarray(track, dtype=float)
+    steps = np.hypot(*np.diff(np.vstack([np.asarray(start, dtype=float)[None, :], xy]), axis=0).T)
+    if steps.max() > step + 1e-9:
+        i = int(np.argmax(steps))
+        raise ValueError(f"target.track[{i}]: {steps[i]:.4g} from the point before, over the step {step}")
+    r = lay.room
+    inside = ((xy[:, 0] >= r["xmin"] + TRACK_MARGIN - 1e-9) & (xy[:, 0] <= r["xmax"] - TRACK_MARGIN + 1e-9)
+              & (xy[:, 1] >= r["ymin"] + TRACK_MARGIN - 1e-9) & (xy[:, 1] <= r["ymax"] - TRACK_MARGIN + 1e-9))
+    if not inside.all():
+        raise ValueError(f"target.track[{int(np.argmin(inside))}]: closer than {TRACK_MARGIN} to the walls")
+    pts = shapely.points(xy)
+    for j, sh in enumerate(statics):
+        g = shape_geo(sh)
+        d = shapely.distance(pts, g.geom) - g.r
+        if d.min() < TRACK_MARGIN - 1e-9:
+            raise ValueError(f"target.track[{int(np.argmin(d))}]: closer than {TRACK_MARGIN} to static_obstacles[{j}]")
 
 
 # --------------------------------------------------------------------------- public

@@ -193,7 +193,10 @@ def lower_bound(result: Mapping[str, Any], cache: GeodesicCache | None = None) -
 
 
 def static_target(scenario: Mapping[str, Any]) -> bool:
+    """A target that never moves: its goal is its start, no route or track, nothing to dodge."""
     t = scenario["target"]
+    if t.get("route") or t.get("track") or "goal" not in t:
+        return False
     return list(t["start"]) == list(t["goal"]) and not scenario.get("dynamic_obstacles")
 
 

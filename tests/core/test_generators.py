@@ -44,8 +44,14 @@ def _bounds(shape: dict) -> tuple[float, float, float, float]:
 
 
 def _robot_points(doc: dict) -> dict[str, list]:
-    return {"target.start": doc["target"]["start"], "target.goal": doc["target"]["goal"],
-            "chaser.start": doc["chaser"]["start"]}
+    """The starts, the goal and the route's waypoints (a track has no goal: its points are
+    checked by the track tests)."""
+    t = doc["target"]
+    out = {"target.start": t["start"], "chaser.start": doc["chaser"]["start"]}
+    if "goal" in t:
+        out["target.goal"] = t["goal"]
+    out.update({f"target.route[{i}]": w for i, w in enumerate(t.get("route", []))})
+    return out
 
 
 @pytest.fixture(scope="module", params=FAMILIES)
@@ -251,3 +257,51 @@ def test_bad_arguments_and_bad_cases():
     with pytest.raises(ValueError, match="chaser.step"):
         validate_case(bad)
     assert math.isclose(generators.GAP, 6.0)
+
+
+# --------------------------------------------------------------------------- targets that turn back
+
+
+def test_patrol_family_routes_turn_back_for_ever():
+    docs = [d for s in SEEDS for d in generate("patrol", COUNT, s)]
+    for doc in docs:
+        t = doc["target"]
+        assert t["loop"] is True and 1 <= len(t["route"]) <= 2, doc["name"]
+        course = [t["start"], *t["route"], t["goal"], t["route"][0]]
+        # every leg is a real drive (not a waypoint on top of the last one) ...
+        legs = [math.dist(a, b) for a, b in zip(course[:-1], course[1:])]
+        assert min(legs[1:]) >= 25.0, (doc["name"], legs)
+        # ... and round the loop the target heads back the way it came at least once: some pair
+        # of consecutive legs turns by more than 90 degrees
+        loop = [*t["route"], t["goal"]]
+        loop = loop + loop[:2]
+        turns = []
+        for a, b, c in zip(loop[:-2], loop[1:-1], loop[2:]):
+            u = (b[0] - a[0], b[1] - a[1])
+            v = (c[0] - b[0], c[1] - b[1])
+            cos = (u[0] * v[0] + u[1] * v[1]) / (math.hypot(*u) * math.hypot(*v))
+            turns.append(math.degrees(math.acos(max(-1.0, min(1.0, cos)))))
+        assert max(turns) > 90.0, (doc["name"], turns)
+
+
+def test_track_family_steps_clearance_and_pauses():
+    docs = [d for s in SEEDS[:2] for d in generate("track", COUNT // 2, s)]
+    for doc in docs:
+        t = doc["target"]
+        assert "goal" not in t and "route" not in t, doc["name"]
+        pts = [t["start"], *t["track"]]
+        steps = [math.dist(a, b) for a, b in zip(pts[:-1], pts[1:])]
+        assert max(steps) <= t["step"] + 1e-9, doc["name"]
+        statics = shapely.union_all([_geom(s)[0].buffer(_geom(s)[1]) if _geom(s)[1] else _geom(s)[0]
+                                     for s in doc["static_obstacles"]] or [Point()])
+        clear = shapely.distance(shapely.points(t["track"]), statics) if not statics.is_empty else None
+        if clear is not None:
+            assert clear.min() >= generators.TRACK_MARGIN - 0.02, doc["name"]  # circles: buffer's chords
+        r = doc["room"]
+        assert min(min(x - r["xmin"], r["xmax"] - x, y - r["ymin"], r["ymax"] - y) for x, y in t["track"]) \
+            >= generators.TRACK_MARGIN - 1e-9
+        # it stops (a run of at least 5 zero steps) and starts again after
+        still = [s == 0.0 for s in steps]
+        runs = [i for i in range(len(still) - 5) if all(still[i:i + 5]) and any(not z for z in still[i + 5:])]
+        assert runs, doc["name"]
+        assert doc["max_iterations"] > len(t["track"])
