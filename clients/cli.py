@@ -129,15 +129,33 @@ def run(
 @app.command("scenarios")
 def list_scenarios(
     show: Annotated[Optional[str], typer.Option("--show", help="Print this scenario's JSON document.")] = None,
-    generate: Annotated[Optional[str], typer.Option("--generate", metavar="FAMILY", help="Generate cases of a family: open, trap, busy or maze (with --out).")] = None,
+    generate: Annotated[Optional[str], typer.Option("--generate", metavar="FAMILY", help="Generate cases of a family: open, trap, busy, maze, patrol or track (with --out).")] = None,
     count: Annotated[int, typer.Option("--count", help="With --generate: how many cases.")] = 10,
     seed: Annotated[int, typer.Option("--seed", help="With --generate: the seed (case i depends only on family, seed and i).")] = 0,
     out: Annotated[Optional[Path], typer.Option("--out", help="With --generate: directory for one JSON file per case (created).")] = None,
+    import_file: Annotated[Optional[Path], typer.Option("--import", metavar="FILE", help="A scenario (JSON on stdout) from a map: ROS map_server YAML, PNG/PGM occupancy image, Moving AI .map or BARN .world.")] = None,
+    track: Annotated[Optional[Path], typer.Option("--track", metavar="CSV", help="With --import: target.track from x,y rows (header optional).")] = None,
+    target: Annotated[Optional[str], typer.Option("--target", metavar="X,Y", help="With --import: the target's start.")] = None,
+    goal: Annotated[Optional[str], typer.Option("--goal", metavar="X,Y", help="With --import: the target's goal.")] = None,
+    chaser: Annotated[Optional[str], typer.Option("--chaser", metavar="X,Y", help="With --import: the chaser's start.")] = None,
+    resolution: Annotated[Optional[float], typer.Option("--resolution", help="With --import of a bare PNG/PGM: length per pixel (default 1).")] = None,
+    origin: Annotated[Optional[str], typer.Option("--origin", metavar="X,Y", help="With --import of a bare PNG/PGM: the image's lower-left corner (default 0,0).")] = None,
+    target_step: Annotated[Optional[float], typer.Option("--target-step", help="With --import: the target's step (the chaser's is 1.5 x).")] = None,
 ) -> None:
-    """List the built-in scenarios, print one as JSON (``paper`` is the paper's Figure 15), or
-    ``--generate FAMILY --count N --seed S --out DIR`` scenario files."""
+    """List the built-in scenarios, print one as JSON (``paper`` is the paper's Figure 15),
+    ``--generate FAMILY --count N --seed S --out DIR`` scenario files, or ``--import FILE`` a
+    user's map as a scenario (see docs/import.md)."""
     from planner_core import scenarios
     from planner_core.errors import ScenarioError
+
+    if import_file is not None:
+        from clients.cli_import import import_command
+
+        import_command(import_file, track=track, target=target, goal=goal, chaser=chaser,
+                       resolution=resolution, origin=origin, target_step=target_step)
+        return
+    if any(v is not None for v in (track, target, goal, chaser, resolution, origin, target_step)):
+        _fail("--track, --target, --goal, --chaser, --resolution, --origin and --target-step go with --import FILE")
 
     if generate is not None:
         from planner_core.suites.generators import FAMILIES, generate as make_cases

@@ -1,0 +1,239 @@
+"""A user's own map as a scenario (``planner_core.suites.importers``): ROS map_server YAML with a
+PGM or PNG, a bare PNG / PGM, a Moving AI ``.map``, a BARN ``.world``; the track CSV.
+
+Every file is made here. The expected obstacles are computed from the pixel array with plain
+shapely (one box per occupied pixel, in world coordinates), independently of the importer's
+merging; PNGs are written by pillow, so the decoder is checked against another implementation.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+
+from planner_core import parse_scenario
+from planner_core.suites.images import ImageError, read_image, read_pgm, read_png
+from planner_core.suites.importers import CLEARANCE, ImportProblem, import_map, read_ros_yaml, read_track_csv
+
+PIL = pytest.importorskip("PIL.Image")
+
+
+def _occupancy() -> np.ndarray:
+    """30 x 40 pixels (True = occupied, row 0 at the top): a border wall, an L-shaped wall, a
+    closed 4 x 4 pocket of free pixels (walled in) and a single occupied pixel."""
+    occ = np.zeros((30, 40), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[8:22, 12:14] = True
+    occ[20:22, 12:30] = True
+    occ[3:9, 28:34] = True  # the pocket's walls ...
+    occ[4:8, 29:33] = False  # ... and its free inside, cut off from the rest
+    occ[14, 5] = True
+    return occ
+
+
+def _pixel_boxes(occ: np.ndarray, res: float, origin: tuple[float, float]) -> object:
+    h = occ.shape[0]
+    boxes = [shapely.box(origin[0] + c * res, origin[1] + (h - 1 - r) * res,
+                         origin[0] + (c + 1) * res, origin[1] + (h - r) * res)
+             for r, c in zip(*np.nonzero(occ), strict=True)]
+    return shapely.union_all(boxes)
+
+
+def _obstacles(doc: dict) -> object:
+    sc = parse_scenario(doc)
+    return shapely.union_all([s.polygon() for s in sc.static_obstacles])
+
+
+def _pgm(occ: np.ndarray, binary: bool = True) -> bytes:
+    grey = np.where(occ, 0, 254).astype(np.uint8)  # map_saver: 0 occupied, 254 free
+    h, w = occ.shape
+    if binary:
+        return f"P5\n# a comment\n{w} {h}\n255\n".encode() + grey.tobytes()
+    rows = "\n".join(" ".join(str(v) for v in row) for row in grey)
+    return f"P2\n{w} {h}\n255\n{rows}\n".encode()
+
+
+def _write_ros(tmp_path: Path, image: str, res: float = 0.05, origin=(-1.0, 2.0), extra: str = "") -> Path:
+    yaml = tmp_path / "map.yaml"
+    yaml.write_text(f"image: {image}\nresolution: {res}\norigin: [{origin[0]}, {origin[1]}, 0.0]\n"
+                    f"negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196  # map_saver's\n{extra}")
+    return yaml
+
+
+# ------------------------------------------------------------------ ROS map_server
+
+
+@pytest.mark.parametrize("binary", [True, False])
+def test_ros_pgm_map_obstacles_cover_exactly_the_occupied_pixels_and_the_cut_off_pocket(tmp_path: Path, binary: bool) -> None:
+    occ = _occupancy()
+    (tmp_path / "map.pgm").write_bytes(_pgm(occ, binary))
+    doc = import_map(_write_ros(tmp_path, "map.pgm"))
+    res, origin = 0.05, (-1.0, 2.0)
+    assert doc["room"] == pytest.approx({"xmin": -1.0, "ymin": 2.0, "xmax": -1.0 + 40 * res, "ymax": 2.0 + 30 * res})
+    pocket = occ.copy()
+    pocket[4:8, 29:33] = True  # the largest free region is kept: the pocket is filled
+    expected = _pixel_boxes(pocket, res, origin)
+    got = _obstacles(doc)
+    assert shapely.symmetric_difference(expected, got).area < 1e-9
+    # merged: far fewer polygons than occupied pixels, each simple
+    assert len(doc["static_obstacles"]) < 20 < int(occ.sum())
+
+
+def test_ros_thresholds_negate_and_unknown_pixels(tmp_path: Path) -> None:
+    grey = np.full((10, 12), 254, dtype=np.uint8)
+    grey[2, 3] = 0  # occupied
+    grey[5, 5] = 205  # map_saver's unknown (occupancy 0.196, not below free_thresh): occupied
+    grey[7, 8] = 180  # occupancy 0.29: unknown under free_thresh 0.196, free under 0.3
+    (tmp_path / "map.pgm").write_bytes(f"P5 12 10 255\n".encode() + grey.tobytes())
+    doc = import_map(_write_ros(tmp_path, "map.pgm", res=1.0, origin=(0.0, 0.0)),
+                     target=(1.5, 1.5), goal=(10.5, 1.5), chaser=(10.5, 8.5))
+    cells = {(int(s["min"][0]), int(s["min"][1])) for s in doc["static_obstacles"] if s["type"] == "rectangle"}
+    assert cells == {(3, 7), (5, 4), (8, 2)}  # (column, row from the bottom)
+    yaml = _write_ros(tmp_path, "map.pgm", res=1.0, origin=(0.0, 0.0), extra="")
+    yaml.write_text(yaml.read_text().replace("free_thresh: 0.196", "free_thresh: 0.3"))
+    doc = import_map(yaml, target=(1.5, 1.5), goal=(10.5, 1.5), chaser=(10.5, 8.5))
+    assert [s["min"] for s in doc["static_obstacles"]] == [[3.0, 7.0]]  # the others are free now
+    # negate: white is occupied
+    yaml.write_text(yaml.read_text().replace("negate: 0", "negate: 1"))
+    with pytest.raises(ImportProblem, match="pixel"):
+        import_map(yaml, target=(1.5, 1.5), goal=(10.5, 1.5), chaser=(10.5, 8.5))
+
+
+def test_ros_yaml_errors_name_the_line(tmp_path: Path) -> None:
+    (tmp_path / "map.pgm").write_bytes(_pgm(_occupancy()))
+    yaml = tmp_path / "map.yaml"
+    yaml.write_text("image: map.pgm\nresolution: fine\norigin: [0, 0, 0]\n")
+    with pytest.raises(ImportProblem, match=r"map.yaml line 2 \(resolution\)"):
+        import_map(yaml)
+    yaml.write_text("image: map.pgm\nresolution: 0.1\norigin: [0, 0, 0.5]\n")
+    with pytest.raises(ImportProblem, match=r"line 3 \(origin\).*yaw"):
+        import_map(yaml)
+    yaml.write_text("image: map.pgm\nresolution 0.1\n")
+    with pytest.raises(ImportProblem, match="line 2: expected 'key: value'"):
+        import_map(yaml)
+    yaml.write_text("image: missing.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n")
+    with pytest.raises(ImportProblem, match="line 1 .*not found"):
+        import_map(yaml)
+    assert read_ros_yaml("mode: trinary\norigin: [1, 2, 0]\n", "m")["origin"] == [1.0, 2.0, 0.0]
+
+
+def test_pgm_cut_short_names_the_missing_rows() -> None:
+    data = b"P5\n4 3\n255\n" + bytes(6)
+    with pytest.raises(ImageError, match="row 1 of 3"):
+        read_pgm(data, "m.pgm")
+    with pytest.raises(ImageError, match="not a PNG or PGM"):
+        read_image(b"GIF89a", "m.gif")
+
+
+# ------------------------------------------------------------------ PNG
+
+
+@pytest.mark.parametrize("mode", ["L", "RGB", "RGBA", "P", "1", "LA", "I;16"])
+def test_png_decoder_agrees_with_pillow(tmp_path: Path, mode: str) -> None:
+    rng = np.random.default_rng(4)
+    grey = rng.integers(0, 256, size=(17, 23)).astype(np.uint8)
+    grey[:, :5] = 0
+    img = PIL.fromarray(grey, "L")
+    img = img.convert("1").convert(mode) if mode == "1" else img.convert(mode)
+    path = tmp_path / "a.png"
+    img.save(path)  # pillow picks the filters (Sub, Up, Average, Paeth) per row
+    got = read_png(path.read_bytes(), path.name)
+    want = np.asarray(PIL.open(path).convert("RGB"), dtype=float).mean(axis=2) / 255.0
+    if mode == "I;16":
+        want = np.asarray(PIL.open(path), dtype=float) / 65535.0
+    np.testing.assert_allclose(got, want, atol=1.0 / 255.0 + 1e-9)
+
+
+def test_bare_png_dark_is_occupied_with_resolution_and_origin(tmp_path: Path) -> None:
+    occ = _occupancy()
+    path = tmp_path / "floor.png"
+    PIL.fromarray(np.where(occ, 30, 220).astype(np.uint8), "L").save(path)
+    doc = import_map(path, resolution=0.5, origin=(10.0, -5.0))
+    pocket = occ.copy()
+    pocket[4:8, 29:33] = True
+    assert shapely.symmetric_difference(_pixel_boxes(pocket, 0.5, (10.0, -5.0)), _obstacles(doc)).area < 1e-9
+    # default robots: in the free space kept, clear of every obstacle, far apart
+    sc = parse_scenario(doc)
+    obstacles = _obstacles(doc)
+    for p in (sc.target.start, sc.target.goal, sc.chaser.start):
+        assert shapely.Point(p).distance(obstacles) >= CLEARANCE * sc.chaser.step - 1e-9
+    room_diag = math.hypot(20.0, 15.0)
+    assert math.dist(sc.target.start, sc.chaser.start) > 0.6 * room_diag
+    assert min(math.dist(sc.target.goal, sc.target.start), math.dist(sc.target.goal, sc.chaser.start)) > 0.2 * room_diag
+
+
+def test_a_robot_in_an_occupied_or_cut_off_pixel_names_the_pixel(tmp_path: Path) -> None:
+    occ = _occupancy()
+    path = tmp_path / "floor.png"
+    PIL.fromarray(np.where(occ, 0, 255).astype(np.uint8), "L").save(path)
+    with pytest.raises(ImportProblem, match=r"--target 5.5,15.5: .*pixel \(row 14, column 5 from the top left\) is occupied"):
+        import_map(path, target=(5.5, 15.5))
+    with pytest.raises(ImportProblem, match=r"--chaser 30.5,24.5: .*pixel \(row 5, column 30.*cut off"):
+        import_map(path, chaser=(30.5, 24.5))
+    with pytest.raises(ImportProblem, match="--goal 99,1: outside the map"):
+        import_map(path, goal=(99.0, 1.0))
+    with pytest.raises(ImportProblem, match="--resolution"):
+        import_map(tmp_path / "floor.png", resolution=-1.0)
+
+
+# ------------------------------------------------------------------ Moving AI and BARN
+
+
+def test_movingai_map_cells_are_unit_squares_x_column_y_row(tmp_path: Path) -> None:
+    rows = ["@@@@@@@@@@", "@........@", "@..@@....@", "@..@@..T.@", "@........@", "@@@@@@@@@@"]
+    path = tmp_path / "tiny.map"
+    path.write_text("type octile\nheight 6\nwidth 10\nmap\n" + "\n".join(rows) + "\n")
+    doc = import_map(path, target=(1.5, 1.5), goal=(8.5, 4.5), chaser=(8.5, 1.5))
+    blocked = [shapely.box(c, r, c + 1, r + 1) for r, row in enumerate(rows) for c, ch in enumerate(row) if ch not in ".GS"]
+    assert shapely.symmetric_difference(shapely.union_all(blocked), _obstacles(doc)).area < 1e-9
+    assert doc["room"] == {"xmin": 0.0, "ymin": 0.0, "xmax": 10.0, "ymax": 6.0}
+    path.write_text("type octile\nheight six\nwidth 10\nmap\n" + "\n".join(rows) + "\n")
+    with pytest.raises(ImportProblem, match="tiny.map: line 2: 'height' needs a whole number"):
+        import_map(path)
+
+
+def test_barn_world_cylinders_and_the_challenge_defaults(tmp_path: Path) -> None:
+    models = "".join(
+        f"<model name='unit_cylinder_{i}'><pose>{x} {y} 0 0 0 0</pose><link name='link'><collision name='c'>"
+        f"<geometry><cylinder><radius>0.075</radius><length>1</length></cylinder></geometry></collision></link></model>"
+        for i, (x, y) in enumerate([(-1.0, 6.0), (-3.0, 8.0), (-2.0, 10.0)]))
+    path = tmp_path / "world_1.world"
+    path.write_text(f"<?xml version='1.0'?><sdf version='1.6'><world name='default'>{models}</world></sdf>")
+    doc = import_map(path)
+    circles = [s for s in doc["static_obstacles"] if s["type"] == "circle"]
+    assert sorted(tuple(c["center"]) for c in circles) == [(-3.0, 8.0), (-2.0, 10.0), (-1.0, 6.0)]
+    assert doc["chaser"]["start"] == [-2.25, 3.0] and doc["target"]["start"] == doc["target"]["goal"] == [-2.25, 13.0]
+    parse_scenario(doc)
+
+
+# ------------------------------------------------------------------ tracks
+
+
+def test_track_csv_header_optional_and_errors_name_the_line(tmp_path: Path) -> None:
+    assert read_track_csv("x,y\n1,2\n\n# pause\n1.5,2\n", "t.csv") == ([(1.0, 2.0), (1.5, 2.0)], [2, 5])
+    assert read_track_csv("t,y,x\n0,2,1\n", "t.csv")[0] == [(1.0, 2.0)]
+    assert read_track_csv("1;2\n", "t.csv")[0] == [(1.0, 2.0)]
+    with pytest.raises(ImportProblem, match="t.csv line 3: 'abc' is not a number"):
+        read_track_csv("x,y\n1,2\n1,abc\n", "t.csv")
+    with pytest.raises(ImportProblem, match="t.csv line 2: expected x,y"):
+        read_track_csv("1,2\n3\n", "t.csv")
+    with pytest.raises(ImportProblem, match="line 1: a header must name columns x and y"):
+        read_track_csv("a,b\n1,2\n", "t.csv")
+
+
+def test_a_track_sets_the_target_without_a_goal(tmp_path: Path) -> None:
+    occ = _occupancy()
+    path = tmp_path / "floor.png"
+    PIL.fromarray(np.where(occ, 0, 255).astype(np.uint8), "L").save(path)
+    track = [(3.5 + 0.5 * i, 3.5) for i in range(12)]
+    doc = import_map(path, track=track)
+    assert doc["target"]["start"] == [3.5, 3.5] and "goal" not in doc["target"]
+    assert doc["target"]["track"] == [list(p) for p in track[1:]]
+    sc = parse_scenario(doc)
+    assert sc.target.goal == track[-1] and sc.target.step >= 0.5
+    with pytest.raises(ImportProblem, match="--goal: a track replaces the goal"):
+        import_map(path, track=track, goal=(5.5, 5.5))
