@@ -88,7 +88,7 @@ def test_ros_thresholds_negate_and_unknown_pixels(tmp_path: Path) -> None:
     grey[2, 3] = 0  # occupied
     grey[5, 5] = 205  # map_saver's unknown (occupancy 0.196, not below free_thresh): occupied
     grey[7, 8] = 180  # occupancy 0.29: unknown under free_thresh 0.196, free under 0.3
-    (tmp_path / "map.pgm").write_bytes(f"P5 12 10 255\n".encode() + grey.tobytes())
+    (tmp_path / "map.pgm").write_bytes(b"P5 12 10 255\n" + grey.tobytes())
     doc = import_map(_write_ros(tmp_path, "map.pgm", res=1.0, origin=(0.0, 0.0)),
                      target=(1.5, 1.5), goal=(10.5, 1.5), chaser=(10.5, 8.5))
     cells = {(int(s["min"][0]), int(s["min"][1])) for s in doc["static_obstacles"] if s["type"] == "rectangle"}
