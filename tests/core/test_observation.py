@@ -101,16 +101,36 @@ def _same(a: tuple, b: tuple) -> bool:
 # ------------------------------------------------------------------ obstacles on the later path
 
 
-def _first_sensed(paths: list[np.ndarray], geom: object, sr: float) -> int:
-    """The first position index from which some robot has ``geom`` within range."""
-    firsts = []
-    for p in paths:
-        near = np.nonzero(_dist(p, geom) <= sr)[0]
-        firsts.append(int(near[0]) if near.size else len(p))
-    return min(firsts)
+def _first_sensed(path: np.ndarray, geom: object, sr: float) -> int:
+    """The first position index from which the robot at ``path`` has ``geom`` within range."""
+    near = np.nonzero(_dist(path, geom) <= sr)[0]
+    return int(near[0]) if near.size else len(path)
 
 
-def _later_path_case(algorithm: str, knowledge: str) -> tuple[tuple, tuple, int]:
+def _first_difference(a: np.ndarray, b: np.ndarray) -> int:
+    """The first index at which two trajectories differ (the shorter length if none)."""
+    n = min(len(a), len(b))
+    differ = np.nonzero(np.any(a[:n] != b[:n], axis=1))[0]
+    return int(differ[0]) if differ.size else n
+
+
+def assert_own_sightings(base: tuple, other: tuple, first_target: int, first_chaser: int) -> None:
+    """Each robot's moves are the same up to its OWN first sighting of the change: the target
+    positions ``< first_target`` (it observes only itself and the obstacles); the chaser's
+    ``< first_chaser``, and also no further than the target's track stays the same (chaser
+    position j is decided from target observations 0 .. j - 1). A run that ended sooner (a
+    capture) is compared over its length."""
+    end = min(len(base[0]), len(other[0]))
+    first_target, first_chaser = min(first_target, end), min(first_chaser, end)
+    assert np.array_equal(base[0][:first_target], other[0][:first_target])
+    assert base[2][: first_target - 1] == other[2][: first_target - 1]
+    split = _first_difference(base[0], other[0])
+    upto = min(first_chaser, split + 1)
+    assert np.array_equal(base[1][:upto], other[1][:upto])
+    assert base[3][: upto - 1] == other[3][: upto - 1]
+
+
+def _later_path_case(algorithm: str, knowledge: str) -> tuple[tuple, tuple, tuple[int, int]]:
     doc = _doc(generate("open", 1, 11)[0], algorithm, knowledge)
     doc["max_iterations"] = 400
     # A static target: the chaser's route is then planned to one fixed point from the start.
@@ -123,24 +143,24 @@ def _later_path_case(algorithm: str, knowledge: str) -> tuple[tuple, tuple, int]
     blocked["static_obstacles"].append(_circle(c, 1.5))
     g = parse_scenario(blocked).static_obstacles[-1].polygon()
     sr = doc["planner"].get("sensing_range", 10.0)
-    k = _first_sensed([base[0], base[1]], g, sr)
-    assert 5 < k < m, (k, m)
-    return base, _paths(blocked), k
+    firsts = (_first_sensed(base[0], g, sr), _first_sensed(base[1], g, sr))
+    assert 5 < min(firsts) < m, (firsts, m)
+    return base, _paths(blocked), firsts
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_an_obstacle_on_the_later_path_changes_nothing_before_it_is_sensed(algorithm: str) -> None:
-    base, blocked, k = _later_path_case(algorithm, "sensors")
-    # Positions 0..k were decided from positions 0..k-1, all out of range of the obstacle.
-    for a, b in zip(base[:2], blocked[:2], strict=True):
-        assert np.array_equal(a[: k + 1], b[: k + 1])
-    assert base[2][:k] == blocked[2][:k] and base[3][:k] == blocked[3][:k]
+    base, blocked, (k_target, k_chaser) = _later_path_case(algorithm, "sensors")
+    # Each robot's positions 0..k were decided from its positions 0..k-1, all out of range of
+    # the obstacle, k its own first sighting.
+    assert_own_sightings(base, blocked, k_target + 1, k_chaser + 1)
     # ... and the obstacle does matter once sensed (the chaser's path is different).
     assert not np.array_equal(base[1], blocked[1])
 
 
 def test_under_map_visibility_detours_before_sensing() -> None:
-    base, blocked, k = _later_path_case("visibility", "map")
+    base, blocked, firsts = _later_path_case("visibility", "map")
+    k = min(firsts)
     # The whole map is known from iteration 0: the path changes before the obstacle is in range.
     assert not np.array_equal(base[1][: k + 1], blocked[1][: k + 1])
 
@@ -170,17 +190,20 @@ def test_a_moving_obstacle_changes_nothing_before_it_is_sensed(algorithm: str) -
     w = World.from_scenario(parse_scenario(moving))
     offs = w.offsets_until(len(chaser))[-1]
     shape = w.dynamic[-1]
-    # At iteration j the robots at positions j-1 observe the obstacle where it is at j.
-    first = len(chaser)
-    for j in range(1, len(chaser)):
-        g = shapely.transform(shape, lambda xy, o=offs[j]: xy + o)
-        if min(g.distance(shapely.Point(base[0][j - 1])), g.distance(shapely.Point(chaser[j - 1]))) <= sr:
-            first = j
-            break
-    assert 5 < first < len(chaser)
+    # At iteration j a robot at position j-1 observes the obstacle where it is at j: position
+    # j is the first its sighting can change.
+    firsts = []
+    for path in base[:2]:
+        first = len(path)
+        for j in range(1, len(path)):
+            g = shapely.transform(shape, lambda xy, o=offs[j]: xy + o)
+            if g.distance(shapely.Point(path[j - 1])) <= sr:
+                first = j
+                break
+        firsts.append(first)
+    assert 5 < min(firsts) < len(chaser), firsts
     got = _paths(moving)
-    for a, b in zip(base[:2], got[:2], strict=True):
-        assert np.array_equal(a[:first], b[:first])
+    assert_own_sightings(base, got, firsts[0], firsts[1])
 
 
 # ------------------------------------------------------------------ the target's goal
@@ -216,6 +239,85 @@ def test_the_targets_goal_changes_nothing_before_its_track_does(algorithm: str, 
     assert base[3][:first] == moved[3][:first]
     # ... and once the track shows it (the nearer goal reached), the chase does change
     assert first < n and not np.array_equal(base[1], moved[1])
+
+
+@pytest.mark.parametrize("algorithm", ["predictive", "predictive-pso-ba"])
+def test_the_stop_hedge_moves_the_aim_and_reads_no_goal(algorithm: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The stop hedge (knowledge "map") weighs where a target it sees driving may stop. Here it
+    # is at work, moving the aim off the meeting point by more than a step while the target
+    # drives on (a chaser behind it); a goal moved further along the same line still changes
+    # nothing before the track shows it, and the chase changes after.
+    def doc(goal: list[float]) -> dict:
+        return _doc({"room": {"xmin": 0.0, "ymin": 0.0, "xmax": 200.0, "ymax": 150.0},
+                     "target": {"start": [20.0, 100.0], "goal": goal, "step": 1.0},
+                     "chaser": {"start": [5.0, 40.0], "step": 1.5}, "max_iterations": 300, "seed": 2,
+                     "target_planner": {"algorithm": "pure-pursuit"}}, algorithm, "map", "intercept")
+
+    hedged = _record_hedges(monkeypatch)
+    near = _paths(doc([70.0, 100.0]))
+    calls = list(hedged)
+    far = _paths(doc([180.0, 100.0]))
+    first = _first_difference(near[0], far[0])
+    assert first == 51, first  # 50 steps of 1 to the nearer goal, then it stays
+    moved = [obs for obs, by in calls if obs <= first and by > 1.5]
+    assert len(moved) >= 10, calls
+    assert np.array_equal(near[1][: first + 1], far[1][: first + 1])
+    assert near[3][:first] == far[3][:first]
+    n = min(len(near[1]), len(far[1]))
+    assert n > first + 3 and not np.array_equal(near[1][:n], far[1][:n])
+
+
+def _record_hedges(monkeypatch: pytest.MonkeyPatch) -> list[tuple[int, float]]:
+    """(target observations so far, how far the stop hedge moved the aim) at each of its calls."""
+    from planner_core.planners.predictive import PredictivePlanner
+
+    calls: list[tuple[int, float]] = []
+    original = PredictivePlanner._hedge
+
+    def spy(self, view, p, pts, t, q):  # type: ignore[no-untyped-def]
+        out = original(self, view, p, pts, t, q)
+        calls.append((len(view.target_track), float(np.hypot(*(out - q)))))
+        return out
+
+    monkeypatch.setattr(PredictivePlanner, "_hedge", spy)
+    return calls
+
+
+# ------------------------------------------------------------------ the target's route
+
+ROUTE_SPLIT_ROOM = {"xmin": 0.0, "ymin": 0.0, "xmax": 200.0, "ymax": 150.0}
+
+
+def _route_doc(algorithm: str, knowledge: str, goal: list[float]) -> dict:
+    """A target driving 50 units to its route's waypoint (20, 30) -> (70, 30), then to ``goal``;
+    the chaser far enough away that it cannot capture before the target turns."""
+    doc = {
+        "room": ROUTE_SPLIT_ROOM,
+        "static_obstacles": [{"type": "rectangle", "min": [95.0, 60.0], "max": [115.0, 95.0]},
+                             {"type": "circle", "center": [150.0, 100.0], "radius": 8.0}],
+        "target": {"start": [20.0, 30.0], "route": [[70.0, 30.0]], "goal": goal, "step": 1.0},
+        "chaser": {"start": [190.0, 140.0], "step": 1.5},
+        "max_iterations": 110,
+        "seed": 5,
+    }
+    return _doc(doc, algorithm, knowledge, "intercept")
+
+
+@pytest.mark.parametrize("knowledge", ["sensors", "map"])
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
+def test_the_targets_route_changes_nothing_before_its_track_does(algorithm: str, knowledge: str) -> None:
+    # Spec §9: the chaser sees positions only, never the route. Two targets with the same first
+    # waypoint and different goals after it share their first 40+ positions (the target's
+    # planner is handed the same waypoint) and then split; the chaser's moves must be the
+    # same bit for bit up to the split, and differ after it.
+    left = _paths(_route_doc(algorithm, knowledge, [60.0, 130.0]))
+    right = _paths(_route_doc(algorithm, knowledge, [180.0, 20.0]))
+    split = _first_difference(left[0], right[0])
+    assert 40 <= split < 70, split
+    assert np.array_equal(left[1][: split + 1], right[1][: split + 1])
+    assert left[3][:split] == right[3][:split]
+    n = min(len(left[1]), len(right[1]))
+    assert n > split + 5 and not np.array_equal(left[1][:n], right[1][:n])
 
 
 # ------------------------------------------------------------------ structure
