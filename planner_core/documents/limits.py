@@ -18,8 +18,6 @@ class Limits:
     polygon_vertices: int = 1000  # per polygon
     total_vertices: int = 500_000  # all obstacles; a circle counts CIRCLE_SEGMENTS, a rectangle 4
     max_iterations: int = 100_000
-    route_points: int = 10_000  # target.route's waypoints
-    track_points: int = 100_000  # target.track's points (one per iteration: max_iterations)
     # (max_iterations + 1) * (dynamic obstacles + 2): points a result (and its progress events)
     # may record; keeps one result document under ~100 MB of JSON
     recorded_points: int = 2_000_000

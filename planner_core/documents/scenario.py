@@ -37,8 +37,9 @@ class Target(FrozenModel):
         "optional, the track's last point (if given, it must be that point)."
     )
     step: PositiveLength = Field(description="Largest move per iteration, > 0.")
+    # a route and a track hold at most one point per iteration of the longest run
     route: tuple[Point, ...] = Field(
-        (), max_length=LIMITS.route_points,
+        (), max_length=LIMITS.max_iterations,
         description="Waypoints [[x, y], ...] the target drives to in order before its goal, each planned by its "
         "own planner as the goal is; a waypoint counts as reached within half a step.",
     )
@@ -46,7 +47,7 @@ class Target(FrozenModel):
         False, description="With a route: after the goal, drive back to the first waypoint and round again, for ever."
     )
     track: tuple[Point, ...] = Field(
-        (), max_length=LIMITS.track_points,
+        (), max_length=LIMITS.max_iterations,
         description="A recorded track instead of goal and route: the position at iterations 1, 2, ..., each within "
         "step of the one before (the first of start), followed exactly; then the target stays at its last point.",
     )
