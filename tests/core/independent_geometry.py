@@ -324,6 +324,14 @@ def check_document(doc: Mapping) -> None:
         assert len(m) == n, f"modes.{robot} has {len(m)} entries, not {n}"
         algorithm = (scn.get(planner_key) or {}).get("algorithm", "pso-ba")
         allowed = set(METHOD_MODES) | {algorithm}
+        track = (scn["target"].get("track") or []) if robot == "target" else []
+        if track:
+            # a recorded track is followed exactly, one point per iteration (spec §2)
+            allowed.add("track")
+            upto = min(len(track), n)
+            got = np.asarray(doc["trajectories"]["target"][1 : upto + 1], dtype=float)
+            assert np.array_equal(got, np.asarray(track[:upto], dtype=float)), "the target left its track"
+            assert all(x == "track" for x in m[:upto]), "a move along the track is not mode 'track'"
         bad = sorted(set(m) - allowed)
         assert not bad, f"modes.{robot} has values {bad} outside {sorted(allowed)}"
 
