@@ -46,13 +46,15 @@ Only numpy and shapely are used; all randomness comes from an explicit
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon, box
+from shapely.geometry.base import BaseGeometry
 
 __all__ = [
     "FAMILIES",
@@ -85,6 +87,10 @@ MAX_ITERATIONS = {"open": 1500, "trap": 1500, "busy": 1500, "maze": 3000, "patro
 TRACK_MARGIN = 4.0  #: clearance of every track point from the static obstacles and the walls
 _ATTEMPTS = 200
 
+Doc = dict[str, Any]  # a JSON-able document or part of one (a shape, a dynamic obstacle)
+PointTest = Callable[[tuple[float, ...]], bool]
+ShapeMaker = Callable[[tuple[float, float]], Doc]
+
 
 class _Retry(Exception):
     """This draw did not fit; draw the case again."""
@@ -94,13 +100,15 @@ class _Retry(Exception):
 class _Geo:
     """A shape for distance queries: a shapely geometry inflated by ``r`` (circles: a point)."""
 
-    geom: object
+    geom: BaseGeometry
     r: float = 0.0
 
     def distance(self, other: _Geo) -> float:
+        """The gap between the two inflated shapes (negative where they overlap)."""
         return float(shapely.distance(self.geom, other.geom)) - self.r - other.r
 
     def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of the inflated shape."""
         x0, y0, x1, y1 = self.geom.bounds
         return x0 - self.r, y0 - self.r, x1 + self.r, y1 + self.r
 
@@ -109,11 +117,11 @@ def _r2(v: float) -> float:
     return round(float(v), 2)
 
 
-def _pt(p) -> list[float]:
+def _pt(p: Sequence[float] | np.ndarray) -> list[float]:
     return [_r2(p[0]), _r2(p[1])]
 
 
-def shape_geo(shape: dict, offset=(0.0, 0.0)) -> _Geo:
+def shape_geo(shape: Doc, offset: Sequence[float] = (0.0, 0.0)) -> _Geo:
     """The distance geometry of a shape dict of spec §2 (translated by ``offset``)."""
     dx, dy = float(offset[0]), float(offset[1])
     t = shape["type"]
@@ -131,17 +139,17 @@ def shape_geo(shape: dict, offset=(0.0, 0.0)) -> _Geo:
 # --------------------------------------------------------------------------- shapes
 
 
-def _circle(rng: np.random.Generator, c, rmin: float, rmax: float) -> dict:
+def _circle(rng: np.random.Generator, c: Sequence[float], rmin: float, rmax: float) -> Doc:
     return {"type": "circle", "center": _pt(c), "radius": _r2(rng.uniform(rmin, rmax))}
 
 
-def _rectangle(rng: np.random.Generator, c, smin: float, smax: float) -> dict:
+def _rectangle(rng: np.random.Generator, c: Sequence[float], smin: float, smax: float) -> Doc:
     w, h = rng.uniform(smin, smax, size=2)
     return {"type": "rectangle", "min": _pt((c[0] - w / 2, c[1] - h / 2)),
             "max": _pt((c[0] + w / 2, c[1] + h / 2))}
 
 
-def _convex_polygon(rng: np.random.Generator, c, rmin: float, rmax: float) -> dict:
+def _convex_polygon(rng: np.random.Generator, c: Sequence[float], rmin: float, rmax: float) -> Doc:
     """A convex polygon (3–7 vertices): the hull of points on a jittered circle."""
     n = int(rng.integers(3, 8))
     radius = rng.uniform(rmin, rmax)
@@ -160,7 +168,7 @@ def _convex_polygon(rng: np.random.Generator, c, rmin: float, rmax: float) -> di
     return {"type": "polygon", "points": [_pt(p) for p in coords]}
 
 
-def _convex_shape(rng: np.random.Generator, c, size: float) -> dict:
+def _convex_shape(rng: np.random.Generator, c: Sequence[float], size: float) -> Doc:
     kind = rng.choice(3)
     if kind == 0:
         return _convex_polygon(rng, c, 0.5 * size, size)
@@ -169,7 +177,7 @@ def _convex_shape(rng: np.random.Generator, c, size: float) -> dict:
     return _rectangle(rng, c, 0.6 * size, 1.8 * size)
 
 
-def _small_moving_shape(rng: np.random.Generator, c) -> dict:
+def _small_moving_shape(rng: np.random.Generator, c: Sequence[float]) -> Doc:
     if rng.random() < 0.6:
         return _circle(rng, c, 2.0, 4.5)
     return _rectangle(rng, c, 3.0, 8.0)
@@ -181,7 +189,8 @@ def _small_moving_shape(rng: np.random.Generator, c) -> dict:
 class _Layout:
     """The room, the robots' points and the shapes placed so far, for gap checks."""
 
-    def __init__(self, room: dict):
+    def __init__(self, room: dict[str, float]) -> None:
+        """An empty layout in ``room`` (xmin, ymin, xmax, ymax)."""
         self.room = room
         self.points: list[_Geo] = []
         self.static: list[_Geo] = []
@@ -189,18 +198,20 @@ class _Layout:
         self.keepout: list[_Geo] = []  # areas scattered obstacles must avoid (e.g. the trap)
 
     def inside(self, g: _Geo, margin: float) -> bool:
+        """Whether ``g`` lies inside the room at least ``margin`` from every wall."""
         x0, y0, x1, y1 = g.bounds()
         r = self.room
         return (x0 >= r["xmin"] + margin and y0 >= r["ymin"] + margin
                 and x1 <= r["xmax"] - margin and y1 <= r["ymax"] - margin)
 
-    def random_point(self, rng: np.random.Generator, margin: float):
+    def random_point(self, rng: np.random.Generator, margin: float) -> tuple[float, float]:
+        """A uniform point of the room at least ``margin`` from the walls."""
         r = self.room
         return (rng.uniform(r["xmin"] + margin, r["xmax"] - margin),
                 rng.uniform(r["ymin"] + margin, r["ymax"] - margin))
 
-    def free_point(self, rng: np.random.Generator, ok: Callable[[tuple], bool] | None = None,
-                   tries: int = 400):
+    def free_point(self, rng: np.random.Generator, ok: PointTest | None = None,
+                   tries: int = 400) -> list[float]:
         """A point ≥ GAP from the walls, ≥ ROBOT_GAP from static obstacles, ≥ ROBOT_GAP+2 from
         dynamic ones, satisfying ``ok``."""
         for _ in range(tries):
@@ -216,7 +227,7 @@ class _Layout:
             return list(p)
         raise _Retry
 
-    def place_static(self, rng: np.random.Generator, make: Callable[[tuple], dict], tries: int = 60):
+    def place_static(self, rng: np.random.Generator, make: ShapeMaker, tries: int = 60) -> Doc | None:
         """A static shape ≥ GAP inside the walls, ≥ OBSTACLE_GAP from other static shapes and
         keep-out areas, ≥ ROBOT_GAP from the robots' points; None if none fits."""
         for _ in range(tries):
@@ -238,8 +249,8 @@ class _Layout:
             return shape
         return None
 
-    def place_dynamic(self, rng: np.random.Generator, make: Callable[[tuple], dict],
-                      speed: float, tries: int = 60):
+    def place_dynamic(self, rng: np.random.Generator, make: ShapeMaker,
+                      speed: float, tries: int = 60) -> Doc | None:
         """A moving shape inside the room (≥ 1 from the walls), clear of static shapes (≥ 2) and
         other moving ones (≥ 1), ≥ ROBOT_GAP from the robots' points; None if none fits."""
         for _ in range(tries):
@@ -260,7 +271,7 @@ class _Layout:
         return None
 
 
-def _room(rng: np.random.Generator, wmin: float = 160.0, hmin: float = 140.0) -> dict:
+def _room(rng: np.random.Generator, wmin: float = 160.0, hmin: float = 140.0) -> dict[str, float]:
     w = float(rng.integers(int(wmin), int(MAX_ROOM[0]) + 1))
     h = float(rng.integers(int(hmin), int(MAX_ROOM[1]) + 1))
     x0 = y0 = 0.0
@@ -269,11 +280,11 @@ def _room(rng: np.random.Generator, wmin: float = 160.0, hmin: float = 140.0) ->
     return {"xmin": x0, "ymin": y0, "xmax": x0 + w, "ymax": y0 + h}
 
 
-def _dist(a, b) -> float:
+def _dist(a: Sequence[float], b: Sequence[float]) -> float:
     return math.hypot(a[0] - b[0], a[1] - b[1])
 
 
-def _robots(rng: np.random.Generator, lay: _Layout):
+def _robots(rng: np.random.Generator, lay: _Layout) -> tuple[list[float], list[float], list[float]]:
     """Target start, goal and chaser start, spread out over the room."""
     r = lay.room
     span = min(r["xmax"] - r["xmin"], r["ymax"] - r["ymin"])
@@ -283,7 +294,8 @@ def _robots(rng: np.random.Generator, lay: _Layout):
     return ts, tg, cs
 
 
-def _document(room, statics, dynamics, ts, tg, cs, chaser_step, max_iterations) -> dict:
+def _document(room: dict[str, float], statics: list[Doc], dynamics: list[Doc], ts: list[float], tg: list[float],
+              cs: list[float], chaser_step: float, max_iterations: int) -> Doc:
     return {
         "schema": SCHEMA,
         "name": "",
@@ -307,14 +319,14 @@ def _chaser_step(rng: np.random.Generator) -> float:
 # --------------------------------------------------------------------------- families
 
 
-def _open(rng: np.random.Generator) -> dict:
+def _open(rng: np.random.Generator) -> Doc:
     lay = _Layout(_room(rng))
     ts, tg, cs = _robots(rng, lay)
     n_static = int(rng.integers(4, 16))
     statics = []
     for _ in range(n_static):
         size = rng.uniform(8.0, 22.0)
-        s = lay.place_static(rng, lambda c, size=size: _convex_shape(rng, c, size))
+        s = lay.place_static(rng, partial(_convex_shape, rng, size=size))
         if s is not None:
             statics.append(s)
     if len(statics) < 4:
@@ -336,7 +348,7 @@ def _u_polygon(inner_half: float, thick: float, length: float) -> np.ndarray:
                      (thick, wi), (length, wi), (length, wo), (0.0, wo)])
 
 
-def _trap(rng: np.random.Generator) -> dict:
+def _trap(rng: np.random.Generator) -> Doc:
     room = _room(rng, 180.0, 160.0)
     lay = _Layout(room)
     thick = rng.uniform(3.0, 6.0)
@@ -372,7 +384,7 @@ def _trap(rng: np.random.Generator) -> dict:
     lay.keepout.append(hull)
     lay.points += [_Geo(Point(cs)), tsg]
 
-    def goal_ok(p) -> bool:
+    def goal_ok(p: tuple[float, ...]) -> bool:
         g = _Geo(Point(p))
         if g.distance(hull) < ROBOT_GAP or _dist(p, ts) < 40.0:
             return False
@@ -385,7 +397,7 @@ def _trap(rng: np.random.Generator) -> dict:
     statics = [u]
     for _ in range(int(rng.integers(2, 9))):
         size = rng.uniform(6.0, 18.0)
-        s = lay.place_static(rng, lambda c, size=size: _convex_shape(rng, c, size))
+        s = lay.place_static(rng, partial(_convex_shape, rng, size=size))
         if s is not None:
             statics.append(s)
     dynamics = []
@@ -398,13 +410,13 @@ def _trap(rng: np.random.Generator) -> dict:
                      MAX_ITERATIONS["trap"])
 
 
-def _busy(rng: np.random.Generator) -> dict:
+def _busy(rng: np.random.Generator) -> Doc:
     lay = _Layout(_room(rng))
     ts, tg, cs = _robots(rng, lay)
     statics = []
     for _ in range(int(rng.integers(0, 5))):
         size = rng.uniform(6.0, 16.0)
-        s = lay.place_static(rng, lambda c, size=size: _convex_shape(rng, c, size))
+        s = lay.place_static(rng, partial(_convex_shape, rng, size=size))
         if s is not None:
             statics.append(s)
     n_dyn = int(rng.integers(10, 26))
@@ -424,21 +436,21 @@ def _busy(rng: np.random.Generator) -> dict:
 class _Maze:
     """A maze's layout: parallel walls across ``u`` with openings; corridors run along ``v``."""
 
-    room: dict
+    room: dict[str, float]
     lay: _Layout
-    statics: list[dict]
+    statics: list[Doc]
     vertical: bool  # walls parallel to the y axis (u is x)
     corridors: list[tuple[float, float]]  # (u0, u1) of each corridor
     vrange: tuple[float, float]
 
-    def in_corridor(self, k: int, v_from: float | None = None, v_to: float | None = None) -> Callable[[tuple], bool]:
+    def in_corridor(self, k: int, v_from: float | None = None, v_to: float | None = None) -> PointTest:
         """A test that a point lies in corridor ``k`` (≥ GAP from its walls), between ``v_from`` and
         ``v_to`` along it when given."""
         a, b = self.corridors[k]
         lo = self.vrange[0] if v_from is None else v_from
         hi = self.vrange[1] if v_to is None else v_to
 
-        def ok(p) -> bool:
+        def ok(p: tuple[float, ...]) -> bool:
             pu, pv = (p[0], p[1]) if self.vertical else (p[1], p[0])
             return a + GAP <= pu <= b - GAP and lo <= pv <= hi
         return ok
@@ -454,7 +466,7 @@ def _maze_layout(rng: np.random.Generator) -> _Maze:
         umin, umax, vmin, vmax = room["ymin"], room["ymax"], room["xmin"], room["xmax"]
     thick = rng.uniform(3.0, 6.0)
     spacing = rng.uniform(26.0, 45.0)  # wall to wall: corridors ≥ 20 wide
-    walls_u = []
+    walls_u: list[float] = []
     u = umin + spacing
     while u + thick <= umax - 20.0:
         walls_u.append(u)
@@ -462,7 +474,7 @@ def _maze_layout(rng: np.random.Generator) -> _Maze:
     if len(walls_u) < 2:
         raise _Retry
 
-    def rect(u0, u1, v0, v1) -> dict:
+    def rect(u0: float, u1: float, v0: float, v1: float) -> Doc:
         if vertical:
             return {"type": "rectangle", "min": _pt((u0, v0)), "max": _pt((u1, v1))}
         return {"type": "rectangle", "min": _pt((v0, u0)), "max": _pt((v1, u1))}
@@ -480,17 +492,17 @@ def _maze_layout(rng: np.random.Generator) -> _Maze:
                 if vmax - hi - vmin - lo > 40.0 + w else None
             if c is not None:
                 cuts.insert(1, (c - w / 2, c + w / 2))
-        for (_, a), (b, _) in zip(cuts[:-1], cuts[1:]):
+        for (_, a), (b, _) in zip(cuts[:-1], cuts[1:], strict=True):
             if b - a >= 10.0:
                 s = rect(u0, u0 + thick, a, b)
                 statics.append(s)
                 lay.static.append(shape_geo(s))
-    corridors = [(umin, walls_u[0])] + [(a + thick, b) for a, b in zip(walls_u[:-1], walls_u[1:])] \
+    corridors = [(umin, walls_u[0])] + [(a + thick, b) for a, b in zip(walls_u[:-1], walls_u[1:], strict=True)] \
         + [(walls_u[-1] + thick, umax)]
     return _Maze(room, lay, statics, vertical, corridors, (vmin, vmax))
 
 
-def _maze(rng: np.random.Generator) -> dict:
+def _maze(rng: np.random.Generator) -> Doc:
     m = _maze_layout(rng)
     lay, n = m.lay, len(m.corridors)
     # robots in the corridors: the target and the chaser in different corridors
@@ -503,8 +515,11 @@ def _maze(rng: np.random.Generator) -> dict:
 
 # --------------------------------------------------------------------------- targets that turn back
 
+#: room, static and dynamic obstacles, target start, route, goal, chaser start
+_PatrolParts = tuple[dict[str, float], list[Doc], list[Doc], list[float], list[list[float]], list[float], list[float]]
 
-def _patrol_corridor(rng: np.random.Generator) -> tuple:
+
+def _patrol_corridor(rng: np.random.Generator) -> _PatrolParts:
     """Back and forth along one corridor of a maze: start mid-way, waypoint at one end, goal at
     the other, round again."""
     m = _maze_layout(rng)
@@ -522,7 +537,7 @@ def _patrol_corridor(rng: np.random.Generator) -> tuple:
     return m.room, m.statics, [], ts, [ends[0]], ends[1], cs
 
 
-def _patrol_maze(rng: np.random.Generator) -> tuple:
+def _patrol_maze(rng: np.random.Generator) -> _PatrolParts:
     """Through the maze's openings to another corridor and back to the start's, round again."""
     m = _maze_layout(rng)
     lay, n = m.lay, len(m.corridors)
@@ -537,7 +552,7 @@ def _patrol_maze(rng: np.random.Generator) -> tuple:
     return m.room, m.statics, [], ts, route, tg, cs
 
 
-def _patrol_rooms(rng: np.random.Generator) -> tuple:
+def _patrol_rooms(rng: np.random.Generator) -> _PatrolParts:
     """Between far apart points of an open room with scattered obstacles, turning back at each."""
     lay = _Layout(_room(rng))
     r = lay.room
@@ -551,7 +566,7 @@ def _patrol_rooms(rng: np.random.Generator) -> tuple:
     statics = []
     for _ in range(int(rng.integers(3, 12))):
         size = rng.uniform(8.0, 20.0)
-        s = lay.place_static(rng, lambda c, size=size: _convex_shape(rng, c, size))
+        s = lay.place_static(rng, partial(_convex_shape, rng, size=size))
         if s is not None:
             statics.append(s)
     dynamics = []
@@ -562,7 +577,7 @@ def _patrol_rooms(rng: np.random.Generator) -> tuple:
     return lay.room, statics, dynamics, ts, route, tg, cs
 
 
-def _patrol(rng: np.random.Generator) -> dict:
+def _patrol(rng: np.random.Generator) -> Doc:
     kind = int(rng.integers(3))
     room, statics, dynamics, ts, route, tg, cs = (_patrol_corridor, _patrol_maze, _patrol_rooms)[kind](rng)
     doc = _document(room, statics, dynamics, ts, tg, cs, _chaser_step(rng), MAX_ITERATIONS["patrol"])
@@ -571,7 +586,7 @@ def _patrol(rng: np.random.Generator) -> dict:
     return doc
 
 
-def _track_points(rng: np.random.Generator, lay: _Layout, start, n: int) -> list[list[float]]:
+def _track_points(rng: np.random.Generator, lay: _Layout, start: Sequence[float], n: int) -> list[list[float]]:
     """A correlated random walk of ``n`` points from ``start`` that stops and starts: its turn rate
     drifts (an AR(1) process), its speed ramps to a cruise speed ≤ 0.95 step per leg and down to
     0 for pauses; every point keeps TRACK_MARGIN from the static obstacles and the walls (the
@@ -584,7 +599,7 @@ def _track_points(rng: np.random.Generator, lay: _Layout, start, n: int) -> list
     lo_x, lo_y = r["xmin"] + TRACK_MARGIN, r["ymin"] + TRACK_MARGIN
     hi_x, hi_y = r["xmax"] - TRACK_MARGIN, r["ymax"] - TRACK_MARGIN
 
-    def clear(q) -> bool:
+    def clear(q: Sequence[float]) -> bool:
         if not (lo_x <= q[0] <= hi_x and lo_y <= q[1] <= hi_y):
             return False
         return static is None or float(shapely.distance(static, Point(q))) >= TRACK_MARGIN
@@ -624,7 +639,7 @@ def _track_points(rng: np.random.Generator, lay: _Layout, start, n: int) -> list
     return out
 
 
-def _track(rng: np.random.Generator) -> dict:
+def _track(rng: np.random.Generator) -> Doc:
     n = int(rng.integers(500, 1300))
     if rng.random() < 0.35:
         m = _maze_layout(rng)
@@ -637,7 +652,7 @@ def _track(rng: np.random.Generator) -> dict:
         statics = []
         for _ in range(int(rng.integers(4, 14))):
             size = rng.uniform(8.0, 20.0)
-            s = lay.place_static(rng, lambda c, size=size: _convex_shape(rng, c, size))
+            s = lay.place_static(rng, partial(_convex_shape, rng, size=size))
             if s is not None:
                 statics.append(s)
     span = min(room["xmax"] - room["xmin"], room["ymax"] - room["ymin"])
@@ -651,7 +666,7 @@ def _track(rng: np.random.Generator) -> dict:
     return doc
 
 
-_BUILDERS: dict[str, Callable[[np.random.Generator], dict]] = {
+_BUILDERS: dict[str, Callable[[np.random.Generator], Doc]] = {
     "open": _open, "trap": _trap, "busy": _busy, "maze": _maze, "patrol": _patrol, "track": _track,
 }
 
@@ -659,7 +674,7 @@ _BUILDERS: dict[str, Callable[[np.random.Generator], dict]] = {
 # --------------------------------------------------------------------------- validation
 
 
-def validate_case(doc: dict) -> None:
+def validate_case(doc: Doc) -> None:
     """Check a generated case by geometry; raise ``ValueError`` naming the problem.
 
     The gaps of the module docstring (≥ GAP between static obstacles, from the walls, and from
@@ -674,7 +689,7 @@ def validate_case(doc: dict) -> None:
     for i, s in enumerate(doc.get("static_obstacles", [])):
         if s["type"] == "polygon":
             poly = statics[i].geom
-            if len(s["points"]) < 3 or not poly.is_valid or not poly.exterior.is_simple:
+            if len(s["points"]) < 3 or not isinstance(poly, Polygon) or not poly.is_valid or not poly.exterior.is_simple:
                 raise ValueError(f"static_obstacles[{i}]: polygon not simple")
         if not lay.inside(statics[i], GAP - 1e-9):
             raise ValueError(f"static_obstacles[{i}]: closer than {GAP} to the walls")
@@ -711,7 +726,7 @@ def validate_case(doc: dict) -> None:
         raise ValueError("room: size out of range")
 
 
-def _validate_track(lay: _Layout, statics: list[dict], start, step: float, track: list) -> None:
+def _validate_track(lay: _Layout, statics: list[Doc], start: Sequence[float], step: float, track: list[list[float]]) -> None:
     """Every step within ``step``, every point TRACK_MARGIN clear of the walls and the obstacles."""
     xy = np.asarray(track, dtype=float)
     steps = np.hypot(*np.diff(np.vstack([np.asarray(start, dtype=float)[None, :], xy]), axis=0).T)
@@ -738,7 +753,7 @@ def _u64(v: int) -> int:
     return int(v) & 0xFFFFFFFFFFFFFFFF
 
 
-def generate(family: str, count: int, seed: int) -> list[dict]:
+def generate(family: str, count: int, seed: int) -> list[Doc]:
     """``count`` scenario documents of ``family`` (one of :data:`FAMILIES`) from ``seed``.
 
     Case ``i`` is named ``f"{family}-{i:04d}"`` and carries its own planner ``seed`` (distinct
