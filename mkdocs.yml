@@ -67,6 +67,7 @@ nav:
       - Scenario document: scenario.md
       - Result document: result.md
       - What a planner knows: knowledge.md
+      - "Targets: routes, patrols, tracks": targets.md
   - Planners:
       - Overview: planners/index.md
       - pso-ba (the paper): planners/pso-ba.md
@@ -80,6 +81,7 @@ nav:
       - predictive-pso-ba: planners/predictive-pso-ba.md
   - Using it:
       - Command line: cli.md
+      - Importing your own map: import.md
       - Python library: python.md
       - Python client: client.md
       - REST API: rest-api.md
