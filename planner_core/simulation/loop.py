@@ -10,8 +10,10 @@ has an :class:`~planner_core.world.observer.Observer` that, every iteration, giv
 target's observed positions for the chaser, the static obstacles per ``planner.knowledge``, the
 moving obstacles where they are now). The first observation is of iteration 0, so a planner
 has two observations of every moving obstacle it sees from the start when it first moves. The
-target's goal is its own fixed goal; the chaser's goal is the target's position at the start
-of the iteration (both robots decide on the same state of the world). Every move is executed
+target's goal is its own: the current waypoint of its course (:class:`Course`: ``target.route``
+in order, then ``target.goal``, round again with ``target.loop``), or, with ``target.track``,
+no planner at all until the track's last point; the chaser's goal is the target's position at
+the start of the iteration (both robots decide on the same state of the world). Every move is executed
 as emitted and checked against the truth by the metrics: a collision is counted, never hidden.
 
 The loop trusts no planner (spec §11, :func:`checked_move`): a move that is not a finite point,
@@ -23,7 +25,7 @@ a planner (its constructor, ``warm_up`` or ``plan``), ends the run ``failed`` wi
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -48,6 +50,42 @@ class Progress:
     chaser: tuple[float, float]
     modes: dict[str, str]
     offsets: list[list[float]]
+
+
+#: A route's waypoint counts as reached within this fraction of the target's step. The paper's
+#: planner lands on a goal exactly once it is within a step and the way is clear; the slack
+#: lets a planner that stops near a point, or a target pushed aside by a moving obstacle, go on.
+WAYPOINT_TOLERANCE = 0.5
+
+#: The mode of a target's move taken from its recorded track.
+TRACK = "track"
+
+
+class Course:
+    """The target's goals in turn: its route's waypoints, then its goal; with ``loop``, back to
+    the first waypoint and round again, for ever. Without a route it is the goal alone."""
+
+    def __init__(self, route: Sequence[Sequence[float]], goal: Sequence[float], loop: bool, step: float) -> None:
+        """The course of a target with ``route``, ``goal``, ``loop`` and ``step`` (spec §2)."""
+        self.points = [np.asarray(p, dtype=float) for p in route] + [np.asarray(goal, dtype=float)]
+        self.loop = bool(loop) and len(self.points) > 1
+        self.tolerance = WAYPOINT_TOLERANCE * float(step)
+        self.index = 0
+
+    @property
+    def current(self) -> np.ndarray:
+        """The point the target heads for now."""
+        return self.points[self.index]
+
+    def goal_at(self, p: np.ndarray) -> np.ndarray:
+        """The goal to hand the target's planner at position ``p``: the first point of the course
+        from the current one on that ``p`` has not reached (the last one is kept, unless looping)."""
+        for _ in range(len(self.points)):  # every point within reach at once: stop after one round
+            last = self.index == len(self.points) - 1
+            if (last and not self.loop) or float(np.hypot(*(p - self.current))) > self.tolerance:
+                break
+            self.index = (self.index + 1) % len(self.points)
+        return self.current
 
 
 def _rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -134,7 +172,8 @@ def run(
     t_rng, c_rng = _rngs(int(sc.seed))
     tp = np.asarray(sc.target.start, dtype=float)
     cp = np.asarray(sc.chaser.start, dtype=float)
-    tgoal = np.asarray(sc.target.goal, dtype=float)
+    course = Course(sc.target.route, sc.target.goal, sc.target.loop, sc.target.step)
+    track = np.asarray(sc.target.track, dtype=float).reshape(-1, 2)
     echo = sc.model_copy(update={"planner": settings_as_run(sc.planner, c_params),
                                  "target_planner": settings_as_run(sc.target_planner, t_params)})
     room = sc.room
@@ -147,7 +186,7 @@ def run(
     if fault is not None:
         return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0, fault)
     try:
-        target = make_planner(sc.target_planner, t_step, tp, tgoal, t_rng, params=t_params)
+        target = make_planner(sc.target_planner, t_step, tp, course.current, t_rng, params=t_params)
     except Exception as exc:  # a planner's constructor is a planner's code too
         return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0,
                        f'target planner "{t_alg}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}')
@@ -169,8 +208,12 @@ def run(
         if should_stop is not None and should_stop():
             raise Cancelled(f"run cancelled before iteration {k + 1}")
         k += 1
+        t_view = t_obs.observe(k, tp)  # observed even along a track: its planner takes over at the end
         try:
-            tq, tm = checked_move("target", t_alg, k, target, t_obs.observe(k, tp), tp, tgoal, t_step, room)
+            if k <= len(track):
+                tq, tm = track[k - 1].copy(), TRACK
+            else:
+                tq, tm = checked_move("target", t_alg, k, target, t_view, tp, course.goal_at(tp), t_step, room)
             cq, cm = checked_move("chaser", c_alg, k, chaser, c_obs.observe(k, cp, tp), cp, tp, c_step, room)
         except PlannerFault as fault:
             outcome, error = "failed", str(fault)

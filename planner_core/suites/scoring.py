@@ -201,8 +201,11 @@ def lower_bound(result: Mapping[str, Any], cache: GeodesicCache | None = None) -
 
 
 def static_target(scenario: Mapping[str, Any]) -> bool:
-    """Whether the scenario document's target stays at its start (start = goal) and no obstacle moves."""
+    """Whether the scenario document's target stays at its start (start = goal, no route or
+    track) and no obstacle moves."""
     t = scenario["target"]
+    if t.get("route") or t.get("track") or "goal" not in t:
+        return False
     return list(t["start"]) == list(t["goal"]) and not scenario.get("dynamic_obstacles")
 
 
