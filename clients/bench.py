@@ -1,10 +1,10 @@
 """``pathchase bench``: suites of scenarios run with several planners side by side.
 
-Spec §4 (the command), §7 (the rows) and §8 (the hindsight lower bound). One *case* is a
+docs/cli.md (the command), docs/benchmarks.md#metrics (the rows) and docs/knowledge.md#the-hindsight-lower-bound (the bound). One *case* is a
 scenario document; one *run* is a case with ``planner.algorithm`` set to one planner (only the
 chaser's planner changes; the target keeps the paper's method, so within a case every planner
 chases the same target). Runs go to ``--jobs N`` local processes or, with ``--server URL``, to
-the service's workers as ONE sweep (``POST /v1/sweeps``, spec §10; the service scores the runs
+the service's workers as ONE sweep (``POST /v1/sweeps``, docs/sweeps.md; the service scores the runs
 with the same code): the chase is deterministic, so both give the same numbers apart from the times.
 
 Every result is scored by :mod:`planner_core.suites.scoring` (the same code scores the service's sweeps),
@@ -12,9 +12,9 @@ independently of the planner's own metrics:
 
 * **collisions** are recounted with this module's own geometry (:func:`recount`): circles
   exact, polygons and rectangles with shapely, dynamic obstacles placed by the result's
-  offsets; touching counts (spec §1);
+  offsets; touching counts (docs/scenario.md#words);
 * **success**: captured, and neither robot collided;
-* **capture ratio**: capture iteration / the §8 lower bound
+* **capture ratio**: capture iteration / the hindsight lower bound
   (:func:`planner_core.geometry.geodesic.hindsight_lower_bound`, computed on the target's trajectory);
 * **path ratio** (static targets only): (chaser path length + its final distance to the goal)
   / the reference optimum: the scen file's octile length (Moving AI), the BARN reference
@@ -61,8 +61,8 @@ SUITES: tuple[str, ...] = ("paper", "random", "movingai", "barn", "scaling", "pa
 DEFAULT_COUNT = {"paper": 10, "random": 20, "movingai": 3, "barn": 5, "scaling": 3, "patrol": 20, "track": 20}
 ROW_KEYS = ("suite", "planner", "knowledge", "aim", "runs", "success_rate", "collisions", "median_capture_ratio",
             "median_path_ratio", "median_wall_s", "median_iteration_ms")
-KNOWLEDGE: tuple[str, ...] = ("sensors", "map")  # planner.knowledge (spec §9); the first is the default
-AIMS: tuple[str, ...] = ("target", "intercept")  # planner.aim (spec §9); the first is the default
+KNOWLEDGE: tuple[str, ...] = ("sensors", "map")  # planner.knowledge (docs/knowledge.md); the first is the default
+AIMS: tuple[str, ...] = ("target", "intercept")  # planner.aim (docs/knowledge.md); the first is the default
 EPS = 1e-9
 
 #: Moving AI: maps bigger than this many cells get problems with optimal length up to
@@ -373,7 +373,7 @@ def build_suite(suite: str, count: int | None = None, seed: int = 0, data: str |
 
 # ============================================================================ scoring one run
 #
-# The scoring itself (recount, the §8 lower bound, the ratios, the aggregation) lives in
+# The scoring itself (recount, the hindsight lower bound, the ratios, the aggregation) lives in
 # planner_core.suites.scoring: the service's sweeps compute the same rows from the same code.
 
 
@@ -511,7 +511,7 @@ def run_remote(cases: Sequence[Case], planners: Sequence[str], server: str, *, t
                poll_s: float = 0.25, transport: Any = None, timeout_s: float = 3600.0,
                on_done: Callable[[dict[str, Any]], None] | None = None,
                on_progress: Callable[[int, int], None] | None = None) -> list[dict[str, Any]]:
-    """Every (case, planner) through the service as ONE sweep (spec §10): the cases as scenario
+    """Every (case, planner) through the service as ONE sweep (docs/sweeps.md): the cases as scenario
     documents, the planners as its ``planners`` axis, so run ``i * len(planners) + j`` is case
     ``i`` with planner ``j`` (the order of :func:`tasks_of`). Polls ``GET /v1/sweeps/{id}``
     (``on_progress(finished, total)``), then reads the run rows, which the service scored with
@@ -601,7 +601,7 @@ def _message(r: Any) -> str:
 
 
 def aggregate(records: Sequence[dict[str, Any]], planners: Sequence[str] | None = None) -> list[dict[str, Any]]:
-    """Spec §7 rows: one per (suite, planner, knowledge, aim); the scaling suite one per (axis,
+    """docs/benchmarks.md#metrics rows: one per (suite, planner, knowledge, aim); the scaling suite one per (axis,
     value, planner, knowledge, aim)."""
     from planner_core.suites.scoring import median, summarise
 
@@ -717,8 +717,8 @@ def write_report(out: Path, rows: Sequence[dict[str, Any]], records: Sequence[di
     lines += [
         "Columns: success = captured with no collision of either robot (recounted independently) / runs; "
         "coll. = chaser iterations in collision (recount); capture ratio = median of capture iteration / "
-        "the hindsight lower bound (spec §8) over captured runs, mean and worst the same ratio's mean and "
-        "maximum; knowledge and aim = what the chaser's planner knew and where it headed (spec §9: every "
+        "the hindsight lower bound (docs/knowledge.md#the-hindsight-lower-bound) over captured runs, mean and worst the same ratio's mean and "
+        "maximum; knowledge and aim = what the chaser's planner knew and where it headed (docs/knowledge.md: every "
         "row of a table chases the same target); path ratio = median over successful "
         "static-target runs of (path length + final distance to the goal) / reference optimum; smooth. = "
         "median sum of heading changes; min clear. = smallest clearance over all runs; ms / iter = median "

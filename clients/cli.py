@@ -1,4 +1,4 @@
-"""The ``pathchase`` command line (spec §4).
+"""The ``pathchase`` command line (docs/cli.md).
 
 Commands stay thin: they read input, call the library, and print. ``planner_core`` (numpy,
 shapely, numba) is imported inside the commands that run locally, so that the remote commands

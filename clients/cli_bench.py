@@ -1,4 +1,4 @@
-"""``pathchase bench`` (spec §4): its own Typer app, merged into the ``pathchase`` app by :mod:`clients.cli`."""
+"""``pathchase bench`` (docs/cli.md): its own Typer app, merged into the ``pathchase`` app by :mod:`clients.cli`."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def bench(
     planners: Annotated[Optional[str], typer.Option("--planners", help="Comma-separated planners (default: every planner found, see `pathchase planners`).")] = None,
     count: Annotated[Optional[int], typer.Option("--count", help="Cases: paper seeds (10), random cases (20), Moving AI problems per map (3), BARN worlds (5), scaling seeds (3).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the suite's cases.")] = 0,
-    as_json: Annotated[bool, typer.Option("--json", help="Print the rows (spec §7) as a JSON list on stdout, nothing else.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the rows (docs/benchmarks.md#metrics) as a JSON list on stdout, nothing else.")] = False,
     server: Annotated[Optional[str], typer.Option("--server", envvar="PATHCHASE_URL", help="Run through this pathchase service (its workers) instead of locally.")] = None,
     local: Annotated[bool, typer.Option("--local", help="Run here even when PATHCHASE_URL is set.")] = False,
     token: Annotated[Optional[str], typer.Option("--token", help="API token for --server (default: $PATHCHASE_API_TOKEN).", show_default=False)] = None,

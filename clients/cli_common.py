@@ -4,7 +4,7 @@ a file or stdin, and the iteration progress bar. The command modules (``cli.py``
 import this module only, never each other: ``cli.py`` gathers their Typer apps in one place.
 
 Exit codes: 0 success, 1 the run or job failed, 2 bad input or usage, 3 the server could not be
-reached or refused the request (spec §4).
+reached or refused the request (docs/cli.md).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``pathchase scenarios --import FILE``: a user's map as a scenario document on stdout (spec §4).
+"""``pathchase scenarios --import FILE``: a user's map as a scenario document on stdout (docs/cli.md).
 
 The reading and the geometry are :mod:`planner_core.suites.importers`'; this module parses the
 options, reports bad input on one line with exit 2 and prints the validated document.

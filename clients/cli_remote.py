@@ -1,4 +1,4 @@
-"""The client side of the service (spec §4): ``pathchase submit``, ``status``, ``result``,
+"""The client side of the service (docs/cli.md): ``pathchase submit``, ``status``, ``result``,
 ``cancel``, ``delete`` and ``jobs``, merged into the ``pathchase`` app by :mod:`clients.cli`.
 
 They talk to a server through :class:`clients.client.PathchaseClient` and never import the
@@ -69,7 +69,7 @@ def _connect(server: Optional[str], token: Optional[str], retries: int) -> Pathc
 
 @contextmanager
 def _remote(pc: PathchaseClient) -> Iterator[SimpleNamespace]:
-    """Client errors become one line on stderr and the exit code of spec §4. The body may set
+    """Client errors become one line on stderr and the exit code of docs/cli.md. The body may set
     ``state.job_id`` (named when interrupted while waiting)."""
     from clients import errors as E
 

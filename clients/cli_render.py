@@ -1,4 +1,4 @@
-"""``pathchase render RESULT.json -o OUT``: pictures of a result document (spec §4).
+"""``pathchase render RESULT.json -o OUT``: pictures of a result document (docs/cli.md).
 
 Registered on :data:`clients.cli.app` when ``clients.cli`` is imported. Every check on the input
 and options runs before matplotlib is imported, so bad input fails fast with one line on stderr

@@ -1,4 +1,4 @@
-"""``pathchase serve`` and ``pathchase worker`` (spec §4), merged into the ``pathchase`` app by
+"""``pathchase serve`` and ``pathchase worker`` (docs/cli.md), merged into the ``pathchase`` app by
 :mod:`clients.cli`.
 
 ``service`` (FastAPI, RQ, the numerics) is imported inside the commands only, so the rest of

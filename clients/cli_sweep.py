@@ -1,4 +1,4 @@
-"""``pathchase sweep SPEC.json [--wait] [--json] [--csv FILE]`` (spec §10): submit an experiment
+"""``pathchase sweep SPEC.json [--wait] [--json] [--csv FILE]`` (docs/sweeps.md): submit an experiment
 to the service, follow it with a progress bar, print its rows or write its runs as CSV.
 
 ``--json`` and ``--csv`` need the finished sweep, so they imply ``--wait``. Exit codes: 0 the sweep
@@ -52,9 +52,9 @@ def _print_rows(rows: list[Any]) -> None:
 
 @app.command("sweep")
 def sweep(
-    spec_file: Annotated[str, typer.Argument(metavar="SPEC.json", help="The sweep (spec §10) as JSON ('-' reads stdin).", show_default=False)],
+    spec_file: Annotated[str, typer.Argument(metavar="SPEC.json", help="The sweep (docs/sweeps.md) as JSON ('-' reads stdin).", show_default=False)],
     wait: Annotated[bool, typer.Option("--wait", help="Wait for the sweep to finish (a progress bar on stderr), then print its rows.")] = False,
-    as_json: Annotated[bool, typer.Option("--json", help="Print the rows (spec §7 per group) as a JSON list on stdout, nothing else (implies --wait).")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the rows (docs/benchmarks.md#metrics per group) as a JSON list on stdout, nothing else (implies --wait).")] = False,
     csv: Annotated[Optional[Path], typer.Option("--csv", help="Write one line per run (CSV, with a header) to this file (implies --wait).")] = None,
     server: Server = None,
     token: Token = None,

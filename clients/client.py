@@ -1,4 +1,4 @@
-"""The Python client of the pathchase REST service (spec §5, §6): :class:`PathchaseClient` and
+"""The Python client of the pathchase REST service (docs/rest-api.md, docs/client.md): :class:`PathchaseClient` and
 :class:`AsyncPathchaseClient`, on httpx.
 
 .. code-block:: python
@@ -680,7 +680,7 @@ class PathchaseClient(_Base):
         except E.PathchaseClientError:
             return None
 
-    # -- sweeps (spec §10) -------------------------------------------------------------------
+    # -- sweeps (docs/sweeps.md) -------------------------------------------------------------------
 
     def submit_sweep(self, spec: Any) -> Sweep:
         """``POST /v1/sweeps``: queue an experiment (a dict, JSON text or a path to a JSON file);
@@ -1000,7 +1000,7 @@ class AsyncPathchaseClient(_Base):
         except E.PathchaseClientError:
             return None
 
-    # -- sweeps (spec §10) -------------------------------------------------------------------
+    # -- sweeps (docs/sweeps.md) -------------------------------------------------------------------
 
     async def submit_sweep(self, spec: Any) -> Sweep:
         """See :meth:`PathchaseClient.submit_sweep`."""

@@ -1,4 +1,4 @@
-"""Typed answers of the REST API (spec §5) for the Python client.
+"""Typed answers of the REST API (docs/rest-api.md) for the Python client.
 
 Pydantic models that keep fields the server adds later (``extra="allow"``: they are attributes
 too) and never fail on them; only the fields the client relies on are required. Statuses and
@@ -81,7 +81,7 @@ class Job(_Model):
         return self.status in TERMINAL_STATUSES
 
 
-#: The spec (§6) calls it "the job record".
+#: docs/client.md calls it "the job record".
 JobRecord = Job
 
 
@@ -140,7 +140,7 @@ Event = Union[ProgressEvent, EndEvent]
 
 
 # --------------------------------------------------------------------------------------------
-# Sweeps (spec §10)
+# Sweeps (docs/sweeps.md)
 
 
 class SweepProgress(_Model):
@@ -184,7 +184,7 @@ class SweepPage(_Model):
 
 
 class SweepRow(_Model):
-    """A bench row (spec §7) of one group of a sweep, with ``group`` and the means and 95 %
+    """A bench row (docs/benchmarks.md#metrics) of one group of a sweep, with ``group`` and the means and 95 %
     intervals of the ratios (``mean_capture_ratio``, ``capture_ratio_ci95``, …; extra fields
     are attributes too)."""
 

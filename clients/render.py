@@ -1,4 +1,4 @@
-"""Pictures of a chase: a result document (spec §3) drawn as PNG, SVG, GIF, MP4 or HTML.
+"""Pictures of a chase: a result document (docs/result.md) drawn as PNG, SVG, GIF, MP4 or HTML.
 
 Everything here reads the result *document* (a dict, as parsed from JSON, or any object with
 ``model_dump``, such as ``planner_core.run(...)``'s result); it never imports ``planner_core``,
@@ -13,7 +13,7 @@ imported inside the functions that need them: importing this module stays light.
     >>> render(result, "paper.gif", duration_s=6)                     # an animation
     >>> render(result, "paper.html")                                  # a self-contained replay
 
-The drawn state at iteration k (spec §3): both trajectories up to index k, each dynamic obstacle
+The drawn state at iteration k (docs/result.md): both trajectories up to index k, each dynamic obstacle
 translated by its offset at k with its track (dashed) up to k, and the capture point once
 k >= capture_iteration. Colours are Okabe-Ito (safe for colour-blind readers); shapes differ as
 well (squares: starts, circles: current positions, star: the target's goal, ring: capture).

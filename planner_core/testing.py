@@ -1,4 +1,4 @@
-"""The planner contract of spec §11, for plugin authors and for pathchase's own planners.
+"""The planner contract of docs/plugins.md, for plugin authors and for pathchase's own planners.
 
     >>> from planner_core.testing import check_planner
     >>> report = check_planner("pso-ba")        # raises PlannerCheckError if a rule fails
@@ -35,7 +35,7 @@ RULES: dict[str, str] = {
     "step": "every move is finite, inside the room and no longer than the robot's step; no exception",
     "capture": "on every scenario of the suite: the target captured, no collision",
     "far-obstacle": 'under knowledge "sensors", an obstacle farther than sensing_range from every position '
-                    "either robot occupies changes nothing (spec §9)",
+                    "either robot occupies changes nothing (docs/knowledge.md)",
 }
 
 #: The built-in scenarios the contract runs on: the paper's room with static and moving

@@ -8,7 +8,7 @@
 One line per case (family, name, outcome, iterations, chaser/target collisions counted by
 ``tests/core/independent_geometry.py``, elapsed), then a summary. A case fails when it is not
 captured, has a collision, makes a step longer than the robot's step, its result document is
-inconsistent with spec §3 (``check_document``), or the run raised. With ``--out DIR`` each
+inconsistent with docs/result.md (``check_document``), or the run raised. With ``--out DIR`` each
 failing case is written as ``DIR/<name>-s<seed>.scenario.json`` (feed it to ``pathchase run``)
 and, when there is one, ``DIR/<name>-s<seed>.result.json``.
 

@@ -1,4 +1,4 @@
-"""pathchase's REST service (spec §5) and its job queue (RQ on Redis).
+"""pathchase's REST service (docs/rest-api.md) and its job queue (RQ on Redis).
 
 ``create_app(settings=None)`` builds the FastAPI app (:mod:`service.app`); ``pathchase serve``
 runs it with an embedded Redis and workers (:mod:`service.embedded`), ``pathchase worker`` runs

@@ -76,7 +76,7 @@ class ScenarioInfo(BaseModel):
 
 
 class PlannerInfo(BaseModel):
-    """One planner found in the ``pathchase.planners`` entry-point group (spec §11)."""
+    """One planner found in the ``pathchase.planners`` entry-point group (docs/plugins.md)."""
 
     name: str = Field(description="Its algorithm name.")
     distribution: str = Field(description="The installed distribution that provides it.")

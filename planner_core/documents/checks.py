@@ -18,7 +18,7 @@ def geometry_errors(
     max_iterations: int,
     points: Sequence[tuple[str, tuple[float, float]]],
 ) -> Iterator[tuple[str, str]]:
-    """Cross-field checks of spec §2: the named ``points`` (field, position) inside the room and
+    """Cross-field checks of docs/scenario.md: the named ``points`` (field, position) inside the room and
     clear of every obstacle, moving obstacles inside the room, the size limits."""
     total = sum(s.n_vertices() for s in static) + sum(d.shape.n_vertices() for d in dynamic)
     if total > LIMITS.total_vertices:
@@ -55,7 +55,7 @@ def geometry_errors(
 
 def first_hit(shapes: list[PolygonShape | CircleShape | RectangleShape], p: tuple[float, float]) -> int | None:
     """Index of the first shape whose polygon (circles: circumscribed) contains ``p`` or has it
-    on its boundary (both are collisions, spec §1)."""
+    on its boundary (both are collisions, docs/scenario.md#words)."""
     import shapely
 
     x, y = p
@@ -80,7 +80,7 @@ def motion_errors(
     loop: bool,
     track: Sequence[tuple[float, float]],
 ) -> list[tuple[str, str]]:
-    """Checks of the target's motion (spec §2): ``route`` waypoints and ``track`` points in the
+    """Checks of the target's motion (docs/scenario.md): ``route`` waypoints and ``track`` points in the
     room and outside every static obstacle, each track step within ``step`` and clear of the
     static obstacles, a track given instead of (not beside) a route, ``loop`` only with a route.
     Each error names the field and index of the first offending point."""
@@ -143,7 +143,7 @@ def _first_bad_step(
     track: Sequence[tuple[float, float]],
 ) -> tuple[int, str] | None:
     """(index, message) of the first track step longer than ``step`` or through a static obstacle
-    (its straight segment, spec §1), the first step from ``start``."""
+    (its straight segment, docs/scenario.md#words), the first step from ``start``."""
     import numpy as np
     import shapely
 

@@ -1,7 +1,7 @@
 """The robot settings every planner shares (the document's ``planner`` and ``target_planner``).
 
 A document's ``planner`` holds these common settings and the fields of the chosen planner's own
-``Params`` (spec §11). This layer imports no planner: it keeps the planner's fields as they were
+``Params`` (docs/plugins.md). This layer imports no planner: it keeps the planner's fields as they were
 given (``model_extra``); :func:`planner_core.planners.registry.check_scenario` validates them
 against the chosen planner's ``Params``, which is what :func:`planner_core.parse_scenario` and
 :func:`planner_core.run` do.
@@ -15,7 +15,7 @@ from pydantic import ConfigDict, Field, field_validator
 
 from planner_core.documents.fields import FrozenModel, PositiveLength
 
-#: An algorithm name: the entry-point name of a planner (spec §11).
+#: An algorithm name: the entry-point name of a planner (docs/plugins.md).
 ALGORITHM_PATTERN = r"^[a-z][a-z0-9-]*$"
 #: Old algorithm names still read as the planner they became.
 ALGORITHM_ALIASES: dict[str, str] = {"predictive-step": "predictive"}
@@ -41,20 +41,20 @@ class PlannerSettings(FrozenModel):
     knowledge: Literal["sensors", "map"] = Field(
         "sensors",
         description=(
-            'What the planner knows of the static obstacles (spec section 9): "sensors" (default, the '
+            'What the planner knows of the static obstacles (docs/knowledge.md): "sensors" (default, the '
             "paper's unknown environment): the parts within sensing_range of a position the robot has "
             'occupied, remembered, the rest assumed free; moving obstacles only while within sensing_range. '
             '"map": every static obstacle from iteration 0, every moving obstacle\'s current position. '
-            "Moving obstacles' later positions are always the planner's own estimate. Ours (spec section 9)."
+            "Moving obstacles' later positions are always the planner's own estimate. Ours (docs/knowledge.md)."
         ),
     )
     aim: Literal["target", "intercept"] = Field(
         "target",
         description=(
-            'Where the chaser heads (spec section 9): "target" (default, the paper) the target\'s observed '
+            'Where the chaser heads (docs/knowledge.md): "target" (default, the paper) the target\'s observed '
             'position; "intercept" the earliest point where it can meet the target, predicted from the '
             "target's observed positions (constant velocity) and measured with the planner's own distance "
-            "estimate (geodesic around the known obstacles). The target ignores it. Ours (spec section 9)."
+            "estimate (geodesic around the known obstacles). The target ignores it. Ours (docs/knowledge.md)."
         ),
     )
     sensing_range: PositiveLength = Field(

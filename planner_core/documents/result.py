@@ -45,7 +45,7 @@ class RobotMetrics(FrozenModel):
     min_clearance: Annotated[float, Field(allow_inf_nan=False)] | None = Field(
         description="Smallest distance to any obstacle over the run; null when there are no obstacles."
     )
-    collisions: Annotated[int, Field(ge=0)] = Field(description="Iterations with a collision (spec §1).")
+    collisions: Annotated[int, Field(ge=0)] = Field(description="Iterations with a collision (docs/scenario.md#words).")
 
 
 class Metrics(_ByRobot):
@@ -56,7 +56,7 @@ class Metrics(_ByRobot):
 
 
 class Result(FrozenModel):
-    """The result document of spec §3. Extra fields are kept so the document can grow."""
+    """The result document of docs/result.md. Extra fields are kept so the document can grow."""
 
     model_config = ConfigDict(frozen=True, extra="allow", serialize_by_alias=True)
 

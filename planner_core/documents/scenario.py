@@ -70,7 +70,7 @@ class Chaser(FrozenModel):
 
 
 class Scenario(FrozenModel):
-    """A chase: the room, its obstacles, the two robots and their planners (spec §2)."""
+    """A chase: the room, its obstacles, the two robots and their planners (docs/scenario.md)."""
 
     model_config = ConfigDict(frozen=True, extra="forbid", serialize_by_alias=True)
 

@@ -36,7 +36,7 @@ class Room(FrozenModel):
         return self
 
     def contains(self, point: tuple[float, float]) -> bool:
-        """Closed test: a point on a wall is inside (it is not *outside* the room, spec §1)."""
+        """Closed test: a point on a wall is inside (it is not *outside* the room, docs/scenario.md#words)."""
         x, y = point
         return self.xmin <= x <= self.xmax and self.ymin <= y <= self.ymax
 

@@ -1,4 +1,4 @@
-"""Shortest paths around static polygonal obstacles, and the hindsight lower bound (spec §8).
+"""Shortest paths around static polygonal obstacles, and the hindsight lower bound (docs/knowledge.md#the-hindsight-lower-bound).
 
 A shortest path among polygonal obstacles in a convex room is a polyline that bends only at
 *convex* obstacle vertices (vertices where the obstacle's interior angle is below 180°), and
@@ -29,7 +29,7 @@ visibility tests only, along lines at non-integer coordinates offset from any ro
 that no segment between two real vertices runs along a cut; the vertices come from the uncut
 union.
 
-:func:`hindsight_lower_bound` is spec §8: the smallest iteration k such that the geodesic from
+:func:`hindsight_lower_bound` is docs/knowledge.md#the-hindsight-lower-bound: the smallest iteration k such that the geodesic from
 the chaser's start to the target's position at k is at most ``k · chaser.step +
 capture_radius``.
 """
@@ -427,7 +427,7 @@ def hindsight_lower_bound(
     chaser_step: float,
     capture_radius: float,
 ) -> int | None:
-    """Spec §8: the smallest k with geodesic(chaser start → target at k) ≤ k·step + radius.
+    """docs/knowledge.md#the-hindsight-lower-bound: the smallest k with geodesic(chaser start → target at k) ≤ k·step + radius.
 
     ``target_trajectory[k]`` is the target's position at the end of iteration k. Returns
     ``None`` when no k of the trajectory qualifies. Exact: the geodesic is computed only where

@@ -9,7 +9,7 @@ geometry, vectorised over many query segments at once.
 
 * :class:`planner_core.world.truth.World` is the simulation's ground truth (every static obstacle,
   the moving obstacles' true motion (7)–(8));
-* :class:`planner_core.world.view.View` is what one robot's planner knows (spec §9): the
+* :class:`planner_core.world.view.View` is what one robot's planner knows (docs/knowledge.md): the
   static obstacle parts it has sensed, the moving obstacles it observes, their motion only as
   it estimates it.
 

@@ -1,4 +1,4 @@
-"""Where the chaser heads (``planner.aim``, spec §9): the target, or the meeting point.
+"""Where the chaser heads (``planner.aim``, docs/knowledge.md): the target, or the meeting point.
 
 ``"target"`` (the paper) heads for the target's observed position. ``"intercept"`` predicts
 the target's motion from its observed positions only (constant velocity from the last

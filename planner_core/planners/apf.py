@@ -91,7 +91,7 @@ class ApfPlanner:
         return f
 
     def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
-        """One step along the force (spec §11's ``plan``)."""
+        """One step along the force (docs/plugins.md's ``plan``)."""
         dist = float(np.hypot(*(goal - p)))
         if dist < 1e-12:
             if valid_moves(view, p, p, k, self.cfg.hard_margin)[0] and comfortable(view, p, k, self.cfg)[0]:

@@ -9,7 +9,7 @@ functions, so ``planner_core`` imports without it; :func:`available` says whethe
 (the schema rejects ``"ompl"`` with a :class:`~planner_core.errors.ScenarioError` naming
 ``planner.algorithm`` when it is not).
 
-What it plans on (spec §9): only the static obstacles its :class:`~planner_core.world.view.View`
+What it plans on (docs/knowledge.md): only the static obstacles its :class:`~planner_core.world.view.View`
 knows (OMPL's validity checks are the view's own exact clearance queries, static obstacles
 only), inflated by ``visibility_margin`` (the same margin as the ``visibility`` planner, so the
 two compare on the same footing; the walls too), and, when that leaves no path, by
@@ -29,7 +29,7 @@ Each iteration:
 3. the new plan replaces the kept one only when it is shorter (so RRT's randomness does not
    make the robot dither between equivalent plans); one step is taken along the result.
 
-Determinism (spec §3). The budget of one search is a number of RRTConnect iterations
+Determinism (docs/result.md). The budget of one search is a number of RRTConnect iterations
 (``ompl_iterations``, counted by the ``PlannerTerminationCondition``, which RRTConnect
 evaluates once per iteration), never wall time, and the simplification runs to its own fixed
 point (``simplifyMax``). OMPL's random numbers come from a process-global seed generator from

@@ -209,7 +209,7 @@ class OptimiserParams(FitnessParams, BudgetParams, PsoCoefficients, SearchRange,
 
 
 class PsoBaParams(OptimiserParams, OdaParams):
-    """Every tuning constant of the paper's method, PSO–BA + LS + ODA (spec §2): the optimiser's
+    """Every tuning constant of the paper's method, PSO–BA + LS + ODA (docs/scenario.md): the optimiser's
     and the safety layer's; ``sensing_range`` (sr of (23)) and ``hard_margin`` are common
     settings of every planner."""
 

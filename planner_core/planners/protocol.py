@@ -1,4 +1,4 @@
-"""What a planner is (spec §11): the interface every built-in planner and every plugin implements.
+"""What a planner is (docs/plugins.md): the interface every built-in planner and every plugin implements.
 
 A planner class is registered under the ``pathchase.planners`` entry-point group, its name the
 ``algorithm`` name. It may have a nested pydantic model ``Params`` (its own settings; none
@@ -22,11 +22,11 @@ from planner_core.world.view import View
 
 __all__ = ["MORE", "Planner"]
 
-#: The further keyword arguments every planner is built with (spec §11 ``**more``).
+#: The further keyword arguments every planner is built with (docs/plugins.md ``**more``).
 MORE: dict[str, str] = {
     "chaser": "bool: true for the chaser (its goal is the target's observed position), false for the target",
     "capture_radius": "float: the scenario's capture_radius for the chaser, 0.0 for the target",
-    "knowledge": 'str: the robot\'s planner.knowledge, "sensors" or "map" (spec §9; the View already applies it)',
+    "knowledge": 'str: the robot\'s planner.knowledge, "sensors" or "map" (docs/knowledge.md; the View already applies it)',
     "aim": 'str: the robot\'s planner.aim, "target" or "intercept" (the simulation already aims a planner '
            "that does not aim itself, see aims_itself)",
     "sensing_range": "float: the robot's planner.sensing_range",

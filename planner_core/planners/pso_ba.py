@@ -3,7 +3,7 @@
 The method itself is :class:`~planner_core.paper.method.RobotPlanner` with Algorithm 1's pick
 (:func:`~planner_core.paper.optimiser.pso_ba_pick`); this module gives it its settings
 (:class:`~planner_core.planners.params.PsoBaParams`, every tuning constant of the paper with
-its equation numbers) and the planner interface of spec §11.
+its equation numbers) and the planner interface of docs/plugins.md.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Every planner, built-in or a plugin, found the same way (spec §11): a class registered under
+"""Every planner, built-in or a plugin, found the same way (docs/plugins.md): a class registered under
 the ``pathchase.planners`` entry-point group, named by its ``algorithm``.
 
 :func:`planners` discovers them once per process; a plugin that fails to import, or a name
@@ -189,7 +189,7 @@ def validate_params(settings: PlannerSettings, who: str = "planner") -> BaseMode
     unknown = [(f"{who}.{k}", f'not a setting of algorithm "{settings.algorithm}"') for k in given if k not in known]
     if unknown:
         raise ScenarioError(unknown)
-    # The document's numbers are finite (spec §2), whatever a plugin's Params would accept.
+    # The document's numbers are finite (docs/scenario.md), whatever a plugin's Params would accept.
     infinite = [(f"{who}.{k}", "NaN or infinite numbers are not allowed") for k, v in given.items() if not _finite(v)]
     if infinite:
         raise ScenarioError(infinite)
@@ -239,7 +239,7 @@ def settings_as_run(settings: PlannerSettings, params: BaseModel | None) -> Plan
 def warm_up(algorithms: set[str] | None = None) -> None:
     """Compile (or load from numba's on-disk cache) the kernels of these planners (all usable
     ones: None), and the geodesics' (several planners use them, and every run's hindsight
-    bound, spec §8). A planner's kernels are its class's static ``warm_up()``, if any."""
+    bound, docs/knowledge.md#the-hindsight-lower-bound). A planner's kernels are its class's static ``warm_up()``, if any."""
     segment_visibility.warm_up()
     found = planners()
     for name in sorted(found if algorithms is None else algorithms):
@@ -252,7 +252,7 @@ def warm_up(algorithms: set[str] | None = None) -> None:
 def make_planner(settings: PlannerSettings, step: float, start: np.ndarray, first_goal: np.ndarray,
                  rng: np.random.Generator, *, chaser: bool = False, capture_radius: float = 0.0,
                  params: BaseModel | None = None) -> Planner:
-    """One robot's planner, built as spec §11 says (``params``: its validated ``Params``,
+    """One robot's planner, built as docs/plugins.md says (``params``: its validated ``Params``,
     validated from ``settings`` when not given), the chaser's aimed by ``settings.aim`` (the
     target ignores ``aim``)."""
     e = entry(settings.algorithm)
@@ -270,7 +270,7 @@ def make_planner(settings: PlannerSettings, step: float, start: np.ndarray, firs
 
 def parse_scenario(data: Mapping[str, Any] | str | bytes | Scenario) -> Scenario:
     """Validate a scenario document (a mapping, or JSON text) into an immutable ``Scenario``,
-    both robots' planner settings checked against their planners' ``Params`` (spec §11).
+    both robots' planner settings checked against their planners' ``Params`` (docs/plugins.md).
 
     Raises ``ScenarioError`` naming every offending field as a dotted path.
     """

@@ -127,7 +127,7 @@ class VisibilityPlanner:
         return None
 
     def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray | None, str]:
-        """One step along the shortest path on what the robot knows (spec §11's ``plan``)."""
+        """One step along the shortest path on what the robot knows (docs/plugins.md's ``plan``)."""
         goal = np.asarray(goal, dtype=float)
         cfg = self.cfg
         path = self._plan_path(view, p, goal)

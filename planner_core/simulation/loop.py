@@ -1,4 +1,4 @@
-"""The chase loop (spec §1): dynamic obstacles move, then both robots plan and move.
+"""The chase loop (docs/scenario.md#words): dynamic obstacles move, then both robots plan and move.
 
 Each robot is driven by the planner its settings name (:mod:`planner_core.planners.registry`; by
 default the paper's PSO–BA + LS + ODA of :mod:`planner_core.paper.method`). Whatever proposes a move,
@@ -6,7 +6,7 @@ it is emitted only if :func:`~planner_core.paper.repair.valid_moves` holds on wh
 
 The loop owns the truth (:class:`~planner_core.world.truth.World`); planners never see it. Each robot
 has an :class:`~planner_core.world.observer.Observer` that, every iteration, gives its planner's
-:class:`~planner_core.world.view.View` only what spec §9 allows (its own positions, the
+:class:`~planner_core.world.view.View` only what docs/knowledge.md allows (its own positions, the
 target's observed positions for the chaser, the static obstacles per ``planner.knowledge``, the
 moving obstacles where they are now). The first observation is of iteration 0, so a planner
 has two observations of every moving obstacle it sees from the start when it first moves. The
@@ -16,7 +16,7 @@ no planner at all until the track's last point; the chaser's goal is the target'
 the start of the iteration (both robots decide on the same state of the world). Every move is executed
 as emitted and checked against the truth by the metrics: a collision is counted, never hidden.
 
-The loop trusts no planner (spec §11, :func:`checked_move`): a move that is not a finite point,
+The loop trusts no planner (docs/plugins.md, :func:`checked_move`): a move that is not a finite point,
 is longer than the robot's step (beyond rounding) or outside the room, or an exception raised by
 a planner (its constructor, ``warm_up`` or ``plan``), ends the run ``failed`` with a one-line
 ``error`` naming the robot, the planner, the iteration and the cause; the process lives on.
@@ -66,7 +66,7 @@ class Course:
     the first waypoint and round again, for ever. Without a route it is the goal alone."""
 
     def __init__(self, route: Sequence[Sequence[float]], goal: Sequence[float], loop: bool, step: float) -> None:
-        """The course of a target with ``route``, ``goal``, ``loop`` and ``step`` (spec §2)."""
+        """The course of a target with ``route``, ``goal``, ``loop`` and ``step`` (docs/scenario.md)."""
         self.points = [np.asarray(p, dtype=float) for p in route] + [np.asarray(goal, dtype=float)]
         self.loop = bool(loop) and len(self.points) > 1
         self.tolerance = WAYPOINT_TOLERANCE * float(step)
@@ -98,7 +98,7 @@ STEP_ROUNDING = 1e-9
 
 
 class PlannerFault(Exception):
-    """A planner broke the contract of spec §11: the run ends ``failed`` with this message."""
+    """A planner broke the contract of docs/plugins.md: the run ends ``failed`` with this message."""
 
 
 def checked_move(who: str, algorithm: str, k: int, planner: Any, view: Any, p: np.ndarray, goal: np.ndarray,
@@ -152,7 +152,7 @@ def run(
     Returns:
         The result document: ``outcome`` ``"captured"``, ``"timeout"`` (``max_iterations``
         reached) or ``"failed"`` (a robot had no collision-free move, or its planner broke the
-        contract of spec §11; ``error`` says which),
+        contract of docs/plugins.md; ``error`` says which),
         the trajectories, modes and metrics.
 
     Raises:

@@ -1,4 +1,4 @@
-"""Per-robot metrics of a run (spec §3), on exact geometry."""
+"""Per-robot metrics of a run (docs/result.md), on exact geometry."""
 
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ def _box_gap(lo: np.ndarray, hi: np.ndarray, qlo: np.ndarray, qhi: np.ndarray) -
 
 
 def collisions(world: World, path: np.ndarray) -> int:
-    """Iterations with a collision as defined in spec §1 (touching counts)."""
+    """Iterations with a collision as defined in docs/scenario.md#words (touching counts)."""
     path = np.asarray(path, dtype=float)
     n = len(path)
     hit = ~world.room.inside(path)
@@ -96,7 +96,7 @@ def min_clearance(world: World, path: np.ndarray) -> float | None:
 
 
 def robot_metrics(world: World, path: np.ndarray) -> dict[str, float | int | None]:
-    """A robot's metrics of spec §3 over ``path`` (its positions, start first) in ``world``."""
+    """A robot's metrics of docs/result.md over ``path`` (its positions, start first) in ``world``."""
     return {
         "path_length": path_length(path),
         "smoothness_deg": smoothness_deg(path),

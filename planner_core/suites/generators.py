@@ -2,7 +2,7 @@
 goal), ``patrol`` and ``track`` (a target that turns back, stops and starts).
 
 ``generate(family, count, seed)`` returns ``count`` scenario documents
-(``pathchase.scenario/1``, spec §2) as plain JSON-able dicts. They are used by the tests,
+(``pathchase.scenario/1``, docs/scenario.md) as plain JSON-able dicts. They are used by the tests,
 ``scripts/sweep.py`` and the bench's ``random`` suite.
 
 Every case is solvable *by construction*:
@@ -122,7 +122,7 @@ def _pt(p: Sequence[float] | np.ndarray) -> list[float]:
 
 
 def shape_geo(shape: Doc, offset: Sequence[float] = (0.0, 0.0)) -> _Geo:
-    """The distance geometry of a shape dict of spec §2 (translated by ``offset``)."""
+    """The distance geometry of a shape dict of docs/scenario.md (translated by ``offset``)."""
     dx, dy = float(offset[0]), float(offset[1])
     t = shape["type"]
     if t == "circle":

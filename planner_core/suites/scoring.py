@@ -1,4 +1,4 @@
-"""Scoring of finished runs and bench-row aggregation (spec §7 and §8): pure functions of result
+"""Scoring of finished runs and bench-row aggregation (docs/benchmarks.md#metrics and docs/knowledge.md#the-hindsight-lower-bound): pure functions of result
 documents, shared by ``pathchase bench`` (``clients/bench.py``) and the service's sweeps
 (``service/sweeps.py``), so a number means the same wherever it is computed.
 
@@ -6,15 +6,15 @@ Every result is scored independently of the planner's own metrics:
 
 * **collisions** are recounted with this module's own geometry (:func:`recount`): circles
   exact, polygons and rectangles with shapely, dynamic obstacles placed by the result's
-  offsets; touching counts (spec §1);
+  offsets; touching counts (docs/scenario.md#words);
 * **success**: captured, and neither robot collided;
-* **capture ratio**: capture iteration / the §8 lower bound
+* **capture ratio**: capture iteration / the hindsight lower bound
   (:func:`planner_core.geometry.geodesic.hindsight_lower_bound`, on the target's trajectory);
 * **path ratio** (static targets only): (chaser path length + its final distance to the goal)
   / a reference optimum (given by the caller, else the geodesic). The final distance is added
   so that stopping ``capture_radius`` short is not scored as a shorter path.
 
-Aggregation (:func:`summarise`) gives the spec §7 fields of one group of run records;
+Aggregation (:func:`summarise`) gives the docs/benchmarks.md#metrics fields of one group of run records;
 :func:`bootstrap_mean_ci` a mean with its 95 % percentile-bootstrap interval from a fixed seed
 (the same records always give the same interval).
 """
@@ -80,7 +80,7 @@ def _segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def recount(result: Mapping[str, Any], robot: str = "chaser") -> tuple[int, float | None]:
     """(iterations with a collision, minimum clearance) of ``robot``, by this module's geometry.
 
-    A collision at iteration k (spec §1): the position outside the room, or inside or on an
+    A collision at iteration k (docs/scenario.md#words): the position outside the room, or inside or on an
     obstacle (dynamic ones translated by the result's offsets at k), or (k ≥ 1) the segment of
     iteration k meeting a static obstacle or a dynamic one where it is at the end of k. Circles
     are exact discs; distances within 1e-9 count as touching.
@@ -183,7 +183,7 @@ _DEFAULT_CACHE = GeodesicCache()
 
 
 def lower_bound(result: Mapping[str, Any], cache: GeodesicCache | None = None) -> int | None:
-    """Spec §8 on the run's target trajectory (a static target needs one geodesic only)."""
+    """docs/knowledge.md#the-hindsight-lower-bound on the run's target trajectory (a static target needs one geodesic only)."""
     from planner_core.geometry.geodesic import hindsight_lower_bound
 
     cache = cache or _DEFAULT_CACHE
@@ -218,7 +218,7 @@ def path_ratio(path_length: float, final_distance: float, reference: float | Non
 
 def score_result(result: Mapping[str, Any], *, reference: float | None = None, reference_kind: str | None = None,
                  cache: GeodesicCache | None = None) -> dict[str, Any]:
-    """One finished run's record: outcome, recounted collisions, the §8 lower bound and ratios,
+    """One finished run's record: outcome, recounted collisions, the hindsight lower bound and ratios,
     path length and smoothness, timing. ``reference``: the static target's reference optimum
     path length (else the geodesic is used, ``reference_kind`` ``"geodesic"``)."""
     sc = result["scenario"]
@@ -303,7 +303,7 @@ def _common(values: Iterable[Any]) -> Any:
 
 
 def summarise(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """The spec §7 fields of one group of run records (as :func:`score_result` gives them;
+    """The docs/benchmarks.md#metrics fields of one group of run records (as :func:`score_result` gives them;
     a run without a result has ``outcome`` ``"failed"`` and ``None`` ratios)."""
     n = len(records)
     return {

@@ -1,4 +1,4 @@
-"""From the truth to what one robot observes (spec §9): the simulation's side of the view.
+"""From the truth to what one robot observes (docs/knowledge.md): the simulation's side of the view.
 
 An :class:`Observer` reads the :class:`~planner_core.world.truth.World` and, every iteration, builds
 the :class:`~planner_core.world.view.Observation` of one robot, which is all its
@@ -44,7 +44,7 @@ class Observer:
 
     def __init__(self, world: World, knowledge: str, sensing_range: float, *, chaser: bool = False) -> None:
         """The observer of one robot (the chaser when ``chaser``) in ``world``: what it knows
-        (``knowledge``: ``"sensors"`` or ``"map"``, spec §9) within ``sensing_range``."""
+        (``knowledge``: ``"sensors"`` or ``"map"``, docs/knowledge.md) within ``sensing_range``."""
         self.world = world
         self.knowledge = knowledge
         self.sr = float(sensing_range)

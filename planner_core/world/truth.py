@@ -2,7 +2,7 @@
 
 :class:`World` owns the truth. The chase loop (:mod:`planner_core.simulation.loop`) checks every
 move against it and counts collisions on it; planners never see it: they get a
-:class:`planner_core.world.view.View` that holds only what spec §9 lets a robot know, and the
+:class:`planner_core.world.view.View` that holds only what docs/knowledge.md lets a robot know, and the
 loop fills it from :meth:`World.sense_static` / :meth:`World.sense_dynamic`. The queries
 themselves are :class:`planner_core.geometry.obstacles.Obstacles`'s. Static obstacles sit in an STRtree
 so a query costs O(log n + hits) rather than O(n).

@@ -1,7 +1,7 @@
-"""What a robot's planner may know (spec §9): the observation view.
+"""What a robot's planner may know (docs/knowledge.md): the observation view.
 
 The simulation owns the truth (:class:`planner_core.world.truth.World`). Every iteration it hands
-each robot's :class:`View` an :class:`Observation`: plain data, only what §9 allows. The view
+each robot's :class:`View` an :class:`Observation`: plain data, only what docs/knowledge.md allows. The view
 answers the same exact queries as the world (:class:`planner_core.geometry.obstacles.Obstacles`) over
 what it has observed, so a planner written against those queries cannot tell where its answers
 come from, and cannot reach anything else: a view holds no reference to the world.
@@ -17,7 +17,7 @@ What a view knows:
     disc, so nothing beyond the range), and, remembered from then on, those clipped pieces
     (per obstacle, from positions at least ``sensing_range / 16`` apart: the slivers between
     two such discs are not kept) and every obstacle once wholly within range, whole. So the
-    memory is a subset of what §9 allows, never more, and it only grows. No line-of-sight
+    memory is a subset of what docs/knowledge.md allows, never more, and it only grows. No line-of-sight
     occlusion is modelled: a sensor sees through obstacles within its range;
 * dynamic obstacles: their shapes and positions at the current iteration, all of them under
   ``"map"``, those within ``sensing_range`` under ``"sensors"``. A shape is given as it was
@@ -104,7 +104,7 @@ def estimate_velocity(seen: Sequence[tuple[int, np.ndarray]], lo: np.ndarray, hi
 
 
 class View(Obstacles):
-    """One robot's knowledge (spec §9), with the world's query interface."""
+    """One robot's knowledge (docs/knowledge.md), with the world's query interface."""
 
     def __init__(self, room: Room, knowledge: str, sensing_range: float) -> None:
         """An empty view of ``room`` for a robot of ``knowledge`` (one of :data:`KNOWLEDGE`)

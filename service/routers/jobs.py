@@ -1,4 +1,4 @@
-"""``/v1/jobs``: submit, inspect, stream, cancel, delete (spec §5).
+"""``/v1/jobs``: submit, inspect, stream, cancel, delete (docs/rest-api.md).
 
 The routes reach Redis only through :mod:`service.store` (reads) and :mod:`service.queue`
 (changes); their resources come from :mod:`service.deps`. A Redis error in any of them is a

@@ -1,4 +1,4 @@
-"""``/v1/planners``: every planner found (built-in and plugins, spec §11), with its settings."""
+"""``/v1/planners``: every planner found (built-in and plugins, docs/plugins.md), with its settings."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``/v1/sweeps`` (spec §10): submit an experiment, follow it, read its rows, runs and results."""
+"""``/v1/sweeps`` (docs/sweeps.md): submit an experiment, follow it, read its rows, runs and results."""
 
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ SWEEP_BODY = {
     "requestBody": {
         "required": True,
         "content": {JSON: {"schema": {"$ref": "#/components/schemas/SweepSpec"}}},
-        "description": "An experiment: scenarios × seeds × planners × knowledge × grid points × variants (spec §10).",
+        "description": "An experiment: scenarios × seeds × planners × knowledge × grid points × variants (docs/sweeps.md).",
     }
 }
 
@@ -146,7 +146,7 @@ async def _plan(svc: Any, sid: str, bases: list[int] | None = None) -> Any:
 
 
 @router.get("/sweeps/{sweep_id}/rows", response_model=list[SweepRow], responses={404: _ERR},
-            summary="Bench rows (spec §7) per group, with means and 95 % intervals of the ratios")
+            summary="Bench rows (docs/benchmarks.md#metrics) per group, with means and 95 % intervals of the ratios")
 async def sweep_rows(request: Request, sweep_id: str) -> Response:
     from service.sweeps import group_rows
 

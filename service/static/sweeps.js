@@ -1,4 +1,4 @@
-// Sweeps (spec §10). The Sweeps tab lists the service's sweeps (GET v1/sweeps, refreshed every
+// Sweeps (docs/sweeps.md). The Sweeps tab lists the service's sweeps (GET v1/sweeps, refreshed every
 // 2 s while the page is visible); choosing one turns the main panel into its results
 // (SweepView): the per-group chart of a metric, the metric against a numeric grid parameter
 // where there is one, and the rows table with the 95 % intervals and the runs' CSV. While the

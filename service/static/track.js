@@ -1,5 +1,5 @@
 // A chase as the page knows it: grown event by event while a job runs, or whole from a result
-// document. Index k is iteration k (0 = the start state), as in the result document (spec §3).
+// document. Index k is iteration k (0 = the start state), as in the result document (docs/result.md).
 
 export class Track {
   /** `scenario` may be null when the page does not know it (a job submitted elsewhere). */

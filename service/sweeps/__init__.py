@@ -1,4 +1,4 @@
-"""Sweeps (spec §10): an experiment as one request, run as batches on the workers.
+"""Sweeps (docs/sweeps.md): an experiment as one request, run as batches on the workers.
 
 By responsibility:
 

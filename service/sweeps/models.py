@@ -1,4 +1,4 @@
-"""Typed answers of the sweeps API (spec §10)."""
+"""Typed answers of the sweeps API (docs/sweeps.md)."""
 
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ class SweepList(BaseModel):
 
 
 class SweepRow(BaseModel):
-    """``GET /v1/sweeps/{id}/rows``: spec §7 bench fields for one group, with ``group`` and the
+    """``GET /v1/sweeps/{id}/rows``: docs/benchmarks.md#metrics bench fields for one group, with ``group`` and the
     means and 95 % bootstrap intervals of the ratios."""
 
     model_config = ConfigDict(extra="allow")

@@ -1,4 +1,4 @@
-"""A sweep's rows: one per run (from its result, or failed), grouped bench rows (spec §7), CSV."""
+"""A sweep's rows: one per run (from its result, or failed), grouped bench rows (docs/benchmarks.md#metrics), CSV."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Any
 
 from service.sweeps.plan import Plan
 
-#: The run row (``GET /v1/sweeps/{id}/runs``): spec §10's fields first, then the rest of the score.
+#: The run row (``GET /v1/sweeps/{id}/runs``): docs/sweeps.md's fields first, then the rest of the score.
 RUN_FIELDS: tuple[str, ...] = (
     "index", "scenario", "seed", "outcome", "capture_iteration", "lower_bound", "capture_ratio", "path_length",
     "collisions", "elapsed_s",
@@ -55,7 +55,7 @@ def _bench_record(row: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def group_rows(plan: Plan, rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """Spec §7 rows, one per group (scenario set × planner × knowledge × grid point × variant),
+    """docs/benchmarks.md#metrics rows, one per group (scenario set × planner × knowledge × grid point × variant),
     in run order, with ``group``, and means and 95 % bootstrap intervals of the ratios."""
     from planner_core.suites.scoring import summarise, with_intervals
 

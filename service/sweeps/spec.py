@@ -1,4 +1,4 @@
-"""The request of ``POST /v1/sweeps`` (spec §10): its model, its limits, and the run count
+"""The request of ``POST /v1/sweeps`` (docs/sweeps.md): its model, its limits, and the run count
 computed from the axes' lengths alone, before anything is expanded or generated."""
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ class GeneratorSpec(BaseModel):
 
 
 class SweepSpec(BaseModel):
-    """The request body of ``POST /v1/sweeps`` (spec §10)."""
+    """The request body of ``POST /v1/sweeps`` (docs/sweeps.md)."""
 
     model_config = ConfigDict(extra="forbid")
     name: StrictStr = Field("sweep", max_length=200, description="Free text.")

@@ -1,4 +1,4 @@
-"""``pathchase bench``: rows (spec §7), the independent recount, local and server runs, the CLI."""
+"""``pathchase bench``: rows (docs/benchmarks.md#metrics), the independent recount, local and server runs, the CLI."""
 
 from __future__ import annotations
 
@@ -229,7 +229,7 @@ def test_cli_unreachable_server_exits_3() -> None:
     assert p.returncode == 3 and p.stderr.startswith("error:")
     env = {"PATHCHASE_URL": "http://127.0.0.1:9"}
     p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pso-ba", "--json", extra_env=env)
-    assert p.returncode == 3  # the URL comes from the environment too (spec §4)
+    assert p.returncode == 3  # the URL comes from the environment too (docs/cli.md)
     p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pso-ba", "--json", "--local", extra_env=env)
     assert p.returncode == 0 and json.loads(p.stdout)[0]["runs"] == 1
 

@@ -1,5 +1,5 @@
 """``pathchase scenarios --import FILE [--track CSV] [--target X,Y --goal X,Y --chaser X,Y]`` and
-``--generate patrol|track`` (spec §4), run as a user runs them: a subprocess."""
+``--generate patrol|track`` (docs/cli.md), run as a user runs them: a subprocess."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The local commands of the ``pathchase`` CLI (spec §4), run as a user runs them: a subprocess.
+"""The local commands of the ``pathchase`` CLI (docs/cli.md), run as a user runs them: a subprocess.
 
 Exit codes: 0 captured, 1 timeout/failed, 2 bad input or usage (one line on stderr naming the
 field, no traceback)."""

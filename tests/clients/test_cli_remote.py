@@ -1,6 +1,6 @@
 """The CLI's remote commands (``pathchase submit/status/result/cancel/delete/jobs``) as
 subprocesses against one live ``pathchase serve`` (with a bearer token): output, exit codes of
-spec §4 (0 ok, 1 job failed/cancelled, 2 bad input, 3 unreachable/refused), one-line messages,
+docs/cli.md (0 ok, 1 job failed/cancelled, 2 bad input, 3 unreachable/refused), one-line messages,
 never a traceback."""
 
 from __future__ import annotations

@@ -161,7 +161,7 @@ def test_conflicts_cancel_and_job_cancelled(pc: PathchaseClient) -> None:
 
 
 def test_the_spec_example(server: Server) -> None:
-    """Spec §6, as written."""
+    """docs/client.md, as written."""
     from clients import PathchaseClient as Client
 
     scenario = dict(TINY, seed=8)

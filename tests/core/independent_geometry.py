@@ -1,11 +1,11 @@
-"""An independent collision and consistency checker for result documents (spec §1, §3).
+"""An independent collision and consistency checker for result documents (docs/scenario.md#words, docs/result.md).
 
 Written on purpose WITHOUT the planner's geometry (no ``planner_core.world.truth``, no
 ``planner_core.documents`` ``.polygon()``): obstacles are built straight from the document's
 ``scenario`` — polygons and rectangles as shapely geometries, circles analytically (a point at
 distance ≤ radius from the centre is a collision; segment–circle distance in closed form).
 
-Collision (spec §1), counted per iteration k = 0 … iterations:
+Collision (docs/scenario.md#words), counted per iteration k = 0 … iterations:
 
 * the robot's position at k lies inside or ON the boundary of an obstacle in its position at
   iteration k (static, or dynamic translated by ``dynamic_obstacle_offsets[j][k]``), or outside
@@ -187,7 +187,7 @@ def _trajectory(doc: Mapping, robot: str) -> np.ndarray:
 
 def collision_details(doc: Mapping, robot: str, *, recomputed_offsets: bool = False
                       ) -> dict[int, list[str]]:
-    """``{iteration: [reasons]}`` for every iteration with a collision of ``robot`` (spec §1)."""
+    """``{iteration: [reasons]}`` for every iteration with a collision of ``robot`` (docs/scenario.md#words)."""
     scn = _scenario(doc)
     pts = _trajectory(doc, robot)
     n = len(pts)
@@ -217,12 +217,12 @@ def collision_details(doc: Mapping, robot: str, *, recomputed_offsets: bool = Fa
 
 
 def collision_iterations(doc: Mapping, robot: str, **kw) -> list[int]:
-    """The iterations at which ``robot`` collides (spec §1)."""
+    """The iterations at which ``robot`` collides (docs/scenario.md#words)."""
     return list(collision_details(doc, robot, **kw))
 
 
 def count_collisions(doc: Mapping, robot: str, **kw) -> int:
-    """Number of iterations with a collision of ``robot``, as spec §3's ``collisions``."""
+    """Number of iterations with a collision of ``robot``, as docs/result.md's ``collisions``."""
     return len(collision_details(doc, robot, **kw))
 
 
@@ -278,7 +278,7 @@ def _close(a: float, b: float, rel: float = 1e-6, abs_: float = 1e-6) -> bool:
 
 
 def check_document(doc: Mapping) -> None:
-    """Assert that a result document is consistent with spec §3 (raises AssertionError)."""
+    """Assert that a result document is consistent with docs/result.md (raises AssertionError)."""
     assert doc.get("schema") == "pathchase.result/1", f"schema is {doc.get('schema')!r}"
     scn = doc["scenario"]
     for key in ("room", "target", "chaser", "capture_radius", "max_iterations"):
@@ -326,7 +326,7 @@ def check_document(doc: Mapping) -> None:
         allowed = set(METHOD_MODES) | {algorithm}
         track = (scn["target"].get("track") or []) if robot == "target" else []
         if track:
-            # a recorded track is followed exactly, one point per iteration (spec §2)
+            # a recorded track is followed exactly, one point per iteration (docs/scenario.md)
             allowed.add("track")
             upto = min(len(track), n)
             got = np.asarray(doc["trajectories"]["target"][1 : upto + 1], dtype=float)

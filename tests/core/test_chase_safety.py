@@ -3,7 +3,7 @@
 1. Self-tests of the checker on hand-made result documents (no planner needed).
 2. A representative few chases (``paper`` and 3 generated cases per family) through
    ``planner_core.simulation.loop.run``: captured, zero collisions, every step within the robot's
-   step, the document consistent with spec §3.
+   step, the document consistent with docs/result.md.
 3. ``pathchase run FILE --json`` as a subprocess (what the acceptance suite runs).
 4. Determinism: same document → same result; another seed → another trajectory.
 

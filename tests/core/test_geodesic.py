@@ -1,4 +1,4 @@
-"""Geodesic distances around static obstacles and the hindsight lower bound (spec §8)."""
+"""Geodesic distances around static obstacles and the hindsight lower bound (docs/knowledge.md#the-hindsight-lower-bound)."""
 
 from __future__ import annotations
 
@@ -142,7 +142,7 @@ def test_distance_table_equals_the_search(family: str) -> None:
     assert blocked > 0  # the table was used, not only straight lines
 
 
-# ----------------------------------------------------------------- the lower bound (§8)
+# ----------------------------------------------------------------- the lower bound (docs/knowledge.md)
 
 
 def test_lower_bound_static_target_exact() -> None:

@@ -1,4 +1,4 @@
-"""Spec §9: what a planner may know. Each rule is checked by changing what a robot could not
+"""docs/knowledge.md: what a planner may know. Each rule is checked by changing what a robot could not
 have observed and asserting that nothing it decided changes (and, so the tests have teeth,
 that the change does matter once it can be observed, or under ``"map"``).
 
@@ -305,7 +305,7 @@ def _route_doc(algorithm: str, knowledge: str, goal: list[float]) -> dict:
 @pytest.mark.parametrize("knowledge", ["sensors", "map"])
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_the_targets_route_changes_nothing_before_its_track_does(algorithm: str, knowledge: str) -> None:
-    # Spec §9: the chaser sees positions only, never the route. Two targets with the same first
+    # docs/knowledge.md: the chaser sees positions only, never the route. Two targets with the same first
     # waypoint and different goals after it share their first 40+ positions (the target's
     # planner is handed the same waypoint) and then split; the chaser's moves must be the
     # same bit for bit up to the split, and differ after it.

@@ -1,6 +1,6 @@
 """``planner.algorithm = "ompl"``: OMPL's RRTConnect as a peer baseline.
 
-Determinism (spec §3) is checked where it can break: OMPL's random numbers are process-global,
+Determinism (docs/result.md) is checked where it can break: OMPL's random numbers are process-global,
 so the same seed must give the same path after other seeds were used in the same process.
 Paths are checked free with plain shapely on the scenario's shapes (not the planner's queries).
 """

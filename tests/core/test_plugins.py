@@ -1,4 +1,4 @@
-"""Planners as plugins (spec §11): settings validated against the chosen planner's Params,
+"""Planners as plugins (docs/plugins.md): settings validated against the chosen planner's Params,
 discovery through entry points (broken and duplicate plugins reported by name), a simulation
 that trusts no planner, and the contract check (one planner made to break each rule)."""
 

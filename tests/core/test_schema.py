@@ -1,4 +1,4 @@
-"""The scenario and result documents (spec §2–§3): every bad input of §2 is rejected with a
+"""The scenario and result documents (docs/scenario.md, docs/result.md): every bad input of docs/scenario.md is rejected with a
 ``ScenarioError`` naming the field as a dotted path; valid documents round-trip."""
 
 from __future__ import annotations
@@ -125,7 +125,7 @@ def test_planner_defaults() -> None:
         gamma_min=0.1, gamma_max=2.0, ba_bats=10, ba_iterations=10, f_min=0.0, f_max=2.0,
         loudness=1.0, pulse_rate=0.5, ba_sigma=0.1, step_completion=True, ds=0.5, ls_scale=1.0, n_sensors=12,
         sensing_range=10.0, wall_distance=1.5, memory_radius=1.0, hard_margin=0.05,
-        knowledge="sensors", aim="target",  # spec §9
+        knowledge="sensors", aim="target",  # docs/knowledge.md
     )
     assert p.model_dump() == expected
     baselines = {"ba": dict(ba_alpha=0.9, ba_gamma=0.9), "apf": dict(apf_gain=0.2, apf_influence=5.0),
@@ -237,7 +237,7 @@ def test_other_shapes_polygons() -> None:
     assert p.polygon().area == pytest.approx(6.0)
 
 
-# ------------------------------------------------------------------ bad input (spec §2)
+# ------------------------------------------------------------------ bad input (docs/scenario.md)
 
 BAD: list[tuple[str, Callable[[dict[str, Any]], Any], str]] = [
     # robots inside obstacles or outside the room

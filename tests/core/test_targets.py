@@ -1,4 +1,4 @@
-"""Targets beyond one goal (spec §2): ``target.route`` (with ``loop``) and ``target.track``.
+"""Targets beyond one goal (docs/scenario.md): ``target.route`` (with ``loop``) and ``target.track``.
 
 Validation names the field and the index; the simulation hands the target's planner its route's
 waypoints in turn and follows a track exactly. Checked on the result's trajectories with plain
@@ -56,7 +56,7 @@ def _errors(doc: dict) -> list[tuple[str, str]]:
     ({"goal": None, "track": [[11.2, 10]]}, "target.track[0]", "from start"),
     ({"goal": None, "track": [[11, 10], [11, 10], [11, -0.5]]}, "target.track[2]", "outside the room"),
     ({"goal": None, "start": [39.5, 39.5], "track": [[40.2, 40.2]]}, "target.track[0]", "inside static_obstacles[0]"),
-    # both ends clear, the step between them through the box's corner (spec §1: a collision)
+    # both ends clear, the step between them through the box's corner (docs/scenario.md#words: a collision)
     ({"goal": None, "start": [40.5, 39.8], "track": [[39.8, 40.5]]}, "target.track[0]", "crosses static_obstacles[0]"),
     ({"track": [[10.5, 10]]}, "target.goal", "omit it"),
     ({"goal": None, "track": [[10.5, 10]], "route": [[10, 90]]}, "target.route", "either a track or a route"),

@@ -1,5 +1,5 @@
 """A planner plugin unknown to this repository, installed beside the pathchase wheel, runs
-everywhere a built-in planner does (spec §11): ``pathchase planners --json``, ``pathchase run``,
+everywhere a built-in planner does (docs/plugins.md): ``pathchase planners --json``, ``pathchase run``,
 ``pathchase bench --planners``, a live ``pathchase serve`` job and sweep, ``GET /v1/planners``;
 a bad setting is exit 2 / 422 naming the field; a plugin that raises at iteration 5 or returns a
 move twice its step gives a ``failed`` run naming it while the service keeps serving.

@@ -1,4 +1,4 @@
-"""The REST API of spec §5 against a live ``pathchase serve`` (embedded Redis, 2 workers)."""
+"""The REST API of docs/rest-api.md against a live ``pathchase serve`` (embedded Redis, 2 workers)."""
 
 from __future__ import annotations
 

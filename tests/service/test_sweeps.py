@@ -1,4 +1,4 @@
-"""Sweeps (spec §10) on a real redis-server: the app in-process (TestClient) and a burst
+"""Sweeps (docs/sweeps.md) on a real redis-server: the app in-process (TestClient) and a burst
 ``pathchase worker`` that drains the queue; every property is checked against an independent
 computation (``planner_core.run`` of the expanded scenario, our own count of lines and indices)."""
 
