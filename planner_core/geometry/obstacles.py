@@ -30,9 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from numba import njit
 from shapely import Polygon
 
-__all__ = ["Obstacles", "Room", "StaticIndex", "reflect_step", "segments"]
+__all__ = ["Obstacles", "Room", "StaticIndex", "reflect_step", "reflect_steps", "segments"]
 
 _FOCUS_MIN = 16  # below this many moving obstacles, focusing costs more than it saves
 
@@ -103,6 +104,58 @@ def reflect_step(
     # A speed larger than the free span could overshoot twice; clamp to stay inside.
     new = np.clip(new, wall_lo - lo, wall_hi - hi)
     return new, vel
+
+
+@njit(cache=True)
+def _reflect_steps(cur: np.ndarray, vel: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                   wall_lo: np.ndarray, wall_hi: np.ndarray, out: np.ndarray) -> None:
+    """:func:`reflect_step` ``out.shape[1]`` times, writing every offset to ``out`` and the
+    last velocity to ``vel``: the same float operations in the same order, per scalar."""
+    for j in range(cur.shape[0]):
+        for d in range(2):
+            o = cur[j, d]
+            v = vel[j, d]
+            wl = wall_lo[d]
+            wh = wall_hi[d]
+            low = wl - lo[j, d]
+            high = wh - hi[j, d]
+            for i in range(out.shape[1]):
+                new = o + v
+                under = lo[j, d] + new - wl
+                over = hi[j, d] + new - wh
+                if under < 0.0:
+                    new = new - 2.0 * under
+                if over > 0.0:
+                    new = new - 2.0 * over
+                if under < 0.0 or over > 0.0:
+                    v = -v
+                # np.clip(x, a, b) is min(max(x, a), b)
+                if new < low:
+                    new = low
+                if new > high:
+                    new = high
+                out[j, i, d] = new
+                o = new
+            vel[j, d] = v
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's on-disk cache) this module's kernel with a tiny call."""
+    reflect_steps(np.zeros((1, 2)), np.ones((1, 2)), np.zeros((1, 2)), np.ones((1, 2)), Room(0.0, 0.0, 4.0, 4.0), 1)
+
+
+def reflect_steps(offsets: np.ndarray, velocity: np.ndarray, lo: np.ndarray, hi: np.ndarray, room: Room,
+                  n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` iterations of :func:`reflect_step` at once: the (m, n, 2) offsets after each of
+    them and the (m, 2) velocity after the last, bit for bit what ``n`` calls give."""
+    cur = np.ascontiguousarray(offsets, dtype=np.float64).reshape(-1, 2)
+    vel = np.array(velocity, dtype=np.float64).reshape(-1, 2)
+    out = np.empty((len(cur), int(n), 2))
+    if len(cur) and n > 0:
+        _reflect_steps(cur, vel, np.ascontiguousarray(lo, dtype=np.float64).reshape(-1, 2),
+                       np.ascontiguousarray(hi, dtype=np.float64).reshape(-1, 2),
+                       np.array([room.xmin, room.ymin]), np.array([room.xmax, room.ymax]), out)
+    return out, vel
 
 
 class StaticIndex:

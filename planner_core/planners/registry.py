@@ -18,7 +18,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from planner_core.geometry import segment_visibility
+from planner_core.geometry import obstacles, segment_visibility
 from planner_core.paper import optimiser
 from planner_core.paper.method import RobotPlanner
 from planner_core.planners import baselines, predictive
@@ -56,6 +56,7 @@ def warm_up(algorithms: set[str] | None = None) -> None:
     """Compile (or load from numba's on-disk cache) the kernels of these planners (all: None),
     and the geodesics' (several planners use them, and every run's hindsight bound, spec §8)."""
     segment_visibility.warm_up()
+    obstacles.warm_up()
     for name in sorted(PLANNERS if algorithms is None else algorithms):
         for kernel in _KERNELS.get(name, ()):
             kernel()

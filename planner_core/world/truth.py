@@ -16,7 +16,7 @@ import numpy as np
 import shapely
 from shapely import Polygon
 
-from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step, segments
+from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step, reflect_steps, segments
 
 __all__ = ["Room", "World", "reflect_step", "segments"]
 
@@ -84,13 +84,7 @@ class World(Obstacles):
             return
         n_new = max(k + 1 - have, _CHUNK)
         lo, hi = self._reflect_bounds[:, :2], self._reflect_bounds[:, 2:]
-        cur = self._offsets[:, -1, :]
-        out = np.empty((self.n_dynamic, n_new, 2))
-        vel = self._vel
-        for i in range(n_new):
-            cur, vel = reflect_step(cur, vel, lo, hi, self.room)
-            out[:, i, :] = cur
-        self._vel = vel
+        out, self._vel = reflect_steps(self._offsets[:, -1, :], self._vel, lo, hi, self.room, n_new)
         self._offsets = np.concatenate([self._offsets, out], axis=1)
 
     def offset(self, k: int) -> np.ndarray:

@@ -37,7 +37,7 @@ import numpy as np
 import shapely
 from shapely import Polygon
 
-from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step
+from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step, reflect_steps
 from planner_core.geometry.segment_visibility import tolerance
 
 __all__ = ["DynamicSighting", "Observation", "View", "estimate_velocity"]
@@ -269,12 +269,6 @@ class View(Obstacles):
         have = self._pred.shape[1] - 1
         if h <= have:
             return
-        n = len(self._now)
         grow = max(h - have, 8)
-        out = np.empty((n, grow, 2))
-        cur, vel = self._pred[:, -1, :], self._pred_vel
-        for i in range(grow):
-            cur, vel = reflect_step(cur, vel, self._lo, self._hi, self.room)
-            out[:, i, :] = cur
-        self._pred_vel = vel
+        out, self._pred_vel = reflect_steps(self._pred[:, -1, :], self._pred_vel, self._lo, self._hi, self.room, grow)
         self._pred = np.concatenate([self._pred, out], axis=1)
