@@ -38,6 +38,7 @@ Choices where the paper is silent (all documented in docs/optimiser_budget.md):
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -247,8 +248,18 @@ class PsoBaDraws(NamedTuple):
     loud: FloatArray  # (IP, NP, IB, NB): compared with A_i: acceptance when below
 
 
-def draw_pso_ba(config: PsoBaConfig, rng: np.random.Generator) -> PsoBaDraws:
-    """Draw every random number of one pick in one call (fixed layout, so fixed stream use)."""
+class _Layout(NamedTuple):
+    """What every pick with one configuration shares: where each draw lies in the one buffer,
+    and the kernel's scalar arguments, as floats."""
+
+    size: int
+    parts: tuple[tuple[str, int, int, tuple[int, ...]], ...]  # (name, start, stop, shape)
+    eps: tuple[int, int]  # the slice of the buffer that holds ε of (14)
+    scalars: tuple[float, ...]  # c1, c2, inertia, alpha/gamma box, f_min, f_max, A0, r0, sigma
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(config: PsoBaConfig) -> _Layout:
     n_p, i_p = config.pso_particles, config.pso_iterations
     n_b, i_b = config.ba_bats, config.ba_iterations
     shapes = {
@@ -261,15 +272,29 @@ def draw_pso_ba(config: PsoBaConfig, rng: np.random.Generator) -> PsoBaDraws:
         "eps": (i_p, n_p, i_b, n_b, 2),
         "loud": (i_p, n_p, i_b, n_b),
     }
-    sizes = [math.prod(s) for s in shapes.values()]
-    buf = rng.random(sum(sizes))
-    parts: dict[str, FloatArray] = {}
+    parts = []
     start = 0
-    for (name, shape), size in zip(shapes.items(), sizes):
-        parts[name] = buf[start : start + size].reshape(shape)
+    for name, shape in shapes.items():
+        size = math.prod(shape)
+        parts.append((name, start, start + size, shape))
         start += size
-    parts["eps"] = 2.0 * parts["eps"] - 1.0
-    return PsoBaDraws(**parts)
+    eps = next((a, b) for name, a, b, _ in parts if name == "eps")
+    c = config
+    scalars = tuple(float(x) for x in (
+        c.pso_c1, c.pso_c2, c.pso_inertia, c.alpha_min, c.alpha_max, c.gamma_min, c.gamma_max,
+        c.f_min, c.f_max, c.loudness, c.pulse_rate, c.ba_sigma))
+    return _Layout(start, tuple(parts), eps, scalars)
+
+
+def draw_pso_ba(config: PsoBaConfig, rng: np.random.Generator) -> PsoBaDraws:
+    """Draw every random number of one pick in one call (fixed layout, so fixed stream use)."""
+    layout = _layout(config)
+    buf = rng.random(layout.size)
+    eps = buf[layout.eps[0] : layout.eps[1]]
+    # in place: the same two roundings as 2.0 * eps - 1.0, without two temporaries
+    np.multiply(eps, 2.0, out=eps)
+    np.subtract(eps, 1.0, out=eps)
+    return PsoBaDraws(*(buf[a:b].reshape(shape) for _, a, b, shape in layout.parts))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -628,7 +653,7 @@ def _check_inputs(position: ArrayLike, goal: ArrayLike, step: float,
     g = np.asarray(goal, dtype=np.float64).reshape(-1)
     if p.shape != (2,) or g.shape != (2,):
         raise ValueError("position and goal must be points (x, y)")
-    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(g))):
+    if not (math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(g[0]) and math.isfinite(g[1])):
         raise ValueError("position and goal must be finite")
     if not (step > 0.0 and math.isfinite(step)):
         raise ValueError(f"step must be positive and finite, got {step!r}")
@@ -657,13 +682,13 @@ def pso_ba_pick_from_draws(
     p, g = _check_inputs(position, goal, step, ref_distance)
     c = config
     inside = _goal_in_disc(p, g, step)
-    fa = np.zeros(FITNESS_PARAMS)
-    fa[:7] = (g[0], g[1], ref_distance, c.w1, c.w2, c.e, c.distance_floor)
+    fa = np.array((g[0], g[1], ref_distance, c.w1, c.w2, c.e, c.distance_floor, *_NO_ROUTE), dtype=np.float64)
     return run_kernel(FITNESS_PAPER, fa, _NO_FIELD, p, step, g if inside else None,
                       bool(step_completion) and not inside, config, draws)
 
 
 _NO_FIELD = np.zeros((1, 1))
+_NO_ROUTE = (0.0,) * (FITNESS_PARAMS - 7)  # the route's parameter slots, unused by the paper's fitness
 
 
 def run_kernel(kind: int, fa: NDArray[np.float64], field: NDArray[np.float64], position: FloatArray,
@@ -674,15 +699,11 @@ def run_kernel(kind: int, fa: NDArray[np.float64], field: NDArray[np.float64], p
     ``field``); ``seed``: the point bat 0 of every BA run starts at."""
     if len(fa) != FITNESS_PARAMS:
         raise ValueError(f"fa: {FITNESS_PARAMS} parameters expected, got {len(fa)}")
-    c = config
     sx, sy = (float(position[0]), float(position[1])) if seed is None else (float(seed[0]), float(seed[1]))
     x, y, fit = _KERNELS[int(kind)](
         np.ascontiguousarray(fa, dtype=np.float64), np.ascontiguousarray(field, dtype=np.float64),
         float(position[0]), float(position[1]), float(step), sx, sy, seed is not None, bool(completion),
-        float(c.pso_c1), float(c.pso_c2), float(c.pso_inertia),
-        float(c.alpha_min), float(c.alpha_max), float(c.gamma_min), float(c.gamma_max),
-        float(c.f_min), float(c.f_max), float(c.loudness), float(c.pulse_rate),
-        float(c.ba_sigma),
+        *_layout(config).scalars,
         draws.pso_init, draws.pso_r1, draws.pso_r2, draws.bat_init,
         draws.beta, draws.pulse, draws.eps, draws.loud,
     )
