@@ -43,10 +43,13 @@ def segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     silently miss degenerate two-point lines)."""
     a = np.asarray(a, dtype=float).reshape(-1, 2)
     b = np.asarray(b, dtype=float).reshape(-1, 2)
-    out = shapely.linestrings(np.stack([a, b], axis=1))
-    same = np.all(a == b, axis=1)
+    coords = np.empty((max(len(a), len(b)), 2, 2))
+    coords[:, 0] = a
+    coords[:, 1] = b
+    out = shapely.linestrings(coords)
+    same = (coords[:, 0, 0] == coords[:, 1, 0]) & (coords[:, 0, 1] == coords[:, 1, 1])
     if same.any():
-        out[same] = shapely.points(a[same])
+        out[same] = shapely.points(coords[same, 0])
     return out
 
 
@@ -321,6 +324,7 @@ class Obstacles:
     def has_static(self) -> bool:
         return any(len(i) for i in self._static_indexes())
 
+
     def static_nearest_distance(self, pts: np.ndarray) -> np.ndarray:
         """Distance from each point to the nearest static obstacle (``inf`` without any)."""
         pts = np.asarray(pts, dtype=float).reshape(-1, 2)
@@ -341,7 +345,9 @@ class Obstacles:
         ``cap`` means "at least cap". Zero-length segments are points.
         """
         a = np.asarray(a, dtype=float).reshape(-1, 2)
-        b = np.broadcast_to(np.asarray(b, dtype=float).reshape(-1, 2), a.shape) if len(a) else np.zeros((0, 2))
+        b = np.asarray(b, dtype=float).reshape(-1, 2)
+        if b.shape != a.shape:
+            b = np.broadcast_to(b, a.shape) if len(a) else np.zeros((0, 2))
         out = np.full(len(a), float(cap))
         if not len(a):
             return out

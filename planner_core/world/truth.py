@@ -68,6 +68,9 @@ class World(Obstacles):
     def _static_indexes(self) -> Sequence[StaticIndex]:
         return (self._index,)
 
+    def has_static(self) -> bool:
+        return len(self._index) > 0
+
     @property
     def n_static(self) -> int:
         return len(self._index)

@@ -207,6 +207,9 @@ class View(Obstacles):
     def n_static(self) -> int:
         return self._n_static
 
+    def has_static(self) -> bool:
+        return bool(len(self._memory) or len(self._scan))
+
     def _static_indexes(self) -> Sequence[StaticIndex]:
         # One tree over memory and scan, built on the first query after an observation: a
         # move asks a few dozen queries, each then one tree query. A large memory keeps its
