@@ -3,6 +3,7 @@ and the moving obstacle, a shape with a speed and a heading."""
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
@@ -97,6 +98,17 @@ class PolygonShape(FrozenModel):
         return PolygonShape(type="polygon", points=tuple((x + dx, y + dy) for x, y in self.points))
 
 
+@functools.lru_cache(maxsize=8)
+def _unit_polygon(segments: int) -> Any:
+    """(segments, 2) vertices of the regular polygon on the unit circle (read only)."""
+    import numpy as np
+
+    step = 2.0 * math.pi / segments
+    unit = np.array([(math.cos(i * step), math.sin(i * step)) for i in range(segments)])
+    unit.flags.writeable = False
+    return unit
+
+
 def circle_rings(circles: Sequence[CircleShape], segments: int = CIRCLE_SEGMENTS) -> Any:
     """(n, segments, 2) vertices of the circumscribed regular polygons of many circles at once.
 
@@ -107,8 +119,7 @@ def circle_rings(circles: Sequence[CircleShape], segments: int = CIRCLE_SEGMENTS
 
     if segments < 3:
         raise ValueError("segments must be at least 3")
-    step = 2.0 * math.pi / segments
-    unit = np.array([(math.cos(i * step), math.sin(i * step)) for i in range(segments)])
+    unit = _unit_polygon(segments)
     centers = np.array([c.center for c in circles], dtype=float).reshape(-1, 1, 2)
     radii = np.array([c.radius for c in circles], dtype=float).reshape(-1, 1, 1) / math.cos(math.pi / segments)
     return centers + radii * unit[None, :, :]

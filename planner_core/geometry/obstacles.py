@@ -142,8 +142,15 @@ def _reflect_steps(cur: np.ndarray, vel: np.ndarray, lo: np.ndarray, hi: np.ndar
             vel[j, d] = v
 
 
+_warm = False
+
+
 def warm_up() -> None:
     """Compile (or load from numba's on-disk cache) this module's kernel with a tiny call."""
+    global _warm
+    if _warm:
+        return
+    _warm = True
     reflect_steps(np.zeros((1, 2)), np.ones((1, 2)), np.zeros((1, 2)), np.ones((1, 2)), Room(0.0, 0.0, 4.0, 4.0), 1)
 
 

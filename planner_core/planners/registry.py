@@ -52,14 +52,21 @@ _KERNELS: dict[str, tuple[Callable[[], None], ...]] = {
 }
 
 
+_WARM: set[str] = set()  # the planners whose kernels this process has compiled or loaded
+
+
 def warm_up(algorithms: set[str] | None = None) -> None:
     """Compile (or load from numba's on-disk cache) the kernels of these planners (all: None),
-    and the geodesics' (several planners use them, and every run's hindsight bound, spec §8)."""
+    and the geodesics' (several planners use them, and every run's hindsight bound, spec §8).
+    Once per planner per process: every run calls it."""
     segment_visibility.warm_up()
     obstacles.warm_up()
     for name in sorted(PLANNERS if algorithms is None else algorithms):
+        if name in _WARM:
+            continue
         for kernel in _KERNELS.get(name, ()):
             kernel()
+        _WARM.add(name)
 
 
 def make_planner(settings: Any, step: float, start: np.ndarray, first_goal: np.ndarray,
