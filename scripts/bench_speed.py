@@ -76,15 +76,14 @@ def measure(figure: str, repeat: int, n_random: int) -> dict[str, Any]:
     iterations = 0
     for doc in _docs(figure, n_random):
         best = float("inf")
+        sc = parse_scenario(doc)
         for _ in range(repeat):
             t = time.process_time()
-            if figure == "short":
+            if figure == "short":  # the whole of a run as a sweep's worker does it
                 r = run(parse_scenario(doc))
                 r.model_dump_json()
                 best = min(best, time.process_time() - t)
             else:
-                sc = parse_scenario(doc)
-                t = time.process_time()
                 r = run(sc)
                 best = min(best, (time.process_time() - t) / max(r.iterations, 1))
             iterations = r.iterations

@@ -33,6 +33,8 @@ import shapely
 from numba import njit
 from shapely import Polygon
 
+from planner_core.geometry import packed as packed_geometry
+
 __all__ = ["Obstacles", "Room", "StaticIndex", "reflect_step", "reflect_steps", "segments"]
 
 _FOCUS_MIN = 16  # below this many moving obstacles, focusing costs more than it saves
@@ -187,6 +189,7 @@ class StaticIndex:
             shapely.prepare(self._arr)
         self._tree: shapely.STRtree | None = shapely.STRtree(self._arr) if self._arr.size else None
         self._n_tree = len(self._arr)
+        self._packed: packed_geometry.Packed | None = None
 
     def __len__(self) -> int:
         return len(self._geoms)
@@ -201,6 +204,14 @@ class StaticIndex:
         """The obstacle id of every entry."""
         return self._own
 
+    @property
+    def packed(self) -> packed_geometry.Packed:
+        """Every entry's edges in flat arrays, for the compiled distance queries (built on
+        first use, extended by :meth:`append`)."""
+        if self._packed is None:
+            self._packed = packed_geometry.pack_entries(self._arr)
+        return self._packed
+
     def append(self, geoms: Sequence[object], owners: Sequence[int]) -> None:
         if not len(geoms):
             return
@@ -208,6 +219,11 @@ class StaticIndex:
         self._owners.extend(int(o) for o in owners)
         new = np.asarray(list(geoms), dtype=object).reshape(-1)
         shapely.prepare(new)
+        if self._packed is not None:
+            boxes, starts, edges = self._packed
+            b2, s2, e2 = packed_geometry.pack_entries(new)
+            self._packed = (np.concatenate([boxes, b2]), np.concatenate([starts[:-1], s2 + starts[-1]]),
+                            np.concatenate([edges, e2]))
         self._arr = np.concatenate([self._arr, new])
         self._own = np.asarray(self._owners, dtype=np.int64)
         if len(self._arr) - self._n_tree > self._TAIL:
@@ -359,10 +375,10 @@ class Obstacles:
         if not len(a):
             return out
         if static and self.has_static():
-            segs = segments(a, b)
-            qi, geoms, _ = self.static_query(segs, "dwithin", cap)
-            if qi.size:
-                np.minimum.at(out, qi, shapely.distance(segs[qi], geoms))
+            # GEOS's distances over the packed entries (bit for bit shapely.distance's)
+            for index in self._static_indexes():
+                if len(index):
+                    packed_geometry.segment_distances(a, b, index.packed, cap, out)
         if dynamic and self.n_dynamic:
             for kk in [k] if isinstance(k, (int, np.integer)) else k:
                 self._dynamic_clearance(a, b, int(kk), cap, out)
@@ -445,13 +461,20 @@ class Obstacles:
         """
         a = np.asarray(a, dtype=float)
         b = np.asarray(b, dtype=float)
-        seg = segments(a, b)[0]
         ids: list[np.ndarray] = []
         dists: list[np.ndarray] = []
         if self.has_static():
-            _, geoms, owners = self.static_query(seg, "dwithin", cap)
+            owner_parts: list[np.ndarray] = []
+            dist_parts: list[np.ndarray] = []
+            for index in self._static_indexes():
+                if len(index):
+                    d = packed_geometry.owner_distances(a, b, index.packed, cap)
+                    near = d <= cap
+                    owner_parts.append(index.owners[near])
+                    dist_parts.append(d[near])
+            owners = np.concatenate(owner_parts) if owner_parts else np.zeros(0, dtype=np.int64)
             if owners.size:
-                d = shapely.distance(seg, geoms)
+                d = np.concatenate(dist_parts)
                 uniq, inv = np.unique(owners, return_inverse=True)
                 best = np.full(len(uniq), np.inf)
                 np.minimum.at(best, inv, d)

@@ -18,7 +18,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from planner_core.geometry import obstacles, segment_visibility
+from planner_core.geometry import obstacles, packed, segment_visibility
 from planner_core.paper import optimiser
 from planner_core.paper.method import RobotPlanner
 from planner_core.planners import baselines, predictive
@@ -61,6 +61,7 @@ def warm_up(algorithms: set[str] | None = None) -> None:
     Once per planner per process: every run calls it."""
     segment_visibility.warm_up()
     obstacles.warm_up()
+    packed.warm_up()
     for name in sorted(PLANNERS if algorithms is None else algorithms):
         if name in _WARM:
             continue

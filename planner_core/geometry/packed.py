@@ -1,0 +1,199 @@
+"""Distances from segments to polygons over flat arrays: the clearance queries' compiled path.
+
+The planners ask, many times per move, how far a few short segments (or points) keep from
+the static obstacles. Asked of shapely, each such query builds line strings, queries a tree
+and calls GEOS per pair, and the interpreter's share of that dwarfs the arithmetic. Here the
+entries are packed once (:func:`pack_entries`: every ring's edges in one array, each entry's a
+contiguous run, with the entries' bounding boxes) and a query is one compiled loop.
+
+The arithmetic is GEOS's own (``DistanceOp`` over ``Distance::segmentToSegment`` and
+``Distance::pointToSegment``, the same formulas in the same order), so a distance is the
+number ``shapely.distance`` gives, bit for bit; the tests compare the two on random and on
+the planners' own queries. The one difference is inside-or-on-the-boundary, which GEOS
+decides with robust predicates and this with the even-odd rule: they can disagree only for
+a point within rounding of an edge, where both distances are within rounding of zero.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import shapely
+from numba import njit
+
+__all__ = ["Packed", "owner_distances", "pack_entries", "segment_distances", "warm_up"]
+
+#: boxes (P, 4), first edge of each entry (P + 1,), edges (E, 4)
+Packed = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+_EMPTY: Packed = (np.zeros((0, 4)), np.zeros(1, dtype=np.int64), np.zeros((0, 4)))
+
+
+def pack_entries(geoms: Sequence[object] | np.ndarray) -> Packed:
+    """Every entry (a polygon, or several polygons in one geometry) as one run of edges, in
+    entry order, with its bounding box. Parts without area contribute their edges too, so
+    the distance to an entry is the distance to all of it."""
+    arr = np.asarray(geoms, dtype=object).reshape(-1)
+    if not len(arr):
+        return _EMPTY
+    parts, entry_of = shapely.get_parts(arr, return_index=True)
+    rings, part_of = shapely.get_rings(parts, return_index=True)
+    if len(rings) != len(parts) and not all(isinstance(q, shapely.Polygon) for q in parts):
+        raise ValueError("entries must be polygons")
+    coords, ring_of = shapely.get_coordinates(rings, return_index=True)
+    same = ring_of[1:] == ring_of[:-1]  # consecutive points of one (closed) ring: an edge
+    edges = np.ascontiguousarray(np.concatenate([coords[:-1][same], coords[1:][same]], axis=1))
+    edge_entry = entry_of[part_of[ring_of[:-1][same]]]
+    starts = np.searchsorted(edge_entry, np.arange(len(arr) + 1)).astype(np.int64)
+    boxes = np.ascontiguousarray(shapely.bounds(arr), dtype=np.float64).reshape(-1, 4)
+    return boxes, starts, edges
+
+
+@njit(cache=True, inline="always")
+def _point_distance(px: float, py: float, qx: float, qy: float) -> float:
+    dx = px - qx
+    dy = py - qy
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True)
+def _point_to_segment(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    """GEOS ``Distance::pointToSegment``."""
+    if ax == bx and ay == by:
+        return _point_distance(px, py, ax, ay)
+    len2 = (bx - ax) * (bx - ax) + (by - ay) * (by - ay)
+    r = ((px - ax) * (bx - ax) + (py - ay) * (by - ay)) / len2
+    if r <= 0.0:
+        return _point_distance(px, py, ax, ay)
+    if r >= 1.0:
+        return _point_distance(px, py, bx, by)
+    s = ((ay - py) * (bx - ax) - (ax - px) * (by - ay)) / len2
+    return abs(s) * math.sqrt(len2)
+
+
+@njit(cache=True)
+def _segment_to_segment(ax: float, ay: float, bx: float, by: float,
+                        cx: float, cy: float, dx: float, dy: float) -> float:
+    """GEOS ``Distance::segmentToSegment``."""
+    if ax == bx and ay == by:
+        return _point_to_segment(ax, ay, cx, cy, dx, dy)
+    if cx == dx and cy == dy:
+        return _point_to_segment(dx, dy, ax, ay, bx, by)
+    crossing = False
+    # Envelope::intersects(A, B, C, D)
+    if not (min(cx, dx) > max(ax, bx) or max(cx, dx) < min(ax, bx)
+            or min(cy, dy) > max(ay, by) or max(cy, dy) < min(ay, by)):
+        denom = (bx - ax) * (dy - cy) - (by - ay) * (dx - cx)
+        if denom != 0.0:
+            r_num = (ay - cy) * (dx - cx) - (ax - cx) * (dy - cy)
+            s_num = (ay - cy) * (bx - ax) - (ax - cx) * (by - ay)
+            s = s_num / denom
+            r = r_num / denom
+            crossing = not (r < 0.0 or r > 1.0 or s < 0.0 or s > 1.0)
+    if crossing:
+        return 0.0
+    return min(min(_point_to_segment(ax, ay, cx, cy, dx, dy), _point_to_segment(bx, by, cx, cy, dx, dy)),
+               min(_point_to_segment(cx, cy, ax, ay, bx, by), _point_to_segment(dx, dy, ax, ay, bx, by)))
+
+
+@njit(cache=True)
+def _inside(x: float, y: float, edges: np.ndarray, lo: int, hi: int) -> bool:
+    """The even-odd rule over edges lo..hi (every ring of an entry: holes count out)."""
+    odd = False
+    for e in range(lo, hi):
+        ay, by = edges[e, 1], edges[e, 3]
+        if (ay > y) != (by > y):
+            ax, bx = edges[e, 0], edges[e, 2]
+            if x < ax + (y - ay) * (bx - ax) / (by - ay):
+                odd = not odd
+    return odd
+
+
+@njit(cache=True)
+def _entry_distance(ax: float, ay: float, bx: float, by: float, edges: np.ndarray, lo: int, hi: int) -> float:
+    """GEOS ``DistanceOp`` of the segment (a point when a == b) and one entry: zero when its
+    first point is inside, else the least segment-to-edge distance."""
+    if _inside(ax, ay, edges, lo, hi):
+        return 0.0
+    best = np.inf
+    point = ax == bx and ay == by
+    for e in range(lo, hi):
+        if point:
+            d = _point_to_segment(ax, ay, edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3])
+        else:
+            d = _segment_to_segment(ax, ay, bx, by, edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3])
+        if d < best:
+            best = d
+            if best <= 0.0:
+                break
+    return best
+
+
+@njit(cache=True)
+def _segment_distances(a: np.ndarray, b: np.ndarray, boxes: np.ndarray, starts: np.ndarray,
+                       edges: np.ndarray, cap: float, out: np.ndarray) -> None:
+    for k in range(a.shape[0]):
+        ax, ay, bx, by = a[k, 0], a[k, 1], b[k, 0], b[k, 1]
+        x0, x1 = min(ax, bx), max(ax, bx)
+        y0, y1 = min(ay, by), max(ay, by)
+        best = out[k]
+        for i in range(boxes.shape[0]):
+            # the boxes' gap: a lower bound of the distance
+            gx = max(max(boxes[i, 0] - x1, x0 - boxes[i, 2]), 0.0)
+            gy = max(max(boxes[i, 1] - y1, y0 - boxes[i, 3]), 0.0)
+            if gx > cap or gy > cap or gx * gx + gy * gy > cap * cap * (1.0 + 1e-12):
+                continue
+            d = _entry_distance(ax, ay, bx, by, edges, starts[i], starts[i + 1])
+            if d <= cap and d < best:
+                best = d
+        out[k] = best
+
+
+def segment_distances(a: np.ndarray, b: np.ndarray, packed: Packed, cap: float, out: np.ndarray) -> None:
+    """Lower ``out[k]`` to the distance from segment a[k]→b[k] to the nearest entry within
+    ``cap`` of it (in place; entries farther than ``cap`` leave it as it is)."""
+    boxes, starts, edges = packed
+    if len(boxes) and len(a):
+        _segment_distances(np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64),
+                           boxes, starts, edges, float(cap), out)
+
+
+@njit(cache=True)
+def _owner_distances(ax: float, ay: float, bx: float, by: float, boxes: np.ndarray, starts: np.ndarray,
+                     edges: np.ndarray, cap: float, dist: np.ndarray) -> None:
+    x0, x1 = min(ax, bx), max(ax, bx)
+    y0, y1 = min(ay, by), max(ay, by)
+    for i in range(boxes.shape[0]):
+        dist[i] = np.inf
+        gx = max(max(boxes[i, 0] - x1, x0 - boxes[i, 2]), 0.0)
+        gy = max(max(boxes[i, 1] - y1, y0 - boxes[i, 3]), 0.0)
+        if gx > cap or gy > cap or gx * gx + gy * gy > cap * cap * (1.0 + 1e-12):
+            continue
+        dist[i] = _entry_distance(ax, ay, bx, by, edges, starts[i], starts[i + 1])
+
+
+def owner_distances(a: np.ndarray, b: np.ndarray, packed: Packed, cap: float) -> np.ndarray:
+    """The distance from the segment a→b to every entry (``inf`` for those whose box is
+    farther than ``cap``: they are farther than ``cap`` too)."""
+    boxes, starts, edges = packed
+    dist = np.full(len(boxes), np.inf)
+    if len(boxes):
+        _owner_distances(float(a[0]), float(a[1]), float(b[0]), float(b[1]), boxes, starts, edges, float(cap), dist)
+    return dist
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's on-disk cache) the kernels with a tiny call."""
+    global _warm
+    if _warm:
+        return
+    _warm = True
+    packed = pack_entries([shapely.box(0.0, 0.0, 1.0, 1.0)])
+    out = np.full(2, 5.0)
+    segment_distances(np.array([[2.0, 0.5], [3.0, 3.0]]), np.array([[3.0, 0.5], [3.0, 3.0]]), packed, 5.0, out)
+    owner_distances(np.array([2.0, 0.5]), np.array([3.0, 0.5]), packed, 5.0)
