@@ -297,6 +297,14 @@ class Obstacles:
             shapely.prepare(self.dynamic)
         n = len(self.dynamic)
         self._dyn_bounds = shapely.bounds(self.dynamic).reshape(n, 4) if n else np.zeros((0, 4))
+        self._dyn_packed: packed_geometry.Packed | None = None
+
+    @property
+    def _dynamic_packed(self) -> packed_geometry.Packed:
+        """The dynamic shapes (at offset 0) packed for the compiled distance queries."""
+        if self._dyn_packed is None:
+            self._dyn_packed = packed_geometry.pack_entries(self.dynamic)
+        return self._dyn_packed
 
     # ------------------------------------------------------------------ what subclasses give
     def _static_indexes(self) -> Sequence[StaticIndex]:
@@ -419,12 +427,12 @@ class Obstacles:
         off = self.offset(k)
         seg_lo = np.minimum(a, b)
         seg_hi = np.maximum(a, b)
-        bounds, shapes = self._dyn_bounds, self.dynamic
+        bounds = self._dyn_bounds
         sub = self._dynamic_subset(seg_lo.min(axis=0) - cap, seg_hi.max(axis=0) + cap, k)
         if sub is not None:
             if not sub.size:
                 return
-            off, bounds, shapes = off[sub], bounds[sub], shapes[sub]
+            off, bounds = off[sub], bounds[sub]
         ob_lo = bounds[:, :2] + off
         ob_hi = bounds[:, 2:] + off
         # Bounding-box gap per (segment, obstacle) pair: a cheap exact lower bound of distance.
@@ -435,8 +443,9 @@ class Obstacles:
         qi, oi = np.nonzero(near)
         if not qi.size:
             return
-        segs = segments(a[qi] - off[oi], b[qi] - off[oi])
-        np.minimum.at(out, qi, shapely.distance(segs, shapes[oi]))
+        which = oi if sub is None else sub[oi]
+        d = packed_geometry.pair_distances(a[qi] - off[oi], b[qi] - off[oi], self._dynamic_packed, which)
+        np.minimum.at(out, qi, d)
 
     def point_clearance(self, pts: np.ndarray, k: int | Sequence[int], cap: float) -> np.ndarray:
         """Distance from each point to the obstacles (dynamic ones at iteration(s) k), capped."""
@@ -482,7 +491,8 @@ class Obstacles:
                 dists.append(best)
         if dynamic and self.n_dynamic:
             off = self.offset(k)
-            d = shapely.distance(segments(a - off, b - off), self.dynamic)
+            d = packed_geometry.pair_distances(a - off, b - off,
+                                               self._dynamic_packed, np.arange(self.n_dynamic))
             j = np.nonzero(d <= cap)[0]
             ids.append(self.n_static + j)
             dists.append(d[j])

@@ -23,7 +23,7 @@ import numpy as np
 import shapely
 from numba import njit
 
-__all__ = ["Packed", "owner_distances", "pack_entries", "segment_distances", "warm_up"]
+__all__ = ["Packed", "owner_distances", "pack_entries", "pair_distances", "segment_distances", "warm_up"]
 
 #: boxes (P, 4), first edge of each entry (P + 1,), edges (E, 4)
 Packed = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -184,6 +184,24 @@ def owner_distances(a: np.ndarray, b: np.ndarray, packed: Packed, cap: float) ->
     return dist
 
 
+@njit(cache=True)
+def _pair_distances(a: np.ndarray, b: np.ndarray, which: np.ndarray, starts: np.ndarray, edges: np.ndarray,
+                    out: np.ndarray) -> None:
+    for k in range(a.shape[0]):
+        i = which[k]
+        out[k] = _entry_distance(a[k, 0], a[k, 1], b[k, 0], b[k, 1], edges, starts[i], starts[i + 1])
+
+
+def pair_distances(a: np.ndarray, b: np.ndarray, packed: Packed, which: np.ndarray) -> np.ndarray:
+    """The distance from each segment a[k]→b[k] to entry ``which[k]``."""
+    _, starts, edges = packed
+    out = np.empty(len(a))
+    if len(a):
+        _pair_distances(np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64),
+                        np.ascontiguousarray(which, dtype=np.int64), starts, edges, out)
+    return out
+
+
 _warm = False
 
 
@@ -197,3 +215,4 @@ def warm_up() -> None:
     out = np.full(2, 5.0)
     segment_distances(np.array([[2.0, 0.5], [3.0, 3.0]]), np.array([[3.0, 0.5], [3.0, 3.0]]), packed, 5.0, out)
     owner_distances(np.array([2.0, 0.5]), np.array([3.0, 0.5]), packed, 5.0)
+    pair_distances(np.array([[2.0, 0.5]]), np.array([[3.0, 0.5]]), packed, np.zeros(1, dtype=np.int64))
