@@ -1,0 +1,94 @@
+"""The compiled clearance queries give shapely's numbers, bit for bit, and the compiled motion
+gives the step-by-step reflection's."""
+
+from __future__ import annotations
+
+import numpy as np
+import shapely
+
+from planner_core.geometry.obstacles import Room, StaticIndex, reflect_step, reflect_steps, segments
+from planner_core.geometry.packed import owner_distances, pack_entries, pair_distances, segment_distances
+
+
+def _obstacles(rng: np.random.Generator) -> list[object]:
+    """Discs, boxes, star-shaped polygons and frames with a hole clipped by a disc (several parts)."""
+    out: list[object] = []
+    for i in range(32):
+        c = rng.uniform(0.0, 20.0, 2)
+        r = float(rng.uniform(0.3, 3.0))
+        kind = i % 4
+        if kind == 0:
+            g = shapely.Point(c).buffer(r, quad_segs=16)
+        elif kind == 1:
+            g = shapely.box(*(c - r), *(c + r * rng.uniform(0.5, 2.0, 2)))
+        elif kind == 2:
+            ang = np.sort(rng.uniform(0.0, 2.0 * np.pi, 9))
+            rad = r * rng.uniform(0.3, 1.0, 9)
+            g = shapely.Polygon(np.c_[c[0] + rad * np.cos(ang), c[1] + rad * np.sin(ang)]).buffer(0)
+        else:
+            frame = shapely.box(*(c - r), *(c + r)).difference(shapely.box(*(c - r / 2), *(c + r / 2)))
+            g = frame.intersection(shapely.Point(c + rng.uniform(-r, r, 2)).buffer(1.2 * r, quad_segs=16))
+        if not g.is_empty:
+            out.append(g)
+    return out
+
+
+def test_segment_distances_are_shapely_distances() -> None:
+    rng = np.random.default_rng(3)
+    polys = _obstacles(rng)
+    arr = np.asarray(polys, dtype=object)
+    packed = pack_entries(polys)
+    for trial in range(60):
+        a = rng.uniform(-2.0, 22.0, (40, 2))
+        length = [0.0, 0.01, 0.5, 3.0][trial % 4]  # points, short and long segments
+        b = a + rng.normal(0.0, 1.0, (40, 2)) * length
+        cap = [0.3, 1.0, 5.0][trial % 3]
+        out = np.full(len(a), cap)
+        segment_distances(a, b, packed, cap, out)
+        expected = np.minimum(shapely.distance(segments(a, b)[:, None], arr[None, :]).min(axis=1), cap)
+        np.testing.assert_array_equal(out, expected)
+        d = owner_distances(a[0], b[0], packed, cap)
+        exact = shapely.distance(segments(a[:1], b[:1])[0], arr)
+        near = exact <= cap
+        np.testing.assert_array_equal(d[near], exact[near])
+        assert np.all(d[~near] > cap)
+        which = rng.integers(0, len(polys), len(a))
+        np.testing.assert_array_equal(pair_distances(a, b, packed, which), shapely.distance(segments(a, b), arr[which]))
+
+
+def test_segment_inside_or_crossing_is_at_distance_zero() -> None:
+    packed = pack_entries([shapely.box(0.0, 0.0, 4.0, 4.0).difference(shapely.box(1.0, 1.0, 3.0, 3.0))])
+    a = np.array([[0.5, 0.5], [-1.0, 2.0], [2.0, 2.0], [2.0, 2.0]])
+    b = np.array([[0.5, 0.5], [5.0, 2.0], [2.5, 2.5], [2.0, 2.0]])
+    out = np.full(4, 9.0)
+    segment_distances(a, b, packed, 9.0, out)
+    # in the frame; across it; in the hole (0.5 from the hole's edge); a point in the hole (1.0)
+    np.testing.assert_array_equal(out, [0.0, 0.0, 0.5, 1.0])
+
+
+def test_packed_index_grows_with_appends() -> None:
+    index = StaticIndex([shapely.box(0.0, 0.0, 1.0, 1.0)], [0])
+    _ = index.packed
+    index.append([shapely.box(5.0, 0.0, 6.0, 1.0)], [1])
+    out = np.full(1, 10.0)
+    segment_distances(np.array([[4.0, 0.5]]), np.array([[4.0, 0.5]]), index.packed, 10.0, out)
+    assert out[0] == 1.0  # the appended box, not only the first one
+    np.testing.assert_array_equal(index.packed[1], [0, 4, 8])
+
+
+def test_reflect_steps_is_reflect_step_repeated() -> None:
+    rng = np.random.default_rng(1)
+    room = Room(-3.0, 1.0, 17.0, 9.5)
+    for trial in range(40):
+        m = int(rng.integers(1, 12))
+        lo = rng.uniform(-2.0, 0.0, (m, 2))
+        hi = lo + rng.uniform(0.01, 12.0 if trial % 5 == 0 else 3.0, (m, 2))  # some wider than the room
+        cur = rng.uniform(-1.0, 8.0, (m, 2))
+        vel = rng.normal(0.0, 3.0 if trial % 3 else 0.3, (m, 2))
+        n = int(rng.integers(1, 120))
+        out, last = reflect_steps(cur, vel, lo, hi, room, n)
+        c, v = cur, vel
+        for i in range(n):
+            c, v = reflect_step(c, v, lo, hi, room)
+            np.testing.assert_array_equal(out[:, i], c)
+        np.testing.assert_array_equal(last, v)
