@@ -6,7 +6,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
@@ -42,6 +42,7 @@ class Room(FrozenModel):
         return self.xmin <= x <= self.xmax and self.ymin <= y <= self.ymax
 
     def polygon(self) -> shapely.Polygon:
+        """The room as a rectangle polygon."""
         import shapely
 
         return shapely.box(self.xmin, self.ymin, self.xmax, self.ymax)
@@ -81,6 +82,7 @@ class PolygonShape(FrozenModel):
         return points
 
     def n_vertices(self) -> int:
+        """The number of distinct vertices (a closing vertex not counted)."""
         return len(self.points) - (1 if self.points[0] == self.points[-1] else 0)
 
     def polygon(self, segments: int = CIRCLE_SEGMENTS) -> shapely.Polygon:
@@ -90,11 +92,13 @@ class PolygonShape(FrozenModel):
         return shapely.Polygon(self.points)
 
     def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of the vertices."""
         xs = [p[0] for p in self.points]
         ys = [p[1] for p in self.points]
         return min(xs), min(ys), max(xs), max(ys)
 
     def translated(self, dx: float, dy: float) -> PolygonShape:
+        """The same polygon moved by (dx, dy)."""
         return PolygonShape(type="polygon", points=tuple((x + dx, y + dy) for x, y in self.points))
 
 
@@ -148,6 +152,7 @@ class CircleShape(FrozenModel):
     radius: PositiveLength = Field(description="Radius, > 0.")
 
     def n_vertices(self) -> int:
+        """The vertex count of the polygon standing for the circle (``CIRCLE_SEGMENTS``)."""
         return CIRCLE_SEGMENTS
 
     def polygon(self, segments: int = CIRCLE_SEGMENTS) -> shapely.Polygon:
@@ -168,6 +173,7 @@ class CircleShape(FrozenModel):
         return cx - self.radius, cy - self.radius, cx + self.radius, cy + self.radius
 
     def translated(self, dx: float, dy: float) -> CircleShape:
+        """The same circle moved by (dx, dy)."""
         return CircleShape(type="circle", center=(self.center[0] + dx, self.center[1] + dy), radius=self.radius)
 
 
@@ -185,17 +191,21 @@ class RectangleShape(FrozenModel):
         return self
 
     def n_vertices(self) -> int:
+        """4."""
         return 4
 
     def polygon(self, segments: int = CIRCLE_SEGMENTS) -> shapely.Polygon:
+        """The rectangle as a polygon (``segments`` is ignored; it exists for a uniform interface)."""
         import shapely
 
         return shapely.box(self.min[0], self.min[1], self.max[0], self.max[1])
 
     def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax): the corners."""
         return self.min[0], self.min[1], self.max[0], self.max[1]
 
     def translated(self, dx: float, dy: float) -> RectangleShape:
+        """The same rectangle moved by (dx, dy)."""
         return RectangleShape(
             type="rectangle",
             min=(self.min[0] + dx, self.min[1] + dy),
@@ -203,7 +213,7 @@ class RectangleShape(FrozenModel):
         )
 
 
-Shape = Annotated[Union[PolygonShape, CircleShape, RectangleShape], Field(discriminator="type")]
+Shape = Annotated[PolygonShape | CircleShape | RectangleShape, Field(discriminator="type")]
 SHAPE_TYPES = ("polygon", "circle", "rectangle")
 
 

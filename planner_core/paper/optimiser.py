@@ -448,7 +448,7 @@ FITNESS_PARAMS = len(ROUTE_PARAMS)  # the kernel's parameter slots (the paper's 
 
 
 @njit(cache=True, inline="always")  # inlined into each kernel: no call per evaluation
-def _fitness_of(kind: int, cx: float, cy: float, px: float, py: float, step: float, f: tuple,  # type: ignore[type-arg]
+def _fitness_of(kind: int, cx: float, cy: float, px: float, py: float, step: float, f: tuple[float, ...],
                 field: np.ndarray) -> float:
     """The kernel's fitness: ``f`` is (gx, gy, ref, w1, w2, e, floor, ...) for the paper's,
     :data:`planner_core.paper.route_fitness.PARAMS` for the route's (which also reads ``field``).
@@ -461,7 +461,7 @@ def _fitness_of(kind: int, cx: float, cy: float, px: float, py: float, step: flo
 
 @njit(cache=True)
 def _complete_step(kind: int, bx: float, by: float, bf: float, px: float, py: float, step: float,
-                   f: tuple, field: np.ndarray) -> tuple[float, float, float]:  # type: ignore[type-arg]
+                   f: tuple[float, ...], field: np.ndarray) -> tuple[float, float, float]:
     """Step completion: the best point stretched to the full step along its own heading, kept
     when its fitness is not worse (ties too: prefer the full step)."""
     dx = bx - px
