@@ -10,7 +10,7 @@ endif
 # Reinstall only when the project's dependencies (or the Python) change.
 STAMP  := $(VENV)/.installed-$(PYVER)
 
-.PHONY: venv test test-container lint serve system-deps docs docs-serve
+.PHONY: venv test test-container lint serve system-deps docs docs-serve bench-speed
 
 venv: $(STAMP)
 
@@ -53,3 +53,9 @@ docs: venv
 # The site on http://127.0.0.1:8001, rebuilt on every change.
 docs-serve: venv
 	$(BIN)/mkdocs serve --dev-addr 127.0.0.1:8001
+
+# The simulation's CPU cost side by side with an older checkout that has its own .venv
+# (scripts/bench_speed.py; alternating old and new, CPU time): make bench-speed OLD=../old
+bench-speed: venv
+	@test -n "$(OLD)" || { echo "usage: make bench-speed OLD=<older checkout with its own .venv>"; exit 2; }
+	$(BIN)/python scripts/bench_speed.py --old $(OLD)

@@ -79,6 +79,7 @@ nav:
       - ompl: planners/ompl.md
       - predictive: planners/predictive.md
       - predictive-pso-ba: planners/predictive-pso-ba.md
+      - Writing a planner plugin: plugins.md
   - Using it:
       - Command line: cli.md
       - Importing your own map: import.md

@@ -31,10 +31,13 @@ from typing import Literal, TypeVar, cast
 
 import numpy as np
 import shapely
+from numba import njit
 from numpy.typing import NDArray
 from shapely import Geometry, Polygon
 
-__all__ = ["Obstacles", "Room", "StaticIndex", "reflect_step", "segments", "translated"]
+from planner_core.geometry import packed as packed_geometry
+
+__all__ = ["Obstacles", "Room", "StaticIndex", "reflect_step", "reflect_steps", "segments", "translated"]
 
 _FOCUS_MIN = 16  # below this many moving obstacles, focusing costs more than it saves
 
@@ -53,11 +56,14 @@ def segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     silently miss degenerate two-point lines)."""
     a = np.asarray(a, dtype=float).reshape(-1, 2)
     b = np.asarray(b, dtype=float).reshape(-1, 2)
+    coords = np.empty((max(len(a), len(b)), 2, 2))
+    coords[:, 0] = a
+    coords[:, 1] = b
     # an (n, 2, 2) array gives an array of n lines (the stubs cannot tell it from one line)
-    out = cast("NDArray[np.object_]", shapely.linestrings(np.stack([a, b], axis=1)))
-    same = np.all(a == b, axis=1)
+    out = cast("NDArray[np.object_]", shapely.linestrings(coords))
+    same = (coords[:, 0, 0] == coords[:, 1, 0]) & (coords[:, 0, 1] == coords[:, 1, 1])
     if same.any():
-        out[same] = shapely.points(a[same])
+        out[same] = shapely.points(coords[same, 0])
     return out
 
 
@@ -118,6 +124,65 @@ def reflect_step(
     return new, vel
 
 
+@njit(cache=True)
+def _reflect_steps(cur: np.ndarray, vel: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                   wall_lo: np.ndarray, wall_hi: np.ndarray, out: np.ndarray) -> None:
+    """:func:`reflect_step` ``out.shape[1]`` times, writing every offset to ``out`` and the
+    last velocity to ``vel``: the same float operations in the same order, per scalar."""
+    for j in range(cur.shape[0]):
+        for d in range(2):
+            o = cur[j, d]
+            v = vel[j, d]
+            wl = wall_lo[d]
+            wh = wall_hi[d]
+            low = wl - lo[j, d]
+            high = wh - hi[j, d]
+            for i in range(out.shape[1]):
+                new = o + v
+                under = lo[j, d] + new - wl
+                over = hi[j, d] + new - wh
+                if under < 0.0:
+                    new = new - 2.0 * under
+                if over > 0.0:
+                    new = new - 2.0 * over
+                if under < 0.0 or over > 0.0:
+                    v = -v
+                # np.clip(x, a, b) is min(max(x, a), b)
+                if new < low:
+                    new = low
+                if new > high:
+                    new = high
+                out[j, i, d] = new
+                o = new
+            vel[j, d] = v
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's on-disk cache) this module's kernel with a tiny call."""
+    global _warm
+    if _warm:
+        return
+    _warm = True
+    reflect_steps(np.zeros((1, 2)), np.ones((1, 2)), np.zeros((1, 2)), np.ones((1, 2)), Room(0.0, 0.0, 4.0, 4.0), 1)
+
+
+def reflect_steps(offsets: np.ndarray, velocity: np.ndarray, lo: np.ndarray, hi: np.ndarray, room: Room,
+                  n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` iterations of :func:`reflect_step` at once: the (m, n, 2) offsets after each of
+    them and the (m, 2) velocity after the last, bit for bit what ``n`` calls give."""
+    cur = np.ascontiguousarray(offsets, dtype=np.float64).reshape(-1, 2)
+    vel = np.array(velocity, dtype=np.float64).reshape(-1, 2)
+    out = np.empty((len(cur), int(n), 2))
+    if len(cur) and n > 0:
+        _reflect_steps(cur, vel, np.ascontiguousarray(lo, dtype=np.float64).reshape(-1, 2),
+                       np.ascontiguousarray(hi, dtype=np.float64).reshape(-1, 2),
+                       np.array([room.xmin, room.ymin]), np.array([room.xmax, room.ymax]), out)
+    return out, vel
+
+
 class StaticIndex:
     """Static geometry entries, each owned by an obstacle id, behind an STRtree.
 
@@ -138,6 +203,7 @@ class StaticIndex:
             shapely.prepare(self._arr)
         self._tree: shapely.STRtree | None = shapely.STRtree(self._arr) if self._arr.size else None
         self._n_tree = len(self._arr)
+        self._packed: packed_geometry.Packed | None = None
 
     def __len__(self) -> int:
         """The number of entries."""
@@ -153,6 +219,14 @@ class StaticIndex:
         """The obstacle id of every entry."""
         return self._own
 
+    @property
+    def packed(self) -> packed_geometry.Packed:
+        """Every entry's edges in flat arrays, for the compiled distance queries (built on
+        first use, extended by :meth:`append`)."""
+        if self._packed is None:
+            self._packed = packed_geometry.pack_entries(self._arr)
+        return self._packed
+
     def append(self, geoms: Sequence[Geometry], owners: Sequence[int]) -> None:
         """Add entries ``geoms``, entry i owned by obstacle ``owners[i]``."""
         if not len(geoms):
@@ -161,6 +235,11 @@ class StaticIndex:
         self._owners.extend(int(o) for o in owners)
         new = np.asarray(list(geoms), dtype=object).reshape(-1)
         shapely.prepare(new)
+        if self._packed is not None:
+            boxes, starts, edges = self._packed
+            b2, s2, e2 = packed_geometry.pack_entries(new)
+            self._packed = (np.concatenate([boxes, b2]), np.concatenate([starts[:-1], s2 + starts[-1]]),
+                            np.concatenate([edges, e2]))
         self._arr = np.concatenate([self._arr, new])
         self._own = np.asarray(self._owners, dtype=np.int64)
         if len(self._arr) - self._n_tree > self._TAIL:
@@ -238,6 +317,14 @@ class Obstacles:
             shapely.prepare(self.dynamic)
         n = len(self.dynamic)
         self._dyn_bounds = shapely.bounds(self.dynamic).reshape(n, 4) if n else np.zeros((0, 4))
+        self._dyn_packed: packed_geometry.Packed | None = None
+
+    @property
+    def _dynamic_packed(self) -> packed_geometry.Packed:
+        """The dynamic shapes (at offset 0) packed for the compiled distance queries."""
+        if self._dyn_packed is None:
+            self._dyn_packed = packed_geometry.pack_entries(self.dynamic)
+        return self._dyn_packed
 
     # ------------------------------------------------------------------ what subclasses give
     def _static_indexes(self) -> Sequence[StaticIndex]:
@@ -310,15 +397,17 @@ class Obstacles:
         ``cap`` means "at least cap". Zero-length segments are points.
         """
         a = np.asarray(a, dtype=float).reshape(-1, 2)
-        b = np.broadcast_to(np.asarray(b, dtype=float).reshape(-1, 2), a.shape) if len(a) else np.zeros((0, 2))
+        b = np.asarray(b, dtype=float).reshape(-1, 2)
+        if b.shape != a.shape:
+            b = np.broadcast_to(b, a.shape) if len(a) else np.zeros((0, 2))
         out = np.full(len(a), float(cap))
         if not len(a):
             return out
         if static and self.has_static():
-            segs = segments(a, b)
-            qi, geoms, _ = self.static_query(segs, "dwithin", cap)
-            if qi.size:
-                np.minimum.at(out, qi, shapely.distance(segs[qi], geoms))
+            # GEOS's distances over the packed entries (bit for bit shapely.distance's)
+            for index in self._static_indexes():
+                if len(index):
+                    packed_geometry.segment_distances(a, b, index.packed, cap, out)
         if dynamic and self.n_dynamic:
             for kk in [k] if isinstance(k, (int, np.integer)) else k:
                 self._dynamic_clearance(a, b, int(kk), cap, out)
@@ -359,12 +448,12 @@ class Obstacles:
         off = self.offset(k)
         seg_lo = np.minimum(a, b)
         seg_hi = np.maximum(a, b)
-        bounds, shapes = self._dyn_bounds, self.dynamic
+        bounds = self._dyn_bounds
         sub = self._dynamic_subset(seg_lo.min(axis=0) - cap, seg_hi.max(axis=0) + cap, k)
         if sub is not None:
             if not sub.size:
                 return
-            off, bounds, shapes = off[sub], bounds[sub], shapes[sub]
+            off, bounds = off[sub], bounds[sub]
         ob_lo = bounds[:, :2] + off
         ob_hi = bounds[:, 2:] + off
         # Bounding-box gap per (segment, obstacle) pair: a cheap exact lower bound of distance.
@@ -375,8 +464,9 @@ class Obstacles:
         qi, oi = np.nonzero(near)
         if not qi.size:
             return
-        segs = segments(a[qi] - off[oi], b[qi] - off[oi])
-        np.minimum.at(out, qi, shapely.distance(segs, shapes[oi]))
+        which = oi if sub is None else sub[oi]
+        d = packed_geometry.pair_distances(a[qi] - off[oi], b[qi] - off[oi], self._dynamic_packed, which)
+        np.minimum.at(out, qi, d)
 
     def point_clearance(self, pts: np.ndarray, k: int | Sequence[int], cap: float) -> np.ndarray:
         """Distance from each point to the obstacles (dynamic ones at iteration(s) k), capped."""
@@ -401,13 +491,20 @@ class Obstacles:
         """
         a = np.asarray(a, dtype=float)
         b = np.asarray(b, dtype=float)
-        seg = segments(a, b)[0]
         ids: list[np.ndarray] = []
         dists: list[np.ndarray] = []
         if self.has_static():
-            _, geoms, owners = self.static_query(seg, "dwithin", cap)
+            owner_parts: list[np.ndarray] = []
+            dist_parts: list[np.ndarray] = []
+            for index in self._static_indexes():
+                if len(index):
+                    d = packed_geometry.owner_distances(a, b, index.packed, cap)
+                    near = d <= cap
+                    owner_parts.append(index.owners[near])
+                    dist_parts.append(d[near])
+            owners = np.concatenate(owner_parts) if owner_parts else np.zeros(0, dtype=np.int64)
             if owners.size:
-                d = shapely.distance(seg, geoms)
+                d = np.concatenate(dist_parts)
                 uniq, inv = np.unique(owners, return_inverse=True)
                 best = np.full(len(uniq), np.inf)
                 np.minimum.at(best, inv, d)
@@ -415,7 +512,8 @@ class Obstacles:
                 dists.append(best)
         if dynamic and self.n_dynamic:
             off = self.offset(k)
-            d = shapely.distance(segments(a - off, b - off), self.dynamic)
+            d = packed_geometry.pair_distances(a - off, b - off,
+                                               self._dynamic_packed, np.arange(self.n_dynamic))
             j = np.nonzero(d <= cap)[0]
             ids.append(self.n_static + j)
             dists.append(d[j])

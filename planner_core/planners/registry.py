@@ -26,7 +26,7 @@ from planner_core.documents.loading import parse_scenario as documents_parse
 from planner_core.documents.loading import scenario_error_from_validation
 from planner_core.documents.planner_settings import ALGORITHM_ALIASES, COMMON_SETTINGS
 from planner_core.errors import ScenarioError
-from planner_core.geometry import segment_visibility
+from planner_core.geometry import obstacles, packed, segment_visibility
 from planner_core.planners.aim import Aimed
 from planner_core.planners.protocol import Planner
 
@@ -236,17 +236,26 @@ def settings_as_run(settings: PlannerSettings, params: BaseModel | None) -> Plan
     return PlannerSettings.model_validate({**common, **extra})
 
 
+_WARM: set[type[Any]] = set()  # the planner classes whose kernels this process has compiled or loaded
+
+
 def warm_up(algorithms: set[str] | None = None) -> None:
     """Compile (or load from numba's on-disk cache) the kernels of these planners (all usable
-    ones: None), and the geodesics' (several planners use them, and every run's hindsight
-    bound, docs/knowledge.md#the-hindsight-lower-bound). A planner's kernels are its class's static ``warm_up()``, if any."""
+    ones: None), and the geodesics' and the packed queries' (several planners use them, and every
+    run's hindsight bound, docs/knowledge.md#the-hindsight-lower-bound). A planner's kernels are
+    its class's static ``warm_up()``, if any; once per planner per process (every run calls this)."""
     segment_visibility.warm_up()
+    obstacles.warm_up()
+    packed.warm_up()
     found = planners()
     for name in sorted(found if algorithms is None else algorithms):
         e = found.get(name)
-        kernel = getattr(e.cls, "warm_up", None) if e is not None else None
+        if e is None or e.cls is None or e.cls in _WARM:
+            continue
+        kernel = getattr(e.cls, "warm_up", None)
         if callable(kernel):
             kernel()
+        _WARM.add(e.cls)
 
 
 def make_planner(settings: PlannerSettings, step: float, start: np.ndarray, first_goal: np.ndarray,

@@ -17,7 +17,7 @@ import numpy as np
 import shapely
 from shapely import Polygon
 
-from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step, segments
+from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step, reflect_steps, segments
 
 if TYPE_CHECKING:
     from planner_core.documents import Scenario
@@ -72,6 +72,10 @@ class World(Obstacles):
     def _static_indexes(self) -> Sequence[StaticIndex]:
         return (self._index,)
 
+    def has_static(self) -> bool:
+        """Whether the world has any static obstacle."""
+        return len(self._index) > 0
+
     @property
     def n_static(self) -> int:
         """Number of static obstacles."""
@@ -89,13 +93,7 @@ class World(Obstacles):
             return
         n_new = max(k + 1 - have, _CHUNK)
         lo, hi = self._reflect_bounds[:, :2], self._reflect_bounds[:, 2:]
-        cur = self._offsets[:, -1, :]
-        out = np.empty((self.n_dynamic, n_new, 2))
-        vel = self._vel
-        for i in range(n_new):
-            cur, vel = reflect_step(cur, vel, lo, hi, self.room)
-            out[:, i, :] = cur
-        self._vel = vel
+        out, self._vel = reflect_steps(self._offsets[:, -1, :], self._vel, lo, hi, self.room, n_new)
         self._offsets = np.concatenate([self._offsets, out], axis=1)
 
     def offset(self, k: int) -> np.ndarray:

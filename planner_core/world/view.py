@@ -37,7 +37,7 @@ import numpy as np
 import shapely
 from shapely import Geometry, Polygon
 
-from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step
+from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step, reflect_steps
 from planner_core.geometry.segment_visibility import tolerance
 
 __all__ = ["DynamicSighting", "Observation", "View", "estimate_velocity"]
@@ -210,6 +210,10 @@ class View(Obstacles):
         """Number of static obstacle ids seen so far (one past the largest)."""
         return self._n_static
 
+    def has_static(self) -> bool:
+        """Whether any static piece is known (remembered or in the current scan)."""
+        return bool(len(self._memory) or len(self._scan))
+
     def _static_indexes(self) -> Sequence[StaticIndex]:
         # One tree over memory and scan, built on the first query after an observation: a
         # move asks a few dozen queries, each then one tree query. A large memory keeps its
@@ -274,12 +278,6 @@ class View(Obstacles):
         have = self._pred.shape[1] - 1
         if h <= have:
             return
-        n = len(self._now)
         grow = max(h - have, 8)
-        out = np.empty((n, grow, 2))
-        cur, vel = self._pred[:, -1, :], self._pred_vel
-        for i in range(grow):
-            cur, vel = reflect_step(cur, vel, self._lo, self._hi, self.room)
-            out[:, i, :] = cur
-        self._pred_vel = vel
+        out, self._pred_vel = reflect_steps(self._pred[:, -1, :], self._pred_vel, self._lo, self._hi, self.room, grow)
         self._pred = np.concatenate([self._pred, out], axis=1)
