@@ -387,6 +387,8 @@ def import_map(
         tgt["goal"] = [float(goal[0]), float(goal[1])]
     diagonal = math.hypot(room["xmax"] - room["xmin"], room["ymax"] - room["ymin"])
     iterations = min(100_000, max(1000, int(math.ceil(8.0 * diagonal / c_step)), len(track_pts) + 1000))
+    from planner_core.planners.registry import fit_settings  # the planners' layer, asked only here
+
     return {
         "schema": "pathchase.scenario/1",
         "name": name if name is not None else path.stem,
@@ -398,8 +400,9 @@ def import_map(
         "capture_radius": 2.0 * t_step,
         "max_iterations": iterations,
         "seed": 0,
-        "planner": B.scaled_planner(c_step),
-        "target_planner": B.scaled_planner(t_step),
+        # the paper's method's own lengths only: a document a user edits names no other planner's
+        "planner": fit_settings(B.scaled_planner(c_step)),
+        "target_planner": fit_settings(B.scaled_planner(t_step)),
     }
 
 

@@ -11,7 +11,7 @@ A fence's info string says what it is (see docs/contributing.md, "Code blocks ar
 - ``{.service}``: run against a live ``pathchase serve`` (its URL replaces the default
   ``http://127.0.0.1:8000`` and is ``PATHCHASE_URL``);
 - ``{.skip}``: shown, not run;
-- ``text``, ``toml``, ``yaml``, ``console``: shown, not run (nothing to paste and run).
+- ``text``, ``toml``, ``yaml``, ``console``, ``dockerfile``: shown, not run (nothing to paste and run).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ REPO = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 DEFAULT_URL = "http://127.0.0.1:8000"
 RUN = {"python", "sh", "bash", "json"}
-SHOWN = {"text", "toml", "yaml", "console", ""}
+SHOWN = {"text", "toml", "yaml", "console", "dockerfile", ""}
 SCHEMAS = {"scenario", "result", "sweep"}
 FENCE = re.compile(r"^(?P<indent>[ \t]*)```(?P<info>[^`]*)$")
 
