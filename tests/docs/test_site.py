@@ -52,7 +52,8 @@ def test_the_settings_tables_are_the_models(site: Path) -> None:
     page = text_of(site / "scenario.html")
     for name, field in PlannerSettings.model_fields.items():
         assert f" {name} " in page, name
-        assert " ".join((field.description or "").split())[:40] in page, name
+        # compared without white space: a Markdown code span renders as an element of its own
+        assert "".join((field.description or "").replace("`", "").split())[:40] in "".join(page.split()), name
     from planner_core.documents import LIMITS
 
     for name, value in LIMITS.as_dict().items():
