@@ -219,7 +219,9 @@ def test_the_service_lists_runs_and_sweeps_the_plugin(served: str) -> None:
         rows = c.get(f"/v1/sweeps/{sweep.json()['id']}/rows").json()
         assert rows and all(r["planner"] == "bug2" for r in rows), rows
         refused = c.post("/v1/sweeps", json={"scenarios": ["paper"], "planners": ["bug2"], "grid": {"planner.w1": [0.5]}})
-        assert refused.status_code == 422 and 'not a setting of algorithm "bug2"' in refused.text
+        assert refused.status_code == 422, refused.text
+        (item,) = refused.json()["detail"]
+        assert item["field"] == 'grid["planner.w1"]' and 'not a setting of algorithm "bug2"' in item["message"], item
 
 
 def test_the_plugins_own_tests_pass_against_the_installed_wheel(plugged: Path, tmp_path: Path) -> None:
