@@ -131,6 +131,13 @@ def _entry_distance(ax: float, ay: float, bx: float, by: float, edges: np.ndarra
     return best
 
 
+def _plain(x: np.ndarray, dtype: type = np.float64) -> np.ndarray:
+    """``x`` as a C-contiguous, writable array of ``dtype``: the one layout the kernels are
+    compiled for (a read-only view, such as a broadcast row, would make numba compile another)."""
+    x = np.ascontiguousarray(x, dtype=dtype)
+    return x if x.flags.writeable else x.copy()
+
+
 @njit(cache=True)
 def _segment_distances(a: np.ndarray, b: np.ndarray, boxes: np.ndarray, starts: np.ndarray,
                        edges: np.ndarray, cap: float, out: np.ndarray) -> None:
@@ -156,7 +163,7 @@ def segment_distances(a: np.ndarray, b: np.ndarray, packed: Packed, cap: float, 
     ``cap`` of it (in place; entries farther than ``cap`` leave it as it is)."""
     boxes, starts, edges = packed
     if len(boxes) and len(a):
-        _segment_distances(np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64),
+        _segment_distances(_plain(a), _plain(b),
                            boxes, starts, edges, float(cap), out)
 
 
@@ -197,8 +204,8 @@ def pair_distances(a: np.ndarray, b: np.ndarray, packed: Packed, which: np.ndarr
     _, starts, edges = packed
     out = np.empty(len(a))
     if len(a):
-        _pair_distances(np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64),
-                        np.ascontiguousarray(which, dtype=np.int64), starts, edges, out)
+        _pair_distances(_plain(a), _plain(b),
+                        _plain(which, np.int64), starts, edges, out)
     return out
 
 
