@@ -357,6 +357,46 @@ class Geodesic:
         path = self.shortest_path(a, b, bound=bound)
         return math.inf if path is None else path_length(path)
 
+    def first_point(self, a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -> np.ndarray | None:
+        """The point after a on a shortest path a → b (b itself when a sees it), or ``None``
+        when there is none. On graphs of at most ``_TABLE_VERTICES`` vertices it is read from
+        the all-pairs table (the first vertex v minimising |a − v| + table[v, u] + |u − b|, u
+        the last vertex :meth:`distance` finds), else from :meth:`shortest_path`."""
+        a = np.asarray(a, dtype=float).reshape(2)
+        b = np.asarray(b, dtype=float).reshape(2)
+        if not self.free(np.stack([a, b])).all():
+            return None
+        if self.visible(a, b)[0]:
+            return b.copy()
+        if not 0 < len(self.V) <= _TABLE_VERTICES:
+            path = self.shortest_path(a, b)
+            return None if path is None else path[1].copy()
+        ends = self._ends(a)
+        key = (float(a[0]), float(a[1]))
+        if self._from is None or self._from[0] != key:
+            self._from = (key, np.min(ends[:, None] + self._vertex_table(), axis=0))
+        u = self._last_vertex(self._from[1], b)
+        if u < 0:
+            return None
+        first = ends + self._vertex_table()[:, u]
+        v = int(np.argmin(first))
+        return self.V[v].copy() if math.isfinite(first[v]) else None
+
+    def _last_vertex(self, row: np.ndarray, b: np.ndarray, batch: int = 8) -> int:
+        """The vertex :meth:`_last_leg` arrives at b from (−1: none)."""
+        n = len(self.V)
+        all_v = np.arange(n)
+        total = row + np.hypot(*(self.V - b).T)
+        ok = np.isfinite(total) & self._tangent(b, all_v)
+        cand = all_v[ok]
+        cand = cand[np.argsort(total[cand], kind="stable")]
+        for i in range(0, len(cand), batch):
+            part = cand[i:i + batch]
+            vis = self.visible(b, self.V[part])
+            if vis.any():
+                return int(part[int(np.argmax(vis))])
+        return -1
+
     def _vertex_table(self) -> np.ndarray:
         """All shortest vertex-to-vertex distances over the tangent visibility edges."""
         if self._table is None:

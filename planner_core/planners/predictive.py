@@ -38,6 +38,13 @@ Every iteration, from the chaser's :class:`~planner_core.world.view.View` only:
    instead of the prior (without the limit): 39 sooner, 25 later. Under ``"sensors"`` it
    changed as many sooner as later (the nearer aims run into obstacles not yet seen), so it
    is not used there.
+   **Hypotheses** (``hypotheses``, ``"off"`` by default): the aim over three weighted
+   hypotheses of the target's future (:mod:`planner_core.planners.hypotheses`: it goes on as
+   predicted, turns back along its observed track, or stops), headed for only where one's
+   route sets off the other way round an obstacle than the meeting point's. Measured on 12
+   patrol chases (seed 0), ``map``: ``"expected"`` 4 chases later, none sooner; ``"minimax"``
+   1 later by one iteration; ``sensors``: no change. On the random suite's mazes (seed 5)
+   ``"expected"`` made the worst 3.20 → 2.21 and 3 chases sooner, 6 later; so it stays off.
 3. **Route**: the shortest path to the meeting point around the known static obstacles
    inflated by ``visibility_margin`` under ``"sensors"`` and by 0.6 × ``visibility_margin``
    under ``"map"`` (then by 2 × ``hard_margin``, then not at all, when the robot or the point
@@ -104,7 +111,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field
@@ -116,7 +123,7 @@ from planner_core.paper.method import ODA
 from planner_core.paper.optimiser import FITNESS_ROUTE, PsoBaConfig, draw_pso_ba, run_kernel
 from planner_core.paper.repair import valid_moves
 from planner_core.paper.route_fitness import route_fitness_many
-from planner_core.planners import prediction
+from planner_core.planners import hypotheses, prediction
 from planner_core.planners.moves import KnownPolygons, advance, leave_disc
 from planner_core.planners.params import OdaParams, OptimiserParams, oda_config, optimiser_config
 from planner_core.world.view import View
@@ -373,6 +380,12 @@ class PredictiveParams(OptimiserParams, OdaParams):
         0.5, description=('Inflation of the static obstacles the route is planned round under knowledge "sensors", '
                           '0.6 x it under "map" (at least 2 x hard_margin), and half the clearance the fitness wants. Ours.')
     )
+    hypotheses: Literal["off", "expected", "minimax"] = Field(
+        "off", description=('Where the chaser heads over several weighted hypotheses of the target\'s future (it goes '
+                                 'on, turns back, stops): the one whose first direction loses least in expectation over '
+                                 'their weights ("expected"), or at worst ("minimax"); "off": the single prediction\'s '
+                                 'meeting point. Ours.')
+    )
 
 
 class PredictivePlanner:
@@ -410,6 +423,9 @@ class PredictivePlanner:
         #: hedge the meeting point against the target stopping short of it (:func:`hedge`):
         #: under "map" only (module doc, item 2)
         self.hedged = whole_map
+        self.hypotheses = str(settings.hypotheses)
+        self.belief = hypotheses.Belief()
+        self._chosen: int | None = None  # the hypothesis headed for last (hysteresis)
         self._version = -1
         self._built_version = -1  # the view's static_version the graphs were built on
         self._graphs: dict[float, Geodesic] = {}
@@ -541,7 +557,39 @@ class PredictivePlanner:
         self._meet_time = now + t
         if self.hedged and t >= 2:
             q = self._hedge(view, p, pts, t, q)
+        if self.hypotheses != "off":
+            q = self._hypotheses(view, p, pts, speed, t, q, horizon)
         return q
+
+    def _hypotheses(self, view: View, p: np.ndarray, pts: np.ndarray, speed: float, t: int, q: np.ndarray,
+                    horizon: int) -> np.ndarray:
+        """The aim over the weighted hypotheses (:mod:`planner_core.planners.hypotheses`):
+        ``q`` (the continue hypothesis's aim) or the back or stop hypothesis's meeting point."""
+        track = view.target_track
+        w = self.belief.update(track, speed, self.step)
+        back = hypotheses.back_track(track, speed, horizon)
+        t_back, m_back = meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, back, self.step,
+                                       speed, self.capture_radius)
+        self.belief.expect(len(track), np.stack([pts[min(1, len(pts) - 1)], back[min(1, len(back) - 1)], pts[0]]))
+        rate = hypotheses.reversal_rate(track)
+        dw = hypotheses.decision_weights(w, t, rate, hypotheses.DRIFT)
+        aims = [np.asarray(q, dtype=float), m_back, np.asarray(pts[0], dtype=float)]
+        dirs = np.stack([self._first_direction(view, p, a) for a in aims])
+        c = hypotheses.choose(dirs, dw, self._chosen, self.hypotheses)
+        self._chosen = c
+        return np.array(aims[c], dtype=float)
+
+    def _first_direction(self, view: View, p: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """The unit direction of the first leg of the shortest path p → a round the known
+        obstacles (the straight line when none is found); zero when a is here."""
+        first = a
+        if view.has_static():
+            nxt = self.graph(view, 0.0).first_point(p, a)
+            if nxt is not None:
+                first = nxt
+        d = np.asarray(first, dtype=float) - p
+        n = float(np.hypot(*d))
+        return d / n if n > 1e-9 else np.zeros(2)
 
     def _hedge(self, view: View, p: np.ndarray, pts: np.ndarray, t: int, q: np.ndarray) -> np.ndarray:
         """The stop hedge's aim (:func:`hedge`) when every candidate is in sight of p (the
