@@ -9,23 +9,16 @@ the API token; a narrow screen. No console errors anywhere (but the 422s the bad
 from __future__ import annotations
 
 import json
-import os
 import re
 import time
 from typing import Any
 
 import pytest
 from PIL import Image
-
-try:
-    from playwright.sync_api import expect
-except ImportError:  # the browser fixture fails in CI without it; here, say why and skip
-    if os.environ.get("CI"):
-        raise
-    pytest.skip("the playwright package is not installed (pip install -e '.[test]')", allow_module_level=True)
-
 from svc_helpers import LONG, Server, wait_status
-from viewer_helpers import TOKEN, Page, canvas_image, changed_pixels, count_colour
+from viewer_helpers import TOKEN, Page, canvas_image, changed_pixels, count_colour, playwright_expect
+
+expect = playwright_expect(timeout_ms=30_000)
 
 # ~650 iterations at 20 ms each (the __slow__ fault injection): a job that runs ~13 s, long enough
 # to watch and cancel on a loaded machine
@@ -40,7 +33,6 @@ SLOW: dict[str, Any] = {
 COLOURS = {"target": "#0072B2", "chaser": "#D55E00", "static": "#333333", "dynamic": "#009E73"}
 LOAD_422 = "status of 422"  # Chromium logs every failed fetch as a console error
 
-expect.set_options(timeout=30_000)
 
 
 def open_viewer(page: Any, url: str, query: str = "") -> None:

@@ -20,17 +20,11 @@ from typing import Any
 
 import numpy as np
 import pytest
-
-try:
-    from playwright.sync_api import expect
-except ImportError:
-    if os.environ.get("CI"):
-        raise
-    pytest.skip("the playwright package is not installed (pip install -e '.[test]')", allow_module_level=True)
-
 from svc_helpers import TINY, Server, wait_until
+from viewer_helpers import playwright_expect
 
-expect.set_options(timeout=60_000)
+expect = playwright_expect(timeout_ms=60_000)
+
 
 ARTEFACTS = Path(os.environ.get("PATHCHASE_ARTEFACTS") or Path(__file__).resolve().parents[2] / "out" / "browser")
 # Two scenario sets: the tiny chase, and the same with one iteration to spare, which the potential

@@ -4,22 +4,15 @@ grid parameter with its confidence band (checked against the rows' means and int
 
 from __future__ import annotations
 
-import os
 import re
 from typing import Any
 
 import pytest
-
-try:
-    from playwright.sync_api import expect
-except ImportError:
-    if os.environ.get("CI"):
-        raise
-    pytest.skip("the playwright package is not installed (pip install -e '.[test]')", allow_module_level=True)
-
 from svc_helpers import TINY, Server, wait_until
+from viewer_helpers import playwright_expect
 
-expect.set_options(timeout=60_000)
+expect = playwright_expect(timeout_ms=60_000)
+
 
 SPEC: dict[str, Any] = {
     "name": "radius study",

@@ -3,11 +3,26 @@
 from __future__ import annotations
 
 import io
+import os
 from typing import Any
 
 import numpy as np
+import pytest
 
 TOKEN = "viewer-s3cret"  # PATHCHASE_API_TOKEN of the token_server fixture
+
+
+def playwright_expect(timeout_ms: int) -> Any:
+    """Playwright's ``expect`` with its default timeout set; called at a test module's import, it
+    skips the module where Playwright is not installed (outside CI: in CI the tests must run)."""
+    try:
+        from playwright.sync_api import expect
+    except ImportError:
+        if os.environ.get("CI"):
+            raise
+        pytest.skip("the playwright package is not installed (pip install -e '.[test]')", allow_module_level=True)
+    expect.set_options(timeout=timeout_ms)
+    return expect
 
 
 class Page:

@@ -1,10 +1,17 @@
-"""What the installed-package tests share: the user's environment and a free port."""
+"""What the installed-package tests share: the user's environment, a free port, a running serve."""
 
 from __future__ import annotations
 
 import os
+import signal
 import socket
+import subprocess
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+
+import httpx
 
 
 def user_env(tmp: Path) -> dict[str, str]:
@@ -20,3 +27,40 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
+
+
+@contextmanager
+def serving(venv: Path, tmp: Path, *, workers: int, ready_within: float) -> Iterator[str]:
+    """``pathchase serve`` of ``venv`` (embedded queue, ``workers`` workers) run as a user in
+    ``tmp`` would; yields its URL once ``/readyz`` answers 200, and stops it (its whole process
+    group) afterwards."""
+    port = free_port()
+    log = tmp / "serve.log"
+    with open(log, "wb") as fh:
+        proc = subprocess.Popen([str(venv / "bin" / "pathchase"), "serve", "--port", str(port), "--workers",
+                                 str(workers), "--data-dir", str(tmp / "data")], stdout=fh, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, cwd=tmp, env=user_env(tmp), start_new_session=True)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.monotonic() + ready_within
+        while True:
+            assert proc.poll() is None, f"serve exited with {proc.returncode}: {log.read_text(errors='replace')[-3000:]}"
+            try:
+                if httpx.get(url + "/readyz", timeout=1).status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            assert time.monotonic() < deadline, f"serve did not become ready: {log.read_text(errors='replace')[-3000:]}"
+            time.sleep(0.2)
+        yield url
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()

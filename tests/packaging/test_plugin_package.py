@@ -10,8 +10,6 @@ planners), both installed into the session's venv (tests/packaging/conftest.py).
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import time
 from collections.abc import Iterator
@@ -20,7 +18,7 @@ from typing import Any
 
 import httpx
 import pytest
-from installed import free_port, user_env
+from installed import serving, user_env
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / "examples" / "planner-plugin"
@@ -153,37 +151,8 @@ def test_a_broken_plugin_fails_its_run_naming_it(plugged: Path, tmp_path: Path) 
 @pytest.fixture(scope="module")
 def served(plugged: Path, tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
     """``pathchase serve`` of the plugged venv with one worker (embedded queue)."""
-    tmp = tmp_path_factory.mktemp("serve")
-    port = free_port()
-    log = tmp / "serve.log"
-    with open(log, "wb") as fh:
-        proc = subprocess.Popen([str(plugged / "bin" / "pathchase"), "serve", "--port", str(port), "--workers", "1",
-                                 "--data-dir", str(tmp / "data")], stdout=fh, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, cwd=tmp, env=user_env(tmp), start_new_session=True)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 300
-        while True:
-            assert proc.poll() is None, f"serve exited with {proc.returncode}: {log.read_text(errors='replace')[-3000:]}"
-            try:
-                if httpx.get(url + "/readyz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            assert time.monotonic() < deadline, f"serve did not become ready: {log.read_text(errors='replace')[-3000:]}"
-            time.sleep(0.5)
+    with serving(plugged, tmp_path_factory.mktemp("serve"), workers=1, ready_within=300) as url:
         yield url
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            pass
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait()
 
 
 def _finished(c: httpx.Client, path: str, timeout: float = 900) -> dict[str, Any]:

@@ -7,19 +7,15 @@ package), and ``pathchase serve`` serves the viewer (``GET /`` and every asset i
 from __future__ import annotations
 
 import json
-import os
 import re
-import signal
 import subprocess
-import time
 import zipfile
 from collections.abc import Iterator
 from pathlib import Path
 
 import httpx
 import pytest
-from installed import free_port as _free_port
-from installed import user_env
+from installed import serving, user_env
 
 REPO = Path(__file__).resolve().parents[2]
 STATIC = REPO / "service" / "static"
@@ -90,36 +86,8 @@ def test_the_installed_cli_runs_the_paper_scenario(venv: Path, tmp_path: Path) -
 @pytest.fixture
 def served(venv: Path, tmp_path: Path) -> Iterator[str]:
     """``pathchase serve`` of the venv (embedded queue, no worker), as a user starts it."""
-    port = _free_port()
-    log = tmp_path / "serve.log"
-    with open(log, "wb") as fh:
-        proc = subprocess.Popen([str(venv / "bin" / "pathchase"), "serve", "--port", str(port), "--workers", "0",
-                                 "--data-dir", str(tmp_path / "data")], stdout=fh, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, cwd=tmp_path, env=user_env(tmp_path), start_new_session=True)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.monotonic() + 120
-        while True:
-            assert proc.poll() is None, f"serve exited with {proc.returncode}: {log.read_text(errors='replace')[-3000:]}"
-            try:
-                if httpx.get(url + "/readyz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            assert time.monotonic() < deadline, f"serve did not become ready: {log.read_text(errors='replace')[-3000:]}"
-            time.sleep(0.2)
+    with serving(venv, tmp_path, workers=0, ready_within=120) as url:
         yield url
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            pass
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait()
 
 
 def test_the_installed_service_serves_the_viewer(served: str) -> None:

@@ -16,6 +16,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -152,6 +153,27 @@ def wait_until(pred, timeout: float = 30, what: str = "condition") -> Any:
             return value
         time.sleep(0.05)
     raise AssertionError(f"timed out waiting for {what}")
+
+
+@contextmanager
+def worker(redis_url: str, env: dict[str, str] | None = None) -> Iterator[subprocess.Popen[bytes]]:
+    """A ``pathchase worker`` on the queue while the block runs (``env`` added to this process's)."""
+    import redis
+
+    proc = subprocess.Popen([PATHCHASE, "worker", "--queue", redis_url], env=dict(os.environ, **(env or {})),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        # registered on the queue (imports and JIT done): a request made now is served
+        conn = redis.Redis.from_url(redis_url)
+        wait_until(lambda: proc.poll() is None and conn.scard("rq:workers:pathchase") > 0, 300, "the worker to start")
+        yield proc
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
 
 
 def pid_alive(pid: int) -> bool:

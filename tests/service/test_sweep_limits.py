@@ -6,20 +6,16 @@ from the code under test."""
 
 from __future__ import annotations
 
-import contextlib
 import json
-import os
-import subprocess
 import threading
 import tracemalloc
-from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import pytest
 import redis
 from fastapi.testclient import TestClient
-from svc_helpers import PATHCHASE, TINY, local_result, wait_until
+from svc_helpers import TINY, local_result, wait_until, worker
 
 from service import create_app
 from service.settings import Settings
@@ -47,24 +43,6 @@ HUGE_GRID = {"scenarios": ["paper"], "grid": {f"planner.x{i}": list(range(100)) 
 
 def client(redis_url: str, **kw: Any) -> TestClient:
     return TestClient(create_app(Settings(queue_url=redis_url, **kw)))
-
-
-@contextlib.contextmanager
-def worker(redis_url: str, env: dict[str, str] | None = None) -> Iterator[subprocess.Popen[bytes]]:
-    proc = subprocess.Popen([PATHCHASE, "worker", "--queue", redis_url], env=dict(os.environ, **(env or {})),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        # registered on the queue (imports and JIT done): a request made now is served
-        conn = redis.Redis.from_url(redis_url)
-        wait_until(lambda: proc.poll() is None and conn.scard("rq:workers:pathchase") > 0, 300, "the worker to start")
-        yield proc
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 def wait_status(c: TestClient, sid: str, timeout: float) -> dict[str, Any]:

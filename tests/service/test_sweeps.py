@@ -10,16 +10,14 @@ import io
 import json
 import os
 import subprocess
-from collections.abc import Iterator
 from typing import Any
 
 import pytest
-import redis
 from fastapi.testclient import TestClient
 
 from service import create_app
 from service.settings import Settings
-from svc_helpers import PATHCHASE, TINY, wait_until
+from svc_helpers import PATHCHASE, TINY, worker
 
 # The acceptance sweep: 2 planners × 4 scenarios (one built-in, three generated) × 4 seeds.
 ACCEPTANCE: dict[str, Any] = {
@@ -39,25 +37,6 @@ def drain(redis_url: str, env: dict[str, str] | None = None) -> None:
     """Run a worker until the queue is empty."""
     subprocess.run([PATHCHASE, "worker", "--queue", redis_url, "--burst"], check=True, timeout=600,
                    env=dict(os.environ, **(env or {})), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-
-@contextlib.contextmanager
-def worker(redis_url: str) -> Iterator[None]:
-    """A worker on the queue while the block runs (full results are computed by workers)."""
-    proc = subprocess.Popen([PATHCHASE, "worker", "--queue", redis_url], env=dict(os.environ),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        # registered on the queue (imports and JIT done): a request made now is served
-        conn = redis.Redis.from_url(redis_url)
-        wait_until(lambda: proc.poll() is None and conn.scard("rq:workers:pathchase") > 0, 300, "the worker to start")
-        yield
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 def expected_document(spec: dict[str, Any], scenario: dict[str, Any], seed: int, planner: str) -> dict[str, Any]:
