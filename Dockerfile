@@ -33,7 +33,16 @@ RUN --mount=type=secret,id=pip-ca \
     && /opt/pathchase/bin/python -m pip install --no-cache-dir --disable-pip-version-check --no-deps --force-reinstall . \
     && /opt/pathchase/bin/python -m pip uninstall --yes --disable-pip-version-check pip setuptools \
     && sp=$(echo /opt/pathchase/lib/python3*/site-packages) \
-    && rm -rf "$sp/numba/tests" "$sp/numpy/tests" "$sp"/numpy/*/tests "$sp/llvmlite/tests" "$sp/shapely/tests"
+    && rm -rf "$sp/numba/tests" "$sp/numpy/tests" "$sp"/numpy/*/tests "$sp/llvmlite/tests" "$sp/shapely/tests" \
+        "$sp/numpy/f2py"
+# The wheels' extension modules keep their debugging symbols (llvmlite's alone ~19 MB of them):
+# stripped, the image is ~35 MB smaller. Not the libraries auditwheel vendored into `*.libs/`:
+# patchelf rewrote those, and strip leaves them unloadable. binutils stays in this stage;
+# without a reachable Debian mirror the modules are left as they are.
+RUN sp=$(echo /opt/pathchase/lib/python3*/site-packages) \
+    && if (apt-get update -q && apt-get install -y -q --no-install-recommends binutils) >/dev/null 2>&1; then \
+         find "$sp" -name '*.so*' -type f -not -path '*.libs/*' -exec strip --strip-unneeded {} + ; \
+       else echo "binutils not installable: shared libraries left unstripped" >&2; fi
 
 # ---- runtime: the venv, non-root (uid:gid 10001:10001 = pathchase) -----------------------
 FROM ${PYTHON_IMAGE} AS runtime

@@ -41,14 +41,15 @@ LONG: dict[str, Any] = {
 
 
 def corridor(seed: int) -> dict[str, Any]:
-    """A chase of a few hundred iterations, different for each seed."""
+    """A chase of about 1000 iterations (1.5-2 s of CPU), different for each seed: long enough
+    that a job caught early in its run is still running when its worker is killed."""
     return {
         "name": f"corridor-{seed}",
-        "room": {"xmin": 0, "ymin": 0, "xmax": 300, "ymax": 40},
-        "static_obstacles": [{"type": "circle", "center": [120 + 3 * seed, 20], "radius": 4}],
-        "target": {"start": [250, 20], "goal": [290, 10 + seed], "step": 1.0},
+        "room": {"xmin": 0, "ymin": 0, "xmax": 1500, "ymax": 40},
+        "static_obstacles": [{"type": "circle", "center": [600 + 15 * seed, 20], "radius": 4}],
+        "target": {"start": [1300, 20], "goal": [1490, 10 + seed], "step": 1.0},
         "chaser": {"start": [10, 20], "step": 1.5},
-        "max_iterations": 2000,
+        "max_iterations": 4000,
         "seed": seed,
     }
 
@@ -191,7 +192,9 @@ def test_compose_runs_20_jobs_through_a_worker_killed_mid_run(compose: tuple[lis
         def running_on_a_worker() -> tuple[str, list[str]] | None:
             recs = [c.get(f"/v1/jobs/{i}").json() for i in ids]
             done = [r for r in recs if r["status"] == "succeeded"]
-            on = {r["worker"].rsplit(":", 1)[0] for r in recs if r["status"] == "running" and r["progress"]["iteration"] > 5}
+            # a job early in its run (at most 150 of its ~1000 iterations): it will not end before the kill
+            on = {r["worker"].rsplit(":", 1)[0] for r in recs
+                  if r["status"] == "running" and 5 < r["progress"]["iteration"] <= 150}
             victims = sorted(h for h in on if h in hosts)
             # both workers have taken jobs, and one of them is in the middle of one
             if len(done) >= 2 and len({r["worker"].rsplit(":", 1)[0] for r in done} | on) == 2 and victims:
