@@ -38,7 +38,9 @@ RUN --mount=type=secret,id=pip-ca \
 # The wheels' extension modules keep their debugging symbols (llvmlite's alone ~19 MB of them):
 # stripped, the image is ~35 MB smaller. Not the libraries auditwheel vendored into `*.libs/`:
 # patchelf rewrote those, and strip leaves them unloadable. binutils stays in this stage;
-# without a reachable Debian mirror the modules are left as they are.
+# without a reachable Debian mirror the modules are left as they are. Unpinned: the base may be
+# any Debian release, and only this stage has it.
+# hadolint ignore=DL3008
 RUN sp=$(echo /opt/pathchase/lib/python3*/site-packages) \
     && if (apt-get update -q && apt-get install -y -q --no-install-recommends binutils) >/dev/null 2>&1; then \
          find "$sp" -name '*.so*' -type f -not -path '*.libs/*' -exec strip --strip-unneeded {} + ; \
