@@ -24,7 +24,7 @@ from planner_core.paper.avoidance import (
     leave_ok,
     wall_follow,
 )
-from planner_core.paper.optimiser import PsoBaConfig, pso_ba_pick
+from planner_core.paper.optimiser import PsoBaConfig, PsoBaPicker
 from planner_core.paper.repair import feasible, repair, valid_moves
 from planner_core.world.view import View
 
@@ -39,11 +39,12 @@ Proposer = Callable[[np.ndarray, np.ndarray, float, float, np.random.Generator],
 
 
 def pso_ba_proposer(config: PsoBaConfig, step_completion: bool = True) -> Proposer:
-    """Algorithm 1's pick with this optimiser configuration."""
+    """Algorithm 1's pick with this optimiser configuration (one robot's: it owns its draw buffer)."""
+    picker = PsoBaPicker(config)
 
     def propose(p: np.ndarray, goal: np.ndarray, step: float, ref: float, rng: np.random.Generator) -> np.ndarray:
-        q, _ = pso_ba_pick(p, goal, step, ref, config, rng, step_completion=step_completion)
-        return np.asarray(q, dtype=float)
+        q, _ = picker.pick(p, goal, step, ref, rng, step_completion=step_completion)
+        return q
 
     return propose
 

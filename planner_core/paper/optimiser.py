@@ -54,6 +54,7 @@ from planner_core.paper.route_fitness import route_fitness
 __all__ = [
     "PsoBaConfig",
     "PsoBaDraws",
+    "PsoBaPicker",
     "pso_velocity",
     "pso_position",
     "ba_frequency",
@@ -288,13 +289,7 @@ def _layout(config: PsoBaConfig) -> _Layout:
 
 def draw_pso_ba(config: PsoBaConfig, rng: np.random.Generator) -> PsoBaDraws:
     """Draw every random number of one pick in one call (fixed layout, so fixed stream use)."""
-    layout = _layout(config)
-    buf = rng.random(layout.size)
-    eps = buf[layout.eps[0] : layout.eps[1]]
-    # in place: the same two roundings as 2.0 * eps - 1.0, without two temporaries
-    np.multiply(eps, 2.0, out=eps)
-    np.subtract(eps, 1.0, out=eps)
-    return PsoBaDraws(*(buf[a:b].reshape(shape) for _, a, b, shape in layout.parts))
+    return PsoBaPicker(config).draw(rng)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -362,22 +357,13 @@ def _ba_run_reference(
     return best, best_fit
 
 
-def pso_ba_pick_reference(
-    position: ArrayLike,
-    goal: ArrayLike,
-    step: float,
-    ref_distance: float,
-    config: PsoBaConfig,
-    draws: PsoBaDraws,
-    *,
-    step_completion: bool = True,
-) -> tuple[FloatArray, float]:
+def _reference_pick(p: FloatArray, g: FloatArray, step: float, ref_distance: float, config: PsoBaConfig,
+                    draws: PsoBaDraws, step_completion: bool) -> tuple[FloatArray, float]:
     """Algorithm 1 in plain numpy from the per-equation functions, consuming ``draws``.
 
     Slow (Python loops over PSO iterations, particles and BA iterations); it exists to pin the
-    numba kernel down. Same arguments and result as :func:`pso_ba_pick_from_draws`.
+    numba kernel down (:func:`pso_ba_pick_from_draws` with ``reference``).
     """
-    p, g = _check_inputs(position, goal, step, ref_distance)
     goal_in_disc = _goal_in_disc(p, g, step)
     lo = np.array([config.alpha_min, config.gamma_min])
     hi = np.array([config.alpha_max, config.gamma_max])
@@ -438,6 +424,25 @@ def _fitness_scalar(cx: float, cy: float, px: float, py: float, gx: float, gy: f
         dot = mx * ux + my * uy
         f2 = math.atan2(abs(cross), dot) * F2_PER_RADIAN
     return 1.0 / ((w1 * f1 + w2 * f2) + e)
+
+
+@njit(cache=True, inline="always")
+def _keep_better(best: np.ndarray, best_fit: np.ndarray, i: int, x: float, y: float, f: float) -> None:
+    """Swarm member i's personal best becomes (x, y) with fitness f when that is strictly fitter."""
+    if f > best_fit[i]:
+        best[i, 0] = x
+        best[i, 1] = y
+        best_fit[i] = f
+
+
+@njit(cache=True, inline="always")
+def _first_argmax(values: np.ndarray) -> int:
+    """The index of the largest value, the first of equal ones (the swarm's global best)."""
+    g = 0
+    for j in range(values.shape[0]):
+        if values[j] > values[g]:
+            g = j
+    return g
 
 
 #: what Algorithm 1's kernel maximises: the paper's fitness (1)–(6), or the route-following
@@ -609,14 +614,8 @@ def _algorithm1(
             # --- end of the BA run: its best bat is the particle's fitness ---
             if s_fit > out_fit:
                 out_x, out_y, out_fit = sx, sy, s_fit
-            if s_fit > pbest_fit[j]:
-                pbest[j, 0] = xs[j, 0]
-                pbest[j, 1] = xs[j, 1]
-                pbest_fit[j] = s_fit
-        g = 0
-        for j in range(n_p):
-            if pbest_fit[j] > pbest_fit[g]:
-                g = j
+            _keep_better(pbest, pbest_fit, j, xs[j, 0], xs[j, 1], s_fit)
+        g = _first_argmax(pbest_fit)
         gb0 = pbest[g, 0]
         gb1 = pbest[g, 1]
     return out_x, out_y, out_fit
@@ -668,6 +667,55 @@ def _goal_in_disc(p: FloatArray, g: FloatArray, step: float) -> bool:
     return bool(math.sqrt(dx * dx + dy * dy) <= step)
 
 
+class PsoBaPicker:
+    """Algorithm 1's pick with one configuration, for a caller that picks again and again (a
+    planner): the draws of every pick go into one buffer with the layout's views made once,
+    and the kernel's constant arguments are built once. One picker per robot and thread: each
+    draw overwrites the last one's numbers."""
+
+    def __init__(self, config: PsoBaConfig) -> None:
+        """A picker with the constants ``config``."""
+        self.config = config
+        self._layout = _layout(config)
+        c = config
+        self._fa = np.array((0.0, 0.0, 1.0, c.w1, c.w2, c.e, c.distance_floor, *_NO_ROUTE), dtype=np.float64)
+        self._buf: FloatArray | None = None
+        self._eps: FloatArray = np.zeros(0)
+        self._draws: PsoBaDraws | None = None
+
+    def draw(self, rng: np.random.Generator) -> PsoBaDraws:
+        """Every random number of one pick from ``rng`` (one draw of the layout's size: the same
+        numbers as ``rng.random(size)``), valid until this picker's next draw."""
+        if self._draws is None:
+            layout = self._layout
+            buf = self._buf = np.empty(layout.size)
+            self._eps = buf[layout.eps[0] : layout.eps[1]]
+            self._draws = PsoBaDraws(*(buf[a:b].reshape(shape) for _, a, b, shape in layout.parts))
+        rng.random(out=self._buf)
+        # in place: the same two roundings as 2.0 * eps - 1.0, without two temporaries
+        np.multiply(self._eps, 2.0, out=self._eps)
+        np.subtract(self._eps, 1.0, out=self._eps)
+        return self._draws
+
+    def pick(self, position: ArrayLike, goal: ArrayLike, step: float, ref_distance: float,
+             rng: np.random.Generator, *, step_completion: bool = True) -> tuple[FloatArray, float]:
+        """:func:`pso_ba_pick` with this picker's configuration."""
+        return self.pick_from(position, goal, step, ref_distance, self.draw(rng), step_completion=step_completion)
+
+    def pick_from(self, position: ArrayLike, goal: ArrayLike, step: float, ref_distance: float,
+                  draws: PsoBaDraws, *, step_completion: bool = True) -> tuple[FloatArray, float]:
+        """:func:`pso_ba_pick_from_draws` with this picker's configuration (the numba kernel)."""
+        p, g = _check_inputs(position, goal, step, ref_distance)
+        inside = _goal_in_disc(p, g, step)
+        fa = self._fa  # the kernel copies its parameters in, so the array is reused
+        fa[0], fa[1], fa[2] = g[0], g[1], ref_distance
+        s = g if inside else p
+        x, y, fit = _KERNELS[FITNESS_PAPER](
+            fa, _NO_FIELD, float(p[0]), float(p[1]), float(step), float(s[0]), float(s[1]), inside,
+            bool(step_completion) and not inside, *self._layout.scalars, *draws)
+        return np.array([x, y]), float(fit)
+
+
 def pso_ba_pick_from_draws(
     position: ArrayLike,
     goal: ArrayLike,
@@ -677,15 +725,18 @@ def pso_ba_pick_from_draws(
     draws: PsoBaDraws,
     *,
     step_completion: bool = True,
+    reference: bool = False,
 ) -> tuple[FloatArray, float]:
-    """Algorithm 1 by the numba kernel, consuming pre-drawn random numbers ``draws``."""
-    p, g = _check_inputs(position, goal, step, ref_distance)
-    c = config
-    inside = _goal_in_disc(p, g, step)
-    fa = np.array((g[0], g[1], ref_distance, c.w1, c.w2, c.e, c.distance_floor, *_NO_ROUTE), dtype=np.float64)
-    return run_kernel(FITNESS_PAPER, fa, _NO_FIELD, p, step, g if inside else None,
-                      bool(step_completion) and not inside, config, draws)
+    """Algorithm 1 consuming pre-drawn random numbers ``draws``: by the numba kernel, or with
+    ``reference`` by the plain-numpy reference (same operations, same order)."""
+    if reference:
+        p, g = _check_inputs(position, goal, step, ref_distance)
+        return _reference_pick(p, g, step, ref_distance, config, draws, bool(step_completion))
+    return PsoBaPicker(config).pick_from(position, goal, step, ref_distance, draws, step_completion=step_completion)
 
+
+#: :func:`pso_ba_pick_from_draws` by the plain-numpy reference
+pso_ba_pick_reference = functools.partial(pso_ba_pick_from_draws, reference=True)
 
 _NO_FIELD = np.zeros((1, 1))
 _NO_ROUTE = (0.0,) * (FITNESS_PARAMS - 7)  # the route's parameter slots, unused by the paper's fitness
@@ -744,8 +795,7 @@ def pso_ba_pick(
     states give identical picks. The first call compiles the kernel unless :func:`warm_up`
     was called (or the on-disk numba cache is warm).
     """
-    return pso_ba_pick_from_draws(position, goal, step, ref_distance, config,
-                                  draw_pso_ba(config, rng), step_completion=step_completion)
+    return PsoBaPicker(config).pick(position, goal, step, ref_distance, rng, step_completion=step_completion)
 
 
 def warm_up() -> None:

@@ -15,8 +15,8 @@ import numpy as np
 from pydantic import Field
 
 from planner_core.paper import optimiser
-from planner_core.paper.method import Proposer, RobotPlanner
-from planner_core.paper.optimiser import PsoBaConfig, pso_ba_pick
+from planner_core.paper.method import Proposer, RobotPlanner, pso_ba_proposer
+from planner_core.paper.optimiser import PsoBaConfig
 from planner_core.planners.params import (
     BatParams,
     BudgetParams,
@@ -50,14 +50,7 @@ def ba_config(params: BaParams) -> PsoBaConfig:
 
 def ba_proposer(params: BaParams) -> Proposer:
     """BA alone's waypoint pick."""
-    config = ba_config(params)
-    completion = bool(params.step_completion)
-
-    def propose(p: np.ndarray, goal: np.ndarray, step: float, ref: float, rng: np.random.Generator) -> np.ndarray:
-        q, _ = pso_ba_pick(p, goal, step, ref, config, rng, step_completion=completion)
-        return np.asarray(q, dtype=float)
-
-    return propose
+    return pso_ba_proposer(ba_config(params), bool(params.step_completion))
 
 
 class Ba(RobotPlanner):

@@ -22,7 +22,9 @@ from planner_core.paper.fitness import fitness
 from planner_core.paper.method import Proposer, RobotPlanner
 from planner_core.paper.optimiser import (
     PsoBaConfig,
+    _first_argmax,
     _fitness_scalar,
+    _keep_better,
     _stretch_to_step,
     complete_step,
     project_to_disc,
@@ -97,14 +99,8 @@ def _pso_kernel(px: float, py: float, gx: float, gy: float, step: float, ref: fl
                 x[i, 0] = px + dx * scale
                 x[i, 1] = py + dy * scale
             f = _fitness_scalar(x[i, 0], x[i, 1], px, py, gx, gy, ref, w1, w2, e, floor)
-            if f > pbf[i]:
-                pb[i, 0] = x[i, 0]
-                pb[i, 1] = x[i, 1]
-                pbf[i] = f
-        gi = 0
-        for i in range(n):
-            if pbf[i] > pbf[gi]:
-                gi = i
+            _keep_better(pb, pbf, i, x[i, 0], x[i, 1], f)
+        gi = _first_argmax(pbf)
     bx, by, bf = pb[gi, 0], pb[gi, 1], pbf[gi]
     if step_completion and not goal_in_disc:
         bx, by, bf = _stretch_to_step(bx, by, bf, px, py, gx, gy, step, ref, w1, w2, e, floor)
