@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import ConfigDict, Field, Strict, model_validator
+from pydantic import ConfigDict, Field, ModelWrapValidatorHandler, Strict, model_validator
 
 from planner_core.documents.checks import geometry_errors, motion_errors
 from planner_core.documents.fields import FrozenModel, Point, PositiveLength
@@ -97,8 +97,14 @@ class Scenario(FrozenModel):
     planner: PlannerSettings = Field(default_factory=PlannerSettings, description="The chaser's planner.")
     target_planner: PlannerSettings = Field(default_factory=PlannerSettings, description="The target's planner.")
 
-    @model_validator(mode="after")
-    def _geometry(self) -> Scenario:
+    @model_validator(mode="wrap")
+    @classmethod
+    def _geometry(cls, data: Any, handler: ModelWrapValidatorHandler[Scenario]) -> Scenario:
+        if isinstance(data, Scenario):
+            # A Scenario is only ever made by this validation (or copied from one it passed):
+            # a document holding one (a result) need not check its geometry again.
+            return data
+        self = handler(data)
         errors = list(geometry_errors(
             room=self.room, static=self.static_obstacles, dynamic=self.dynamic_obstacles,
             max_iterations=self.max_iterations,
