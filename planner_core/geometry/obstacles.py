@@ -349,6 +349,11 @@ class Obstacles:
         """Number of dynamic obstacles."""
         return len(self.dynamic)
 
+    def dynamic_distances(self, a: np.ndarray, b: np.ndarray, which: np.ndarray) -> np.ndarray:
+        """The distance from each segment a[i]→b[i] (a point when a[i] = b[i]) to dynamic shape
+        ``which[i]`` at offset 0: ``shapely.distance``'s numbers, from the packed edges."""
+        return packed_geometry.pair_distances(a, b, self._dynamic_packed, which)
+
     @property
     def dynamic_bounds(self) -> np.ndarray:
         """(n_dynamic, 4) bounds (minx, miny, maxx, maxy) of the dynamic polygons at offset 0."""

@@ -72,9 +72,8 @@ def min_clearance(world: World, path: np.ndarray) -> float | None:
     """Smallest distance from the robot to any obstacle over the run (None: no obstacles)."""
     path = np.asarray(path, dtype=float)
     best = np.inf
-    if world.tree is not None:
-        _, dist = world.tree.query_nearest(shapely.points(path), return_distance=True, all_matches=False)
-        best = min(best, float(dist.min()))
+    if world.has_static():
+        best = min(best, float(world.segment_clearance(path, path, 0, np.inf, dynamic=False).min()))
     if world.n_dynamic:
         offs = world.offsets_until(len(path) - 1)
         bounds = world.dynamic_bounds
@@ -90,8 +89,8 @@ def min_clearance(world: World, path: np.ndarray) -> float | None:
             if not j.size:
                 continue
             k = kk + sl.start
-            d = shapely.distance(shapely.points(path[k] - offs[j, k]), world.dynamic[j])
-            best = min(best, float(d.min()))
+            at = path[k] - offs[j, k]
+            best = min(best, float(world.dynamic_distances(at, at, j).min()))
     return None if not np.isfinite(best) else best
 
 

@@ -17,6 +17,7 @@ import numpy as np
 import shapely
 from shapely import Polygon
 
+from planner_core.geometry import packed as packed_geometry
 from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step, reflect_steps, segments
 
 if TYPE_CHECKING:
@@ -72,6 +73,11 @@ class World(Obstacles):
     def _static_indexes(self) -> Sequence[StaticIndex]:
         return (self._index,)
 
+    def static_distances(self, a: np.ndarray, b: np.ndarray, which: np.ndarray) -> np.ndarray:
+        """The distance from each segment a[i]→b[i] (a point when a[i] = b[i]) to static obstacle
+        ``which[i]``: ``shapely.distance``'s numbers, from the packed edges."""
+        return packed_geometry.pair_distances(a, b, self._index.packed, which)
+
     def has_static(self) -> bool:
         """Whether the world has any static obstacle."""
         return len(self._index) > 0
@@ -123,7 +129,8 @@ class World(Obstacles):
         gap = np.maximum(np.maximum(b[:, :2] - p, p - b[:, 2:]), 0.0)
         cand = np.nonzero(np.hypot(gap[:, 0], gap[:, 1]) <= radius)[0]
         if cand.size:
-            cand = cand[shapely.distance(shapely.points(p), self.static[cand]) <= radius]
+            at = np.tile(p, (len(cand), 1))
+            cand = cand[self.static_distances(at, at, cand) <= radius]
         if not cand.size:
             return cand.astype(np.int64), np.zeros(0, dtype=bool)
         bc = b[cand]
@@ -145,5 +152,6 @@ class World(Obstacles):
         cand = np.nonzero(np.hypot(gap[:, 0], gap[:, 1]) <= radius)[0]
         if not cand.size:
             return cand.astype(np.int64)
-        d = shapely.distance(shapely.points(p - off[cand]), self.dynamic[cand])
+        at = p - off[cand]
+        d = self.dynamic_distances(at, at, cand)
         return cand[d <= radius].astype(np.int64)
