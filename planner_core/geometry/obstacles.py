@@ -236,10 +236,7 @@ class StaticIndex:
         new = np.asarray(list(geoms), dtype=object).reshape(-1)
         shapely.prepare(new)
         if self._packed is not None:
-            boxes, starts, edges = self._packed
-            b2, s2, e2 = packed_geometry.pack_entries(new)
-            self._packed = (np.concatenate([boxes, b2]), np.concatenate([starts[:-1], s2 + starts[-1]]),
-                            np.concatenate([edges, e2]))
+            self._packed = packed_geometry.join(self._packed, packed_geometry.pack_entries(new))
         self._arr = np.concatenate([self._arr, new])
         self._own = np.asarray(self._owners, dtype=np.int64)
         if len(self._arr) - self._n_tree > self._TAIL:
@@ -317,6 +314,7 @@ class Obstacles:
             shapely.prepare(self.dynamic)
         n = len(self.dynamic)
         self._dyn_bounds = shapely.bounds(self.dynamic).reshape(n, 4) if n else np.zeros((0, 4))
+        self._dyn_all = np.arange(n, dtype=np.int64)
         self._dyn_packed: packed_geometry.Packed | None = None
 
     @property
@@ -450,28 +448,13 @@ class Obstacles:
         return f[4]
 
     def _dynamic_clearance(self, a: np.ndarray, b: np.ndarray, k: int, cap: float, out: np.ndarray) -> None:
-        off = self.offset(k)
-        seg_lo = np.minimum(a, b)
-        seg_hi = np.maximum(a, b)
-        bounds = self._dyn_bounds
-        sub = self._dynamic_subset(seg_lo.min(axis=0) - cap, seg_hi.max(axis=0) + cap, k)
-        if sub is not None:
-            if not sub.size:
-                return
-            off, bounds = off[sub], bounds[sub]
-        ob_lo = bounds[:, :2] + off
-        ob_hi = bounds[:, 2:] + off
-        # Bounding-box gap per (segment, obstacle) pair: a cheap exact lower bound of distance.
-        gap = np.maximum(
-            np.maximum(ob_lo[None, :, :] - seg_hi[:, None, :], seg_lo[:, None, :] - ob_hi[None, :, :]), 0.0
-        )
-        near = np.hypot(gap[..., 0], gap[..., 1]) < cap
-        qi, oi = np.nonzero(near)
-        if not qi.size:
-            return
-        which = oi if sub is None else sub[oi]
-        d = packed_geometry.pair_distances(a[qi] - off[oi], b[qi] - off[oi], self._dynamic_packed, which)
-        np.minimum.at(out, qi, d)
+        which = self._dyn_all
+        if self._focus is not None:
+            sub = self._dynamic_subset(np.minimum(a, b).min(axis=0) - cap, np.maximum(a, b).max(axis=0) + cap, k)
+            if sub is not None:
+                which = sub
+        packed_geometry.translated_distances(a, b, self.offset(k), self._dyn_bounds, which, self._dynamic_packed,
+                                             cap, out)
 
     def point_clearance(self, pts: np.ndarray, k: int | Sequence[int], cap: float) -> np.ndarray:
         """Distance from each point to the obstacles (dynamic ones at iteration(s) k), capped."""

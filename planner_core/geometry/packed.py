@@ -23,7 +23,7 @@ import numpy as np
 import shapely
 from numba import njit
 
-__all__ = ["Packed", "owner_distances", "pack_entries", "pair_distances", "segment_distances", "warm_up"]
+__all__ = ["Packed", "join", "owner_distances", "pack_entries", "pair_distances", "segment_distances", "translated_distances", "warm_up"]
 
 #: boxes (P, 4), first edge of each entry (P + 1,), edges (E, 4)
 Packed = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -49,6 +49,14 @@ def pack_entries(geoms: Sequence[object] | np.ndarray) -> Packed:
     starts = np.searchsorted(edge_entry, np.arange(len(arr) + 1)).astype(np.int64)
     boxes = np.ascontiguousarray(shapely.bounds(arr), dtype=np.float64).reshape(-1, 4)
     return boxes, starts, edges
+
+
+def join(first: Packed, second: Packed) -> Packed:
+    """The entries of ``first``, then those of ``second``, packed (as :func:`pack_entries` of
+    both lists)."""
+    boxes, starts, edges = first
+    b2, s2, e2 = second
+    return (np.concatenate([boxes, b2]), np.concatenate([starts[:-1], s2 + starts[-1]]), np.concatenate([edges, e2]))
 
 
 @njit(cache=True, inline="always")
@@ -209,6 +217,36 @@ def pair_distances(a: np.ndarray, b: np.ndarray, packed: Packed, which: np.ndarr
     return out
 
 
+@njit(cache=True)
+def _translated_distances(a: np.ndarray, b: np.ndarray, off: np.ndarray, bounds: np.ndarray, which: np.ndarray,
+                          starts: np.ndarray, edges: np.ndarray, cap: float, out: np.ndarray) -> None:
+    for q in range(a.shape[0]):
+        ax, ay, bx, by = a[q, 0], a[q, 1], b[q, 0], b[q, 1]
+        x0, x1 = min(ax, bx), max(ax, bx)
+        y0, y1 = min(ay, by), max(ay, by)
+        for t in range(which.shape[0]):
+            j = which[t]
+            ox, oy = off[j, 0], off[j, 1]
+            # the boxes' gap: a lower bound of the distance
+            gx = max(max((bounds[j, 0] + ox) - x1, x0 - (bounds[j, 2] + ox)), 0.0)
+            gy = max(max((bounds[j, 1] + oy) - y1, y0 - (bounds[j, 3] + oy)), 0.0)
+            if math.hypot(gx, gy) < cap:
+                d = _entry_distance(ax - ox, ay - oy, bx - ox, by - oy, edges, starts[j], starts[j + 1])
+                if d < out[q]:
+                    out[q] = d
+
+
+def translated_distances(a: np.ndarray, b: np.ndarray, off: np.ndarray, bounds: np.ndarray, which: np.ndarray,
+                         packed: Packed, cap: float, out: np.ndarray) -> None:
+    """Lower ``out[q]`` to the distance from segment a[q]→b[q] to each entry j of ``which``
+    moved by ``off[j]`` (entries with bounds ``bounds[j]`` at offset 0) whose moved box is
+    nearer than ``cap`` (in place)."""
+    _, starts, edges = packed
+    if len(a) and len(which):
+        _translated_distances(_plain(a), _plain(b), _plain(off), _plain(bounds), _plain(which, np.int64),
+                              starts, edges, float(cap), out)
+
+
 _warm = False
 
 
@@ -223,3 +261,5 @@ def warm_up() -> None:
     segment_distances(np.array([[2.0, 0.5], [3.0, 3.0]]), np.array([[3.0, 0.5], [3.0, 3.0]]), packed, 5.0, out)
     owner_distances(np.array([2.0, 0.5]), np.array([3.0, 0.5]), packed, 5.0)
     pair_distances(np.array([[2.0, 0.5]]), np.array([[3.0, 0.5]]), packed, np.zeros(1, dtype=np.int64))
+    translated_distances(np.array([[2.0, 0.5]]), np.array([[3.0, 0.5]]), np.zeros((1, 2)), packed[0],
+                         np.zeros(1, dtype=np.int64), packed, 5.0, out[:1])
