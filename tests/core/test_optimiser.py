@@ -11,6 +11,7 @@ import pytest
 from planner_core.paper.fitness import fitness
 from planner_core.paper.optimiser import (
     PsoBaConfig,
+    PsoBaPicker,
     ba_frequency,
     ba_loudness,
     ba_position,
@@ -171,6 +172,26 @@ def test_determinism() -> None:
     # the generator is advanced: consecutive calls draw fresh numbers
     rng = np.random.default_rng(7)
     assert not np.array_equal(draw_pso_ba(DEFAULT, rng).eps, draw_pso_ba(DEFAULT, rng).eps)
+
+
+def test_a_picker_reusing_its_buffer_picks_as_the_one_shot_function() -> None:
+    # A planner's picker draws every pick into the same buffer: each pick must still be the
+    # one pso_ba_pick makes from the same generator state, draws included.
+    picker = PsoBaPicker(DEFAULT)
+    mine, theirs = np.random.default_rng(11), np.random.default_rng(11)
+    case = np.random.default_rng(5)
+    for _ in range(6):
+        p, g, step, ref = random_case(case)
+        a, fa = picker.pick(p, g, step, ref, mine)
+        b, fb = pso_ba_pick(p, g, step, ref, DEFAULT, theirs)
+        assert np.array_equal(a, b) and fa == fb
+    ours = picker.draw(mine)
+    raw = theirs.random(sum(x.size for x in ours))  # the layout's size, the same stream position
+    flat = np.concatenate([x.reshape(-1) for x in ours])
+    eps_at = sum(x.size for x in ours[:6])
+    expected = raw.copy()
+    expected[eps_at : eps_at + ours.eps.size] = 2.0 * raw[eps_at : eps_at + ours.eps.size] - 1.0
+    assert np.array_equal(flat, expected)
 
 
 # --- kernel == reference -------------------------------------------------------------------------
