@@ -384,6 +384,15 @@ class Geodesic:
 
     def _last_vertex(self, row: np.ndarray, b: np.ndarray, batch: int = 8) -> int:
         """The vertex :meth:`_last_leg` arrives at b from (−1: none)."""
+        return self._arrival(row, b, batch)[0]
+
+    def _arrival(self, row: np.ndarray, b: np.ndarray, batch: int) -> tuple[int, np.ndarray]:
+        """The vertex v that b sees (tangent at v) with the least row[v] + |v − b| (−1: none),
+        and those sums for every vertex.
+
+        The candidates are tried in ascending order of that sum, a few visibility tests at a
+        time: the first one b sees is the minimum, so most queries test a handful of segments.
+        """
         n = len(self.V)
         all_v = np.arange(n)
         total = row + np.hypot(*(self.V - b).T)
@@ -394,8 +403,8 @@ class Geodesic:
             part = cand[i:i + batch]
             vis = self.visible(b, self.V[part])
             if vis.any():
-                return int(part[int(np.argmax(vis))])
-        return -1
+                return int(part[int(np.argmax(vis))]), total
+        return -1, total
 
     def _vertex_table(self) -> np.ndarray:
         """All shortest vertex-to-vertex distances over the tangent visibility edges."""
@@ -441,23 +450,9 @@ class Geodesic:
         return self._last_leg(row, b)
 
     def _last_leg(self, row: np.ndarray, b: np.ndarray, batch: int = 8) -> float:
-        """The minimum over the vertices v that b sees (tangent at v) of row[v] + |v − b|.
-
-        The candidates are tried in ascending order of that sum, a few visibility tests at a
-        time: the first one b sees is the minimum, so most queries test a handful of segments.
-        """
-        n = len(self.V)
-        all_v = np.arange(n)
-        total = row + np.hypot(*(self.V - b).T)
-        ok = np.isfinite(total) & self._tangent(b, all_v)
-        cand = all_v[ok]
-        cand = cand[np.argsort(total[cand], kind="stable")]
-        for i in range(0, len(cand), batch):
-            part = cand[i:i + batch]
-            vis = self.visible(b, self.V[part])
-            if vis.any():
-                return float(total[part[int(np.argmax(vis))]])
-        return math.inf
+        """The minimum over the vertices v that b sees (tangent at v) of row[v] + |v − b|."""
+        u, total = self._arrival(row, b, batch)
+        return float(total[u]) if u >= 0 else math.inf
 
 
 def hindsight_lower_bound(
