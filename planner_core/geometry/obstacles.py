@@ -24,6 +24,7 @@ shapely call.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -157,15 +158,9 @@ def _reflect_steps(cur: np.ndarray, vel: np.ndarray, lo: np.ndarray, hi: np.ndar
             vel[j, d] = v
 
 
-_warm = False
-
-
+@functools.cache
 def warm_up() -> None:
-    """Compile (or load from numba's on-disk cache) this module's kernel with a tiny call."""
-    global _warm
-    if _warm:
-        return
-    _warm = True
+    """Compile (or load from numba's on-disk cache) this module's kernel with a tiny call (once per process)."""
     reflect_steps(np.zeros((1, 2)), np.ones((1, 2)), np.zeros((1, 2)), np.ones((1, 2)), Room(0.0, 0.0, 4.0, 4.0), 1)
 
 

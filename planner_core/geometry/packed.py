@@ -16,6 +16,7 @@ a point within rounding of an edge, where both distances are within rounding of 
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -247,15 +248,9 @@ def translated_distances(a: np.ndarray, b: np.ndarray, off: np.ndarray, bounds: 
                               starts, edges, float(cap), out)
 
 
-_warm = False
-
-
+@functools.cache
 def warm_up() -> None:
-    """Compile (or load from numba's on-disk cache) the kernels with a tiny call."""
-    global _warm
-    if _warm:
-        return
-    _warm = True
+    """Compile (or load from numba's on-disk cache) the kernels with a tiny call (once per process)."""
     packed = pack_entries([shapely.box(0.0, 0.0, 1.0, 1.0)])
     out = np.full(2, 5.0)
     segment_distances(np.array([[2.0, 0.5], [3.0, 3.0]]), np.array([[3.0, 0.5], [3.0, 3.0]]), packed, 5.0, out)

@@ -25,6 +25,7 @@ searched, never whether a move is safe.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -175,13 +176,8 @@ def visible(a: np.ndarray, b: np.ndarray, packed: Packed, tol: float,
     return _visible(a, b, boxes, starts, edges, float(tol), _NO_ROOM if room is None else room)
 
 
+@functools.cache
 def warm_up() -> None:
-    """Compile (or load from numba's on-disk cache) the kernels."""
-    global _warm
-    if not _warm:
-        visible(np.array([[-1.0, 0.5]]), np.array([[2.0, 0.5]]), pack([shapely.box(0.0, 0.0, 1.0, 1.0)]), 1e-9,
-                np.array([-2.0, -2.0, 2.0, 2.0]))
-        _warm = True
-
-
-_warm = False
+    """Compile (or load from numba's on-disk cache) the kernels (once per process)."""
+    visible(np.array([[-1.0, 0.5]]), np.array([[2.0, 0.5]]), pack([shapely.box(0.0, 0.0, 1.0, 1.0)]), 1e-9,
+            np.array([-2.0, -2.0, 2.0, 2.0]))
