@@ -327,8 +327,8 @@ ALLOWED_WORLD_IMPORTERS = {"world", "observer", "simulation", "metrics"}  # the 
 
 def test_no_planner_module_imports_the_world() -> None:
     offenders = []
-    for path in sorted((REPO / "planner_core").glob("*.py")):
-        if path.stem in ALLOWED_WORLD_IMPORTERS:
+    for path in sorted((REPO / "planner_core").rglob("*.py")):
+        if ALLOWED_WORLD_IMPORTERS & {path.stem, *path.relative_to(REPO / "planner_core").parts[:-1]}:
             continue
         tree = ast.parse(path.read_text(encoding="utf-8"))
         for node in ast.walk(tree):
@@ -516,3 +516,18 @@ def test_sensing_range_must_exceed_the_step_under_sensors() -> None:
     assert e.value.field == "planner.sensing_range"
     d["planner"]["knowledge"] = "map"  # with the map the range only drives ODA
     parse_scenario(d)
+
+
+@pytest.mark.parametrize("rule", ["expected", "minimax"])
+def test_the_hypotheses_aim_reads_no_route_either(rule: str) -> None:
+    # the same proof for predictive's multi-hypothesis aim (planner.hypotheses), which weighs
+    # where the target may go next: still from its observed positions only
+    docs = [_route_doc("predictive", "map", goal) for goal in ([60.0, 130.0], [180.0, 20.0])]
+    for doc in docs:
+        doc["planner"]["hypotheses"] = rule
+    left, right = (_paths(doc) for doc in docs)
+    split = _first_difference(left[0], right[0])
+    assert 40 <= split < 70, split
+    assert np.array_equal(left[1][: split + 1], right[1][: split + 1])
+    n = min(len(left[1]), len(right[1]))
+    assert n > split + 5 and not np.array_equal(left[1][:n], right[1][:n])
