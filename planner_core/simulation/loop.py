@@ -24,6 +24,7 @@ a planner (its constructor, ``warm_up`` or ``plan``), ends the run ``failed`` wi
 
 from __future__ import annotations
 
+import hashlib
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -89,8 +90,17 @@ class Course:
 
 
 def _rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
-    target_ss, chaser_ss = np.random.SeedSequence(seed).spawn(2)
-    return np.random.default_rng(target_ss), np.random.default_rng(chaser_ss)
+    """The target's and the chaser's random streams, each seeded by a one-way hash (SHA-256) of
+    the scenario's seed and the robot's role. A planner's generator holds only its own hash
+    words (spec §9): unlike spawned children of one SeedSequence (whose entropy is the seed and
+    whose sibling is one spawn key away), neither robot can rebuild the other's stream from
+    what it is given."""
+    out = []
+    for robot in ("target", "chaser"):
+        digest = hashlib.sha256(f"pathchase.rng/{robot}/{int(seed)}".encode()).digest()
+        words = [int(w) for w in np.frombuffer(digest, dtype="<u4")]
+        out.append(np.random.default_rng(np.random.SeedSequence(words)))
+    return out[0], out[1]
 
 
 #: How far beyond its step a move may be, relative to the step: rounding, not a longer move.
