@@ -492,6 +492,45 @@ def _stretch_to_step(bx: float, by: float, bf: float, px: float, py: float, gx: 
 
 
 @njit(cache=True, inline="always")  # inlined into each kernel: no call per evaluation
+def _fitness_many(kind: int, n: int, cx: np.ndarray, cy: np.ndarray, px: float, py: float, step: float,
+                  f: tuple[float, ...], field: np.ndarray, out: np.ndarray, t1: np.ndarray, t2: np.ndarray) -> None:
+    """``out[i]`` = :func:`_fitness_of` of candidate (cx[i], cy[i]) for i < n, with the same
+    operations on each. The paper's fitness runs in three loops (the distance term and the two
+    products, then every atan2, then the combination), so the libm calls follow one another
+    instead of each waiting on its own candidate's square root and divisions; ``t1``, ``t2``
+    hold the intermediate terms."""
+    if kind == FITNESS_PAPER:
+        gx, gy, ref, w1, w2, e, floor = f[0], f[1], f[2], f[3], f[4], f[5], f[6]
+        ux = gx - px
+        uy = gy - py
+        for i in range(n):
+            dx = cx[i] - gx
+            dy = cy[i] - gy
+            q = math.sqrt(dx * dx + dy * dy) / ref
+            if q > 1.0:
+                q = 1.0
+            out[i] = floor + (1.0 - floor) * q  # f1, until the last loop
+            mx = cx[i] - px
+            my = cy[i] - py
+            t1[i] = abs(mx * uy - my * ux)
+            t2[i] = mx * ux + my * uy
+        for i in range(n):
+            t1[i] = math.atan2(t1[i], t2[i])
+        still = 0.0 if (ux == 0.0 and uy == 0.0) else F2_ZERO_MOVE
+        for i in range(n):
+            if cx[i] == gx and cy[i] == gy:
+                f2 = 0.0
+            elif cx[i] - px == 0.0 and cy[i] - py == 0.0:
+                f2 = still
+            else:
+                f2 = t1[i] * F2_PER_RADIAN
+            out[i] = 1.0 / ((w1 * out[i] + w2 * f2) + e)
+    else:
+        for i in range(n):
+            out[i] = route_fitness(cx[i], cy[i], px, py, step, f, field)
+
+
+@njit(cache=True, inline="always")  # inlined into each kernel: no call per evaluation
 def _algorithm1(
     kind: int, fa: np.ndarray, field: np.ndarray,
     px: float, py: float, step: float, sx0: float, sy0: float, seeded: bool, completion: bool,
@@ -525,12 +564,11 @@ def _algorithm1(
     gb1 = xs[0, 1]
     out_x, out_y, out_fit = px, py, -np.inf
 
-    # BA scratch, reused by every run
-    bx = np.empty((n_b, 2))
-    bv = np.empty((n_b, 2))
-    bfit = np.empty(n_b)
-    bA = np.empty(n_b)
-    br = np.empty(n_b)
+    # BA scratch, reused by every run: the bats, their velocities, fitness, loudness and
+    # pulse rate, one iteration's candidates and their fitness, and the fitness's temporaries
+    scratch = np.empty((12, n_b))
+    bx, by, bvx, bvy, bfit, bA, br = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5], scratch[6]
+    cx, cy, fc, t1, t2 = scratch[7], scratch[8], scratch[9], scratch[10], scratch[11]
     two_pi = 2.0 * math.pi
 
     for it in range(i_p):
@@ -555,58 +593,69 @@ def _algorithm1(
             alpha = xs[j, 0]
             gamma = xs[j, 1]
             # --- one BA run (11)-(16) ---
+            b_init = bat_init[it, j]
             for i in range(n_b):
-                rad = step * math.sqrt(bat_init[it, j, i, 0])
-                ang = two_pi * bat_init[it, j, i, 1]
-                bx[i, 0] = px + rad * math.cos(ang)
-                bx[i, 1] = py + rad * math.sin(ang)
-                bv[i, 0] = 0.0
-                bv[i, 1] = 0.0
+                rad = step * math.sqrt(b_init[i, 0])
+                ang = two_pi * b_init[i, 1]
+                bx[i] = px + rad * math.cos(ang)
+                by[i] = py + rad * math.sin(ang)
+                bvx[i] = 0.0
+                bvy[i] = 0.0
                 bA[i] = loudness0
                 br[i] = r0
             if seeded:
-                bx[0, 0] = sx0
-                bx[0, 1] = sy0
+                bx[0] = sx0
+                by[0] = sy0
+            _fitness_many(kind, n_b, bx, by, px, py, step, fp, field, bfit, t1, t2)
             k = 0
             for i in range(n_b):
-                bfit[i] = _fitness_of(kind, bx[i, 0], bx[i, 1], px, py, step, fp, field)
                 if bfit[i] > bfit[k]:
                     k = i
-            sx, sy, s_fit = bx[k, 0], bx[k, 1], bfit[k]
+            sx, sy, s_fit = bx[k], by[k], bfit[k]
             for t in range(i_b):
                 a_sum = 0.0
                 for i in range(n_b):
                     a_sum += bA[i]
                 walk = sigma * step * (a_sum / n_b)
                 rate_t = r0 * (1.0 - math.exp(-gamma * (t + 1)))
-                # synchronous: every bat uses the best of the start of this iteration
-                kx, ky, k_fit = sx, sy, -np.inf
+                # synchronous: every bat uses the best of the start of this iteration, so the
+                # candidates are made, evaluated and judged in three passes over the bats
+                b_t = beta[it, j, t]
+                p_t = pulse[it, j, t]
+                e_t = eps[it, j, t]
                 for i in range(n_b):
-                    f = f_min + (f_max - f_min) * beta[it, j, t, i]
-                    bv[i, 0] = bv[i, 0] + (bx[i, 0] - sx) * f
-                    bv[i, 1] = bv[i, 1] + (bx[i, 1] - sy) * f
-                    if pulse[it, j, t, i] > br[i]:
-                        cx = sx + walk * eps[it, j, t, i, 0]
-                        cy = sy + walk * eps[it, j, t, i, 1]
+                    f = f_min + (f_max - f_min) * b_t[i]
+                    vx = bvx[i] + (bx[i] - sx) * f
+                    vy = bvy[i] + (by[i] - sy) * f
+                    bvx[i] = vx
+                    bvy[i] = vy
+                    if p_t[i] > br[i]:
+                        x = sx + walk * e_t[i, 0]
+                        y = sy + walk * e_t[i, 1]
                     else:
-                        cx = bx[i, 0] + bv[i, 0]
-                        cy = bx[i, 1] + bv[i, 1]
-                    dx = cx - px
-                    dy = cy - py
+                        x = bx[i] + vx
+                        y = by[i] + vy
+                    dx = x - px
+                    dy = y - py
                     n = math.sqrt(dx * dx + dy * dy)
                     if n > step:
                         scale = step / n
-                        cx = px + dx * scale
-                        cy = py + dy * scale
-                    fc = _fitness_of(kind, cx, cy, px, py, step, fp, field)
-                    if loud[it, j, t, i] < bA[i] and fc > bfit[i]:
-                        bx[i, 0] = cx
-                        bx[i, 1] = cy
-                        bfit[i] = fc
+                        x = px + dx * scale
+                        y = py + dy * scale
+                    cx[i] = x
+                    cy[i] = y
+                _fitness_many(kind, n_b, cx, cy, px, py, step, fp, field, fc, t1, t2)
+                l_t = loud[it, j, t]
+                kx, ky, k_fit = sx, sy, -np.inf
+                for i in range(n_b):
+                    if l_t[i] < bA[i] and fc[i] > bfit[i]:
+                        bx[i] = cx[i]
+                        by[i] = cy[i]
+                        bfit[i] = fc[i]
                         bA[i] = alpha * bA[i]
                         br[i] = rate_t
-                    if fc > k_fit:
-                        kx, ky, k_fit = cx, cy, fc
+                    if fc[i] > k_fit:
+                        kx, ky, k_fit = cx[i], cy[i], fc[i]
                 if k_fit > s_fit:
                     sx, sy, s_fit = kx, ky, k_fit
             if completion:
