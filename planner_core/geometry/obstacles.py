@@ -188,17 +188,34 @@ class StaticIndex:
 
     _TAIL = 8  # entries tested directly before the tree is rebuilt
 
-    def __init__(self, geoms: Sequence[Geometry] = (), owners: Sequence[int] | None = None) -> None:
-        """Index ``geoms``, entry i owned by obstacle ``owners[i]`` (by default: i)."""
+    def __init__(self, geoms: Sequence[Geometry] = (), owners: Sequence[int] | None = None,
+                 packed: packed_geometry.Packed | None = None) -> None:
+        """Index ``geoms``, entry i owned by obstacle ``owners[i]`` (by default: i); ``packed``:
+        the entries already packed (:func:`planner_core.geometry.packed.pack_entries`), if known."""
         self._geoms: list[Geometry] = list(geoms)
         self._owners: list[int] = list(range(len(self._geoms)) if owners is None else owners)
         self._arr = np.asarray(self._geoms, dtype=object).reshape(-1)
         self._own = np.asarray(self._owners, dtype=np.int64)
-        if self._arr.size:
-            shapely.prepare(self._arr)
-        self._tree: shapely.STRtree | None = shapely.STRtree(self._arr) if self._arr.size else None
+        # The tree over the first _n_tree entries and the entries' preparation wait for the
+        # first query that needs them: a view's scan index is rebuilt every iteration, and most
+        # iterations ask it only the packed distance queries.
+        self._tree_built: shapely.STRtree | None = None
         self._n_tree = len(self._arr)
-        self._packed: packed_geometry.Packed | None = None
+        self._n_prepared = 0
+        self._packed: packed_geometry.Packed | None = packed
+
+    @property
+    def _tree(self) -> shapely.STRtree | None:
+        """The STRtree over the first ``_n_tree`` entries (``None`` when that prefix is empty)."""
+        if self._tree_built is None and self._n_tree:
+            self._tree_built = shapely.STRtree(self._arr[: self._n_tree])
+        return self._tree_built
+
+    def _prepare(self) -> None:
+        """Prepare every entry for the predicates (once each)."""
+        if self._n_prepared < len(self._arr):
+            shapely.prepare(self._arr[self._n_prepared :])
+            self._n_prepared = len(self._arr)
 
     def __len__(self) -> int:
         """The number of entries."""
@@ -229,13 +246,12 @@ class StaticIndex:
         self._geoms.extend(geoms)
         self._owners.extend(int(o) for o in owners)
         new = np.asarray(list(geoms), dtype=object).reshape(-1)
-        shapely.prepare(new)
         if self._packed is not None:
             self._packed = packed_geometry.join(self._packed, packed_geometry.pack_entries(new))
         self._arr = np.concatenate([self._arr, new])
         self._own = np.asarray(self._owners, dtype=np.int64)
         if len(self._arr) - self._n_tree > self._TAIL:
-            self._tree = shapely.STRtree(self._arr)
+            self._tree_built = None
             self._n_tree = len(self._arr)
 
     def query(self, geoms: NDArray[np.object_] | Geometry, predicate: Predicate, distance: float | None = None
@@ -245,13 +261,15 @@ class StaticIndex:
         g = geoms if isinstance(geoms, np.ndarray) else np.asarray([geoms], dtype=object)
         parts_q: list[np.ndarray] = []
         parts_e: list[np.ndarray] = []
-        if self._tree is not None:
+        self._prepare()
+        tree = self._tree
+        if tree is not None:
             if predicate == "intersects":
-                qi, ei = self._tree.query(g, predicate=predicate)
+                qi, ei = tree.query(g, predicate=predicate)
             elif distance is None:
                 raise ValueError("the dwithin predicate needs a distance")
             else:
-                qi, ei = self._tree.query(g, predicate=predicate, distance=distance)
+                qi, ei = tree.query(g, predicate=predicate, distance=distance)
             parts_q.append(qi)
             parts_e.append(ei)
         tail = len(self._arr) - self._n_tree
@@ -279,8 +297,10 @@ class StaticIndex:
         if not len(self._arr):
             return out
         g = cast("NDArray[np.object_]", shapely.points(pts))  # (n, 2) points: an array
-        if self._tree is not None:
-            _, dist = self._tree.query_nearest(g, return_distance=True, all_matches=False)
+        self._prepare()
+        tree = self._tree
+        if tree is not None:
+            _, dist = tree.query_nearest(g, return_distance=True, all_matches=False)
             out = np.minimum(out, dist)
         if len(self._arr) > self._n_tree:
             d = shapely.distance(g[:, None], self._arr[None, self._n_tree:])

@@ -44,7 +44,6 @@ class World(Obstacles):
         super().__init__(room, dynamic)
         self._index = StaticIndex(list(static))
         self.static = self._index.geoms
-        self.tree = self._index._tree
         n_dyn = len(self.dynamic)
         self._reflect_bounds = (
             self._dyn_bounds if dynamic_bounds is None else np.asarray(dynamic_bounds, dtype=float).reshape(n_dyn, 4)
@@ -69,6 +68,11 @@ class World(Obstacles):
         vel = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1) if dyn else None
         bounds = np.asarray([d.shape.bounds() for d in dyn], dtype=float) if dyn else None
         return cls(room, static, shapes, vel, bounds)
+
+    @property
+    def tree(self) -> shapely.STRtree | None:
+        """The STRtree over the static obstacles (``None`` without any)."""
+        return self._index._tree
 
     def _static_indexes(self) -> Sequence[StaticIndex]:
         return (self._index,)

@@ -37,6 +37,7 @@ import numpy as np
 import shapely
 from shapely import Geometry, Polygon
 
+from planner_core.geometry import packed as packed_geometry
 from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step, reflect_steps
 from planner_core.geometry.segment_visibility import tolerance
 
@@ -221,8 +222,11 @@ class View(Obstacles):
         if len(self._memory) > _MERGE_MAX or not len(self._scan):
             return (self._memory, self._scan)
         if self._merged is None:
+            # packed from the memory's packing (kept as it grows) and the scan's: the same
+            # arrays as packing every entry again
             self._merged = StaticIndex([*self._memory.geoms, *self._scan.geoms],
-                                       [*self._memory.owners, *self._scan.owners])
+                                       [*self._memory.owners, *self._scan.owners],
+                                       packed_geometry.join(self._memory.packed, self._scan.packed))
         return (self._merged,)
 
     def static_geometries(self) -> list[Geometry]:

@@ -7,7 +7,7 @@ import numpy as np
 import shapely
 
 from planner_core.geometry.obstacles import Room, StaticIndex, reflect_step, reflect_steps, segments
-from planner_core.geometry.packed import owner_distances, pack_entries, pair_distances, segment_distances
+from planner_core.geometry.packed import join, owner_distances, pack_entries, pair_distances, segment_distances
 
 
 def _obstacles(rng: np.random.Generator) -> list[object]:
@@ -74,6 +74,30 @@ def test_packed_index_grows_with_appends() -> None:
     segment_distances(np.array([[4.0, 0.5]]), np.array([[4.0, 0.5]]), index.packed, 10.0, out)
     assert out[0] == 1.0  # the appended box, not only the first one
     np.testing.assert_array_equal(index.packed[1], [0, 4, 8])
+
+
+def test_joined_packings_are_the_packing_of_both() -> None:
+    # a view's merged index is packed by joining its memory's packing and its scan's
+    rng = np.random.default_rng(5)
+    polys = _obstacles(rng)
+    for cut in (0, 1, 7, len(polys)):
+        joined = join(pack_entries(polys[:cut]), pack_entries(polys[cut:]))
+        whole = pack_entries(polys)
+        for got, want in zip(joined, whole, strict=True):
+            assert got.dtype == want.dtype
+            np.testing.assert_array_equal(got, want)
+
+
+def test_index_tree_is_built_on_first_query_and_covers_its_prefix() -> None:
+    boxes = [shapely.box(float(i), 0.0, i + 0.5, 1.0) for i in range(12)]
+    index = StaticIndex(boxes[:2], [0, 1])
+    index.append(boxes[2:4], [2, 3])  # a tail of two, tested directly
+    _, hits = index.query(shapely.box(-1.0, -1.0, 20.0, 2.0), "intersects")
+    assert hits.tolist() == [0, 1, 2, 3]
+    index.append(boxes[4:], list(range(4, 12)))  # past the tail limit: one tree over all
+    _, hits = index.query(shapely.box(2.9, 0.2, 5.1, 0.4), "intersects")
+    assert sorted(hits.tolist()) == [3, 4, 5]
+    assert index.nearest_distance(np.array([[3.75, 0.5], [20.0, 0.5]])).tolist() == [0.25, 8.5]
 
 
 def test_reflect_steps_is_reflect_step_repeated() -> None:
