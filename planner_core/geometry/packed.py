@@ -24,7 +24,7 @@ import numpy as np
 import shapely
 from numba import njit
 
-__all__ = ["Packed", "join", "owner_distances", "pack_entries", "pair_distances", "segment_distances", "translated_distances", "warm_up"]
+__all__ = ["Packed", "entries_within", "join", "owner_distances", "pack_entries", "pair_distances", "segment_distances", "translated_distances", "warm_up"]
 
 #: boxes (P, 4), first edge of each entry (P + 1,), edges (E, 4)
 Packed = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -248,6 +248,53 @@ def translated_distances(a: np.ndarray, b: np.ndarray, off: np.ndarray, bounds: 
                               starts, edges, float(cap), out)
 
 
+@njit(cache=True)
+def _within(px: float, py: float, boxes: np.ndarray, off: np.ndarray, moved: bool, starts: np.ndarray,
+            edges: np.ndarray, radius: float, hit: np.ndarray, whole: np.ndarray) -> int:
+    n = 0
+    for i in range(boxes.shape[0]):
+        ox = off[i, 0] if moved else 0.0
+        oy = off[i, 1] if moved else 0.0
+        x0 = boxes[i, 0] + ox if moved else boxes[i, 0]
+        y0 = boxes[i, 1] + oy if moved else boxes[i, 1]
+        x1 = boxes[i, 2] + ox if moved else boxes[i, 2]
+        y1 = boxes[i, 3] + oy if moved else boxes[i, 3]
+        # the box's gap: a lower bound of the distance
+        gx = max(max(x0 - px, px - x1), 0.0)
+        gy = max(max(y0 - py, py - y1), 0.0)
+        if not math.hypot(gx, gy) <= radius:
+            continue
+        qx = px - ox if moved else px
+        qy = py - oy if moved else py
+        if _entry_distance(qx, qy, qx, qy, edges, starts[i], starts[i + 1]) <= radius:
+            hit[n] = i
+            # the box's farthest corner within the radius: the entry is wholly in range
+            fx = max(abs(boxes[i, 0] - px), abs(boxes[i, 2] - px))
+            fy = max(abs(boxes[i, 1] - py), abs(boxes[i, 3] - py))
+            whole[n] = math.hypot(fx, fy) <= radius
+            n += 1
+    return n
+
+
+def entries_within(p: np.ndarray, packed: Packed, radius: float, offsets: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The entries within ``radius`` of point p (sorted indices; each entry moved by
+    ``offsets[i]`` when given), and, for unmoved entries, whether each one's bounding box lies
+    within ``radius`` of p. ``shapely.distance``'s numbers, behind the same box filter
+    (C ``hypot`` of the boxes' gap) as the numpy form."""
+    boxes, starts, edges = packed
+    n = len(boxes)
+    hit = np.empty(n, dtype=np.int64)
+    whole = np.empty(n, dtype=np.bool_)
+    moved = offsets is not None
+    off = _plain(offsets) if offsets is not None else _NO_OFFSETS
+    m = _within(float(p[0]), float(p[1]), boxes, off, moved, starts, edges, float(radius), hit, whole) if n else 0
+    return hit[:m], whole[:m]
+
+
+_NO_OFFSETS = np.zeros((0, 2))
+
+
 @functools.cache
 def warm_up() -> None:
     """Compile (or load from numba's on-disk cache) the kernels with a tiny call (once per process)."""
@@ -258,3 +305,5 @@ def warm_up() -> None:
     pair_distances(np.array([[2.0, 0.5]]), np.array([[3.0, 0.5]]), packed, np.zeros(1, dtype=np.int64))
     translated_distances(np.array([[2.0, 0.5]]), np.array([[3.0, 0.5]]), np.zeros((1, 2)), packed[0],
                          np.zeros(1, dtype=np.int64), packed, 5.0, out[:1])
+    entries_within(np.array([2.0, 0.5]), packed, 5.0)
+    entries_within(np.array([2.0, 0.5]), packed, 5.0, np.zeros((1, 2)))

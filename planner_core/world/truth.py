@@ -51,7 +51,6 @@ class World(Obstacles):
         vel = np.zeros((n_dyn, 2)) if velocities is None else np.asarray(velocities, dtype=float)
         self._vel = vel.reshape(n_dyn, 2)
         self._offsets = np.zeros((n_dyn, 1, 2))
-        self._static_bounds: np.ndarray | None = None
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> World:
@@ -124,23 +123,7 @@ class World(Obstacles):
     def sense_static(self, p: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
         """The static obstacles within ``radius`` of p (sorted indices), and whether each one's
         bounding box lies within ``radius`` of p (a cheap test that it is wholly in range)."""
-        p = np.asarray(p, dtype=float)
-        if self._static_bounds is None:
-            self._static_bounds = shapely.bounds(self.static).reshape(-1, 4)
-        b = self._static_bounds
-        # Bounding-box distance first (a lower bound of the true distance), exact distance
-        # only for the few obstacles that pass it.
-        gap = np.maximum(np.maximum(b[:, :2] - p, p - b[:, 2:]), 0.0)
-        cand = np.nonzero(np.hypot(gap[:, 0], gap[:, 1]) <= radius)[0]
-        if cand.size:
-            at = np.tile(p, (len(cand), 1))
-            cand = cand[self.static_distances(at, at, cand) <= radius]
-        if not cand.size:
-            return cand.astype(np.int64), np.zeros(0, dtype=bool)
-        bc = b[cand]
-        dx = np.maximum(np.abs(bc[:, 0] - p[0]), np.abs(bc[:, 2] - p[0]))
-        dy = np.maximum(np.abs(bc[:, 1] - p[1]), np.abs(bc[:, 3] - p[1]))
-        return cand.astype(np.int64), np.hypot(dx, dy) <= radius
+        return packed_geometry.entries_within(np.asarray(p, dtype=float), self._index.packed, radius)
 
     def sense_dynamic(self, p: np.ndarray, k: int, radius: float | None) -> np.ndarray:
         """Indices of the dynamic obstacles within ``radius`` of p at iteration k (all: None)."""
@@ -148,14 +131,5 @@ class World(Obstacles):
             return np.zeros(0, dtype=np.int64)
         if radius is None:
             return np.arange(self.n_dynamic)
-        off = self.offset(k)
-        p = np.asarray(p, dtype=float)
-        lo = self._dyn_bounds[:, :2] + off
-        hi = self._dyn_bounds[:, 2:] + off
-        gap = np.maximum(np.maximum(lo - p, p - hi), 0.0)
-        cand = np.nonzero(np.hypot(gap[:, 0], gap[:, 1]) <= radius)[0]
-        if not cand.size:
-            return cand.astype(np.int64)
-        at = p - off[cand]
-        d = self.dynamic_distances(at, at, cand)
-        return cand[d <= radius].astype(np.int64)
+        hit, _ = packed_geometry.entries_within(np.asarray(p, dtype=float), self._dynamic_packed, radius, self.offset(k))
+        return hit

@@ -61,3 +61,28 @@ def test_nearest_obstacle_point_is_23() -> None:
     assert d == pytest.approx(5.0)
     np.testing.assert_allclose(o, [20.0, 15.0])
     assert w.nearest_obstacle_point(np.array([45.0, 15.0]), 0, radius=10.0) is None
+
+
+def test_sensing_finds_exactly_the_obstacles_within_range() -> None:
+    rng = np.random.default_rng(11)
+    static = [shapely.Point(*rng.uniform(0, 100, 1), *rng.uniform(0, 50, 1)).buffer(float(rng.uniform(0.5, 4)))
+              for _ in range(40)]
+    dynamic = [shapely.box(*c, *(c + rng.uniform(1, 5, 2))) for c in rng.uniform(5, 40, (25, 2))]
+    w = World(ROOM, static, dynamic, rng.uniform(-2, 2, (25, 2)))
+    for trial in range(200):
+        p = rng.uniform([-5, -5], [105, 55])
+        radius = float(rng.uniform(0.5, 15))
+        ids, whole = w.sense_static(p, radius)
+        expected = [i for i, g in enumerate(static) if shapely.distance(shapely.Point(p), g) <= radius]
+        assert ids.tolist() == expected
+        for i, flag in zip(ids, whole, strict=True):  # the farthest corner of its box is in range
+            x0, y0, x1, y1 = static[i].bounds
+            far = max(np.hypot(x - p[0], y - p[1]) for x in (x0, x1) for y in (y0, y1))
+            assert bool(flag) == bool(far <= radius)
+        k = trial % 30
+        off = w.offset(k)
+        seen = w.sense_dynamic(p, k, radius)
+        # measured in each obstacle's own frame: the point moved back by its offset
+        expected = [j for j, g in enumerate(dynamic) if shapely.distance(shapely.Point(p - off[j]), g) <= radius]
+        assert seen.tolist() == expected
+    assert w.sense_dynamic(np.zeros(2), 0, None).tolist() == list(range(25))
