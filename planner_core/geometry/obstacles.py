@@ -501,16 +501,18 @@ class Obstacles:
             dist_parts: list[np.ndarray] = []
             for index in self._static_indexes():
                 if len(index):
-                    d = packed_geometry.owner_distances(a, b, index.packed, cap)
-                    near = d <= cap
-                    owner_parts.append(index.owners[near])
-                    dist_parts.append(d[near])
-            owners = np.concatenate(owner_parts) if owner_parts else np.zeros(0, dtype=np.int64)
-            if owners.size:
-                d = np.concatenate(dist_parts)
+                    o, d = packed_geometry.owner_minima(a, b, index.packed, index.owners, cap)
+                    if o.size:
+                        owner_parts.append(o)
+                        dist_parts.append(d)
+            if len(owner_parts) == 1:  # one index: already one least distance per owner
+                ids.append(owner_parts[0])
+                dists.append(dist_parts[0])
+            elif owner_parts:
+                owners = np.concatenate(owner_parts)
                 uniq, inv = np.unique(owners, return_inverse=True)
                 best = np.full(len(uniq), np.inf)
-                np.minimum.at(best, inv, d)
+                np.minimum.at(best, inv, np.concatenate(dist_parts))
                 ids.append(uniq)
                 dists.append(best)
         if dynamic and self.n_dynamic:

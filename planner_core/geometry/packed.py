@@ -24,7 +24,7 @@ import numpy as np
 import shapely
 from numba import njit
 
-__all__ = ["Packed", "entries_within", "join", "owner_distances", "pack_entries", "pair_distances", "segment_distances", "translated_distances", "warm_up"]
+__all__ = ["Packed", "entries_within", "join", "owner_distances", "owner_minima", "pack_entries", "pair_distances", "segment_distances", "translated_distances", "warm_up"]
 
 #: boxes (P, 4), first edge of each entry (P + 1,), edges (E, 4)
 Packed = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -201,6 +201,53 @@ def owner_distances(a: np.ndarray, b: np.ndarray, packed: Packed, cap: float) ->
 
 
 @njit(cache=True)
+def _owner_minima(ax: float, ay: float, bx: float, by: float, boxes: np.ndarray, starts: np.ndarray,
+                  edges: np.ndarray, owners: np.ndarray, cap: float, ids: np.ndarray, dists: np.ndarray) -> int:
+    near = np.empty(boxes.shape[0], dtype=np.int64)
+    d_near = np.empty(boxes.shape[0])
+    m = 0
+    x0, x1 = min(ax, bx), max(ax, bx)
+    y0, y1 = min(ay, by), max(ay, by)
+    for i in range(boxes.shape[0]):
+        gx = max(max(boxes[i, 0] - x1, x0 - boxes[i, 2]), 0.0)
+        gy = max(max(boxes[i, 1] - y1, y0 - boxes[i, 3]), 0.0)
+        if gx > cap or gy > cap or gx * gx + gy * gy > cap * cap * (1.0 + 1e-12):
+            continue
+        d = _entry_distance(ax, ay, bx, by, edges, starts[i], starts[i + 1])
+        if d <= cap:
+            near[m] = owners[i]
+            d_near[m] = d
+            m += 1
+    order = np.argsort(near[:m], kind="mergesort")
+    n = 0
+    for t in range(m):
+        o = near[order[t]]
+        d = d_near[order[t]]
+        if n and ids[n - 1] == o:
+            if d < dists[n - 1]:
+                dists[n - 1] = d
+        else:
+            ids[n] = o
+            dists[n] = d
+            n += 1
+    return n
+
+
+def owner_minima(a: np.ndarray, b: np.ndarray, packed: Packed, owners: np.ndarray, cap: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The owners (ascending, each once) of the entries within ``cap`` of the segment a→b, and
+    each one's least distance: :func:`owner_distances` reduced per owner, in one pass."""
+    boxes, starts, edges = packed
+    ids = np.empty(len(boxes), dtype=np.int64)
+    dists = np.empty(len(boxes))
+    n = 0
+    if len(boxes):
+        n = _owner_minima(float(a[0]), float(a[1]), float(b[0]), float(b[1]), boxes, starts, edges,
+                          _plain(owners, np.int64), float(cap), ids, dists)
+    return ids[:n], dists[:n]
+
+
+@njit(cache=True)
 def _pair_distances(a: np.ndarray, b: np.ndarray, which: np.ndarray, starts: np.ndarray, edges: np.ndarray,
                     out: np.ndarray) -> None:
     for k in range(a.shape[0]):
@@ -302,6 +349,7 @@ def warm_up() -> None:
     out = np.full(2, 5.0)
     segment_distances(np.array([[2.0, 0.5], [3.0, 3.0]]), np.array([[3.0, 0.5], [3.0, 3.0]]), packed, 5.0, out)
     owner_distances(np.array([2.0, 0.5]), np.array([3.0, 0.5]), packed, 5.0)
+    owner_minima(np.array([2.0, 0.5]), np.array([3.0, 0.5]), packed, np.zeros(1, dtype=np.int64), 5.0)
     pair_distances(np.array([[2.0, 0.5]]), np.array([[3.0, 0.5]]), packed, np.zeros(1, dtype=np.int64))
     translated_distances(np.array([[2.0, 0.5]]), np.array([[3.0, 0.5]]), np.zeros((1, 2)), packed[0],
                          np.zeros(1, dtype=np.int64), packed, 5.0, out[:1])

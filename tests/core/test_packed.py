@@ -7,7 +7,7 @@ import numpy as np
 import shapely
 
 from planner_core.geometry.obstacles import Room, StaticIndex, reflect_step, reflect_steps, segments
-from planner_core.geometry.packed import join, owner_distances, pack_entries, pair_distances, segment_distances
+from planner_core.geometry.packed import join, owner_distances, owner_minima, pack_entries, pair_distances, segment_distances
 
 
 def _obstacles(rng: np.random.Generator) -> list[object]:
@@ -54,6 +54,23 @@ def test_segment_distances_are_shapely_distances() -> None:
         assert np.all(d[~near] > cap)
         which = rng.integers(0, len(polys), len(a))
         np.testing.assert_array_equal(pair_distances(a, b, packed, which), shapely.distance(segments(a, b), arr[which]))
+
+
+def test_owner_minima_are_each_owners_least_shapely_distance() -> None:
+    rng = np.random.default_rng(4)
+    polys = _obstacles(rng)
+    arr = np.asarray(polys, dtype=object)
+    owners = rng.integers(0, 9, len(polys))  # several pieces per obstacle
+    packed = pack_entries(polys)
+    for trial in range(80):
+        a = rng.uniform(-2.0, 22.0, 2)
+        b = a + rng.normal(0.0, 1.0, 2) * [0.0, 0.5, 3.0][trial % 3]
+        cap = [0.3, 1.0, 5.0, 30.0][trial % 4]
+        ids, dists = owner_minima(a, b, packed, owners, cap)
+        exact = shapely.distance(segments(a[None], b[None])[0], arr)
+        want = {int(o): float(exact[owners == o].min()) for o in np.unique(owners[exact <= cap])}
+        assert ids.tolist() == sorted(want)
+        assert dists.tolist() == [want[int(o)] for o in ids]
 
 
 def test_segment_inside_or_crossing_is_at_distance_zero() -> None:
