@@ -60,6 +60,12 @@ class Observer:
         self._cell = self.sr / 2.0
         # The inscribed disc polygon's smallest radius: a point this close is inside it.
         self._r_in = self.sr * math.cos(math.pi / (4 * _DISC_SEGMENTS))
+        # The range disc's ring round the origin: GEOS builds a point's buffer vertex by vertex
+        # as centre + r (cos, sin), so this ring plus p is the buffer of p, the same numbers in
+        # the same order (tests/core/test_observation.py compares the two), for a polygon
+        # construction instead of a buffer per scan.
+        self._disc_ring = shapely.get_coordinates(shapely.buffer(shapely.Point(0.0, 0.0), self.sr,
+                                                                 quad_segs=_DISC_SEGMENTS))
         self._origin = np.array([world.room.xmin, world.room.ymin], dtype=float)
 
     # ------------------------------------------------------------------ static
@@ -110,7 +116,7 @@ class Observer:
                 done.add(vid)
                 continue
             if disc is None:
-                disc = shapely.buffer(shapely.Point(p), self.sr, quad_segs=_DISC_SEGMENTS)
+                disc = self.range_disc(p)
             piece = _polygons(shapely.intersection(g, disc))
             # Known whole once every grid cell it meets has been wholly within range.
             corners, known = self._cells(i)
@@ -130,6 +136,11 @@ class Observer:
                 centres.append((float(p[0]), float(p[1])))
                 remember.extend((vid, part) for part in piece)
         return remember, scan, frozenset(done)
+
+    def range_disc(self, p: np.ndarray) -> shapely.Polygon:
+        """The sensing range round p as the scans clip it: the inscribed 64-gon that
+        ``shapely.buffer(Point(p), sensing_range, quad_segs=16)`` gives."""
+        return shapely.polygons(self._disc_ring + np.asarray(p, dtype=float))
 
     def _box_inside(self, b: np.ndarray, p: np.ndarray) -> bool:
         dx = max(abs(b[0] - p[0]), abs(b[2] - p[0]))

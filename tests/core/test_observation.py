@@ -413,6 +413,22 @@ def test_sensors_knowledge_never_exceeds_the_sensed_discs() -> None:
         assert shapely.difference(truth, known).area < 1e-6
 
 
+def test_the_scans_range_disc_is_the_buffer_of_the_position() -> None:
+    # the observer builds each scan's disc from one ring round the origin; it must be the
+    # buffer of the robot's position to the last bit, vertex order included
+    import planner_core.world.observer as obs_mod
+
+    rng = np.random.default_rng(2)
+    w = World(Room(-1e4, -1e4, 1e4, 1e4), [])
+    for sr in (0.7, 10.0, 33.3):
+        eyes = obs_mod.Observer(w, "sensors", sr)
+        for scale in (1.0, 100.0, 5000.0):
+            for p in rng.uniform(-scale, scale, (300, 2)):
+                want = shapely.buffer(shapely.Point(p), sr, quad_segs=16)
+                got = eyes.range_disc(p)
+                np.testing.assert_array_equal(shapely.get_coordinates(got), shapely.get_coordinates(want))
+
+
 @pytest.mark.parametrize(("family", "index", "every"), [("maze", 1, 1), ("maze", 1, 7), ("open", 0, 1), ("open", 0, 5)])
 def test_known_obstacles_are_the_union_of_everything_remembered(family: str, index: int, every: int) -> None:
     """The view unites each obstacle's pieces incrementally (its union so far with the pieces
