@@ -178,6 +178,15 @@ def reflect_steps(offsets: np.ndarray, velocity: np.ndarray, lo: np.ndarray, hi:
     return out, vel
 
 
+def _objects(geoms: Sequence[Geometry] | np.ndarray) -> NDArray[np.object_]:
+    """``geoms`` as a flat object array (an object array as it is)."""
+    if isinstance(geoms, np.ndarray) and geoms.dtype == object:
+        return geoms.reshape(-1)
+    out = np.empty(len(geoms), dtype=object)
+    out[:] = list(geoms)
+    return out
+
+
 class StaticIndex:
     """Static geometry entries, each owned by an obstacle id, behind an STRtree.
 
@@ -192,10 +201,9 @@ class StaticIndex:
                  packed: packed_geometry.Packed | None = None) -> None:
         """Index ``geoms``, entry i owned by obstacle ``owners[i]`` (by default: i); ``packed``:
         the entries already packed (:func:`planner_core.geometry.packed.pack_entries`), if known."""
-        self._geoms: list[Geometry] = list(geoms)
-        self._owners: list[int] = list(range(len(self._geoms)) if owners is None else owners)
-        self._arr = np.asarray(self._geoms, dtype=object).reshape(-1)
-        self._own = np.asarray(self._owners, dtype=np.int64)
+        self._arr = _objects(geoms)
+        self._own = (np.arange(len(self._arr), dtype=np.int64) if owners is None
+                     else np.asarray(owners, dtype=np.int64).reshape(-1))
         # The tree over the first _n_tree entries and the entries' preparation wait for the
         # first query that needs them: a view's scan index is rebuilt every iteration, and most
         # iterations ask it only the packed distance queries.
@@ -203,6 +211,7 @@ class StaticIndex:
         self._n_tree = len(self._arr)
         self._n_prepared = 0
         self._packed: packed_geometry.Packed | None = packed
+        self._room: packed_geometry.Packed | None = None  # the arrays _packed views, with spare room
 
     @property
     def _tree(self) -> shapely.STRtree | None:
@@ -219,7 +228,7 @@ class StaticIndex:
 
     def __len__(self) -> int:
         """The number of entries."""
-        return len(self._geoms)
+        return len(self._arr)
 
     @property
     def geoms(self) -> np.ndarray:
@@ -243,16 +252,35 @@ class StaticIndex:
         """Add entries ``geoms``, entry i owned by obstacle ``owners[i]``."""
         if not len(geoms):
             return
-        self._geoms.extend(geoms)
-        self._owners.extend(int(o) for o in owners)
-        new = np.asarray(list(geoms), dtype=object).reshape(-1)
+        new = _objects(geoms)
         if self._packed is not None:
-            self._packed = packed_geometry.join(self._packed, packed_geometry.pack_entries(new))
+            self._grow_packed(packed_geometry.pack_entries(new))
         self._arr = np.concatenate([self._arr, new])
-        self._own = np.asarray(self._owners, dtype=np.int64)
+        self._own = np.concatenate([self._own, np.asarray([int(o) for o in owners], dtype=np.int64)])
         if len(self._arr) - self._n_tree > self._TAIL:
             self._tree_built = None
             self._n_tree = len(self._arr)
+
+    def _grow_packed(self, more: packed_geometry.Packed) -> None:
+        """Append packed entries in place: the arrays keep spare room (doubling), so a memory
+        that grows by a few pieces per iteration copies its edges O(log n) times, not every time."""
+        assert self._packed is not None
+        boxes, starts, edges = self._packed
+        b2, s2, e2 = more
+        n, m = len(boxes), len(edges)
+        n2, m2 = n + len(b2), m + len(e2)
+        room = self._room
+        if room is None or room[0].shape[0] < n2 or room[2].shape[0] < m2:
+            cap_n, cap_m = max(2 * n2, 16), max(2 * m2, 256)
+            grown = (np.empty((cap_n, 4)), np.empty(cap_n + 1, dtype=np.int64), np.empty((cap_m, 4)))
+            grown[0][:n] = boxes
+            grown[1][: n + 1] = starts
+            grown[2][:m] = edges
+            room = self._room = grown
+        room[0][n:n2] = b2
+        room[1][n + 1 : n2 + 1] = s2[1:] + starts[-1]
+        room[2][m:m2] = e2
+        self._packed = (room[0][:n2], room[1][: n2 + 1], room[2][:m2])
 
     def query(self, geoms: NDArray[np.object_] | Geometry, predicate: Predicate, distance: float | None = None
               ) -> tuple[np.ndarray, np.ndarray]:

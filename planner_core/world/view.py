@@ -224,8 +224,8 @@ class View(Obstacles):
         if self._merged is None:
             # packed from the memory's packing (kept as it grows) and the scan's: the same
             # arrays as packing every entry again
-            self._merged = StaticIndex([*self._memory.geoms, *self._scan.geoms],
-                                       [*self._memory.owners, *self._scan.owners],
+            self._merged = StaticIndex(np.concatenate([self._memory.geoms, self._scan.geoms]),
+                                       np.concatenate([self._memory.owners, self._scan.owners]),
                                        packed_geometry.join(self._memory.packed, self._scan.packed))
         return (self._merged,)
 

@@ -133,3 +133,20 @@ def test_reflect_steps_is_reflect_step_repeated() -> None:
             c, v = reflect_step(c, v, lo, hi, room)
             np.testing.assert_array_equal(out[:, i], c)
         np.testing.assert_array_equal(last, v)
+
+
+def test_an_index_growing_piece_by_piece_packs_as_one_packing_of_all() -> None:
+    # a view's memory grows by a few pieces per iteration; its packing grows in place
+    rng = np.random.default_rng(8)
+    polys = _obstacles(rng)
+    index = StaticIndex(polys[:1], [0])
+    _ = index.packed
+    at = 1
+    while at < len(polys):
+        chunk = polys[at : at + int(rng.integers(1, 4))]
+        index.append(chunk, list(range(at, at + len(chunk))))
+        at += len(chunk)
+        for got, want in zip(index.packed, pack_entries(polys[:at]), strict=True):
+            assert got.dtype == want.dtype and got.flags.c_contiguous and got.flags.writeable
+            np.testing.assert_array_equal(got, want)
+    assert index.owners.tolist() == list(range(len(polys)))
