@@ -44,12 +44,33 @@ def pack_entries(geoms: Sequence[object] | np.ndarray) -> Packed:
     if len(rings) != len(parts) and not all(isinstance(q, shapely.Polygon) for q in parts):
         raise ValueError("entries must be polygons")
     coords, ring_of = shapely.get_coordinates(rings, return_index=True)
-    same = ring_of[1:] == ring_of[:-1]  # consecutive points of one (closed) ring: an edge
-    edges = np.ascontiguousarray(np.concatenate([coords[:-1][same], coords[1:][same]], axis=1))
-    edge_entry = entry_of[part_of[ring_of[:-1][same]]]
-    starts = np.searchsorted(edge_entry, np.arange(len(arr) + 1)).astype(np.int64)
+    edges = np.empty((max(len(coords) - 1, 0), 4))
+    starts = np.zeros(len(arr) + 1, dtype=np.int64)
+    n = _edges(np.ascontiguousarray(coords, dtype=np.float64), _plain(ring_of, np.int64),
+               _plain(entry_of[part_of], np.int64), edges, starts)
     boxes = np.ascontiguousarray(shapely.bounds(arr), dtype=np.float64).reshape(-1, 4)
-    return boxes, starts, edges
+    return boxes, starts, edges[:n]
+
+
+@njit(cache=True)
+def _edges(coords: np.ndarray, ring_of: np.ndarray, entry_of_ring: np.ndarray, edges: np.ndarray,
+           starts: np.ndarray) -> int:
+    """Consecutive points of one (closed) ring make an edge; ``starts[i]`` becomes the first
+    edge of entry i (entries in order, rings in order within each). Returns the edge count."""
+    n = 0
+    for c in range(coords.shape[0] - 1):
+        if ring_of[c] == ring_of[c + 1]:
+            edges[n, 0] = coords[c, 0]
+            edges[n, 1] = coords[c, 1]
+            edges[n, 2] = coords[c + 1, 0]
+            edges[n, 3] = coords[c + 1, 1]
+            starts[entry_of_ring[ring_of[c]] + 1] = n + 1
+            n += 1
+    # entries without edges start where the previous one ends
+    for i in range(1, starts.shape[0]):
+        if starts[i] < starts[i - 1]:
+            starts[i] = starts[i - 1]
+    return n
 
 
 def join(first: Packed, second: Packed) -> Packed:
