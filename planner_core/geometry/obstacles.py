@@ -512,6 +512,21 @@ class Obstacles:
             self._dynamic_clearance(pts, pts, k, cap, out)
         return out
 
+    def dynamic_clear(self, pts: np.ndarray, k_from: int, k_to: int, cap: float) -> np.ndarray:
+        """Whether each point keeps ``cap`` from the dynamic obstacles at every iteration
+        k_from..k_to: ``dynamic_point_clearance(pts, k, cap) >= cap`` for each k, in one pass."""
+        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+        if not self.n_dynamic or not len(pts) or k_to < k_from:
+            return np.ones(len(pts), dtype=bool)
+        which = self._dyn_all
+        if self._focus is not None:
+            lo, hi = pts.min(axis=0) - cap, pts.max(axis=0) + cap
+            f = self._focus
+            if f[2] <= k_from and k_to <= f[3] and not (np.any(lo < f[0]) or np.any(hi > f[1])):
+                which = f[4]
+        return packed_geometry.clear_over(pts, self.offset_range(k_from, k_to), self._dyn_bounds, which,
+                                          self._dynamic_packed, cap)
+
     def near_segment(
         self, a: np.ndarray, b: np.ndarray, k: int, cap: float, *, dynamic: bool = True
     ) -> tuple[np.ndarray, np.ndarray]:

@@ -24,7 +24,7 @@ import numpy as np
 import shapely
 from numba import njit
 
-__all__ = ["Packed", "entries_within", "join", "owner_distances", "owner_minima", "pack_entries", "pair_distances", "segment_distances", "translated_distances", "warm_up"]
+__all__ = ["Packed", "clear_over", "entries_within", "join", "owner_distances", "owner_minima", "pack_entries", "pair_distances", "segment_distances", "translated_distances", "warm_up"]
 
 #: boxes (P, 4), first edge of each entry (P + 1,), edges (E, 4)
 Packed = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -317,6 +317,39 @@ def translated_distances(a: np.ndarray, b: np.ndarray, off: np.ndarray, bounds: 
 
 
 @njit(cache=True)
+def _clear_over(pts: np.ndarray, offs: np.ndarray, bounds: np.ndarray, which: np.ndarray, starts: np.ndarray,
+                edges: np.ndarray, cap: float, ok: np.ndarray) -> None:
+    for h in range(offs.shape[1]):
+        for q in range(pts.shape[0]):
+            if not ok[q]:
+                continue
+            x, y = pts[q, 0], pts[q, 1]
+            for t in range(which.shape[0]):
+                j = which[t]
+                ox, oy = offs[j, h, 0], offs[j, h, 1]
+                # the box filter and distance of _translated_distances, for a point
+                gx = max(max((bounds[j, 0] + ox) - x, x - (bounds[j, 2] + ox)), 0.0)
+                gy = max(max((bounds[j, 1] + oy) - y, y - (bounds[j, 3] + oy)), 0.0)
+                if math.hypot(gx, gy) < cap:
+                    if _entry_distance(x - ox, y - oy, x - ox, y - oy, edges, starts[j], starts[j + 1]) < cap:
+                        ok[q] = False
+                        break
+
+
+def clear_over(pts: np.ndarray, offsets: np.ndarray, bounds: np.ndarray, which: np.ndarray, packed: Packed,
+               cap: float) -> np.ndarray:
+    """Whether each point keeps ``cap`` from every entry j of ``which`` moved by each of its
+    offsets ``offsets[j, h]`` (entries with bounds ``bounds[j]`` at offset 0): the answer of
+    :func:`translated_distances` (``>= cap``) at every h, in one pass."""
+    _, starts, edges = packed
+    ok = np.ones(len(pts), dtype=np.bool_)
+    if len(pts) and len(which):
+        _clear_over(_plain(pts), _plain(offsets), _plain(bounds), _plain(which, np.int64), starts, edges,
+                    float(cap), ok)
+    return ok
+
+
+@njit(cache=True)
 def _within(px: float, py: float, boxes: np.ndarray, off: np.ndarray, moved: bool, starts: np.ndarray,
             edges: np.ndarray, radius: float, hit: np.ndarray, whole: np.ndarray) -> int:
     n = 0
@@ -375,4 +408,5 @@ def warm_up() -> None:
     translated_distances(np.array([[2.0, 0.5]]), np.array([[3.0, 0.5]]), np.zeros((1, 2)), packed[0],
                          np.zeros(1, dtype=np.int64), packed, 5.0, out[:1])
     entries_within(np.array([2.0, 0.5]), packed, 5.0)
+    clear_over(np.array([[2.0, 0.5]]), np.zeros((1, 2, 2)), packed[0], np.zeros(1, dtype=np.int64), packed, 5.0)
     entries_within(np.array([2.0, 0.5]), packed, 5.0, np.zeros((1, 2)))

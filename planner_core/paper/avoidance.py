@@ -249,8 +249,4 @@ def escape(
 
 def comfortable(view: Obstacles, qs: np.ndarray, k: int, cfg: OdaConfig, horizon: int = 3) -> np.ndarray:
     """Whether each end point keeps ``ds`` from the dynamic obstacles over the next iterations."""
-    qs = np.asarray(qs, dtype=float).reshape(-1, 2)
-    ok = np.ones(len(qs), dtype=bool)
-    for kk in range(k + 1, k + 1 + horizon):
-        ok &= view.dynamic_point_clearance(qs, kk, cfg.ds) >= cfg.ds
-    return ok
+    return view.dynamic_clear(qs, k + 1, k + horizon, cfg.ds)

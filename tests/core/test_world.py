@@ -86,3 +86,22 @@ def test_sensing_finds_exactly_the_obstacles_within_range() -> None:
         expected = [j for j, g in enumerate(dynamic) if shapely.distance(shapely.Point(p - off[j]), g) <= radius]
         assert seen.tolist() == expected
     assert w.sense_dynamic(np.zeros(2), 0, None).tolist() == list(range(25))
+
+
+def test_dynamic_clear_is_clearance_at_every_iteration_of_the_span() -> None:
+    rng = np.random.default_rng(12)
+    dynamic = [shapely.Point(*c).buffer(float(rng.uniform(0.5, 3)), quad_segs=4) for c in rng.uniform(5, 45, (30, 2))]
+    w = World(ROOM, [], dynamic, rng.uniform(-2, 2, (30, 2)))
+    for trial in range(60):
+        pts = rng.uniform([0, 0], [100, 50], (12, 2))
+        k, span, cap = trial % 20, trial % 7, float(rng.uniform(0.5, 6))
+        want = np.ones(len(pts), dtype=bool)
+        for kk in range(k, k + span):
+            off = w.offset(kk)
+            d = np.array([[shapely.distance(shapely.Point(q - off[j]), g) for j, g in enumerate(dynamic)] for q in pts])
+            want &= d.min(axis=1) >= cap
+        centre = pts.mean(axis=0)
+        with w.focus(centre, 60.0, k, k + 8):  # focused or not, the same answer
+            focused = w.dynamic_clear(pts, k, k + span - 1, cap)
+        np.testing.assert_array_equal(w.dynamic_clear(pts, k, k + span - 1, cap), want)
+        np.testing.assert_array_equal(focused, want)
