@@ -24,7 +24,7 @@ import numpy as np
 import shapely
 from numba import njit
 
-__all__ = ["Packed", "clear_over", "entries_within", "join", "owner_distances", "owner_minima", "pack_entries", "pair_distances", "segment_distances", "translated_distances", "warm_up"]
+__all__ = ["Packed", "cells_within", "clear_over", "entries_within", "join", "owner_distances", "owner_minima", "pack_entries", "pair_distances", "segment_distances", "translated_distances", "warm_up"]
 
 #: boxes (P, 4), first edge of each entry (P + 1,), edges (E, 4)
 Packed = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -396,6 +396,24 @@ def entries_within(p: np.ndarray, packed: Packed, radius: float, offsets: np.nda
 _NO_OFFSETS = np.zeros((0, 2))
 
 
+@njit(cache=True)
+def _cells_within(corners: np.ndarray, side: float, px: float, py: float, radius: float, known: np.ndarray) -> bool:
+    every = True
+    for i in range(corners.shape[0]):
+        fx = max(abs(corners[i, 0] - px), abs((corners[i, 0] + side) - px))
+        fy = max(abs(corners[i, 1] - py), abs((corners[i, 1] + side) - py))
+        if math.hypot(fx, fy) <= radius:
+            known[i] = True
+        every = every and known[i]
+    return every
+
+
+def cells_within(corners: np.ndarray, side: float, p: np.ndarray, radius: float, known: np.ndarray) -> bool:
+    """Mark the square cells (lower-left ``corners``, ``side``) wholly within ``radius`` of p
+    (their farthest corner is: C ``hypot``) in ``known`` (in place); whether every cell now is."""
+    return bool(_cells_within(_plain(corners), float(side), float(p[0]), float(p[1]), float(radius), known))
+
+
 @functools.cache
 def warm_up() -> None:
     """Compile (or load from numba's on-disk cache) the kernels with a tiny call (once per process)."""
@@ -408,5 +426,6 @@ def warm_up() -> None:
     translated_distances(np.array([[2.0, 0.5]]), np.array([[3.0, 0.5]]), np.zeros((1, 2)), packed[0],
                          np.zeros(1, dtype=np.int64), packed, 5.0, out[:1])
     entries_within(np.array([2.0, 0.5]), packed, 5.0)
+    cells_within(np.zeros((1, 2)), 1.0, np.zeros(2), 2.0, np.zeros(1, dtype=np.bool_))
     clear_over(np.array([[2.0, 0.5]]), np.zeros((1, 2, 2)), packed[0], np.zeros(1, dtype=np.int64), packed, 5.0)
     entries_within(np.array([2.0, 0.5]), packed, 5.0, np.zeros((1, 2)))

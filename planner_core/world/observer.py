@@ -24,6 +24,7 @@ import math
 import numpy as np
 import shapely
 
+from planner_core.geometry import packed as packed_geometry
 from planner_core.geometry.obstacles import translated
 from planner_core.world.truth import World
 from planner_core.world.view import DynamicSighting, Observation, View
@@ -120,9 +121,7 @@ class Observer:
             piece = _polygons(shapely.intersection(g, disc))
             # Known whole once every grid cell it meets has been wholly within range.
             corners, known = self._cells(i)
-            far = np.maximum(np.abs(corners - p), np.abs(corners + c - p))
-            known |= np.hypot(far[:, 0], far[:, 1]) <= self._r_in
-            if known.all():
+            if packed_geometry.cells_within(corners, c, p, self._r_in, known):
                 self._whole.add(i)
                 remember.append((vid, g))
                 done.add(vid)
