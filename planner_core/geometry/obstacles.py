@@ -197,7 +197,8 @@ class StaticIndex:
 
     _TAIL = 8  # entries tested directly before the tree is rebuilt
 
-    def __init__(self, geoms: Sequence[Geometry] = (), owners: Sequence[int] | None = None,
+    def __init__(self, geoms: Sequence[Geometry] | NDArray[np.object_] = (),
+                 owners: Sequence[int] | NDArray[np.int64] | None = None,
                  packed: packed_geometry.Packed | None = None) -> None:
         """Index ``geoms``, entry i owned by obstacle ``owners[i]`` (by default: i); ``packed``:
         the entries already packed (:func:`planner_core.geometry.packed.pack_entries`), if known."""

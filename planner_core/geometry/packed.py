@@ -24,7 +24,20 @@ import numpy as np
 import shapely
 from numba import njit
 
-__all__ = ["Packed", "cells_within", "clear_over", "entries_within", "join", "owner_distances", "owner_minima", "pack_entries", "pair_distances", "segment_distances", "translated_distances", "warm_up"]
+__all__ = [
+    "Packed",
+    "cells_within",
+    "clear_over",
+    "entries_within",
+    "join",
+    "owner_distances",
+    "owner_minima",
+    "pack_entries",
+    "pair_distances",
+    "segment_distances",
+    "translated_distances",
+    "warm_up",
+]
 
 #: boxes (P, 4), first edge of each entry (P + 1,), edges (E, 4)
 Packed = tuple[np.ndarray, np.ndarray, np.ndarray]

@@ -139,7 +139,8 @@ class Observer:
     def range_disc(self, p: np.ndarray) -> shapely.Polygon:
         """The sensing range round p as the scans clip it: the inscribed 64-gon that
         ``shapely.buffer(Point(p), sensing_range, quad_segs=16)`` gives."""
-        return shapely.polygons(self._disc_ring + np.asarray(p, dtype=float))
+        disc: shapely.Polygon = shapely.polygons(self._disc_ring + np.asarray(p, dtype=float))
+        return disc
 
     def _box_inside(self, b: np.ndarray, p: np.ndarray) -> bool:
         dx = max(abs(b[0] - p[0]), abs(b[2] - p[0]))
