@@ -216,8 +216,10 @@ class StaticIndex:
 
     @property
     def _tree(self) -> shapely.STRtree | None:
-        """The STRtree over the first ``_n_tree`` entries (``None`` when that prefix is empty)."""
+        """The STRtree over the first ``_n_tree`` entries (``None`` when that prefix is empty),
+        its entries prepared: whoever asks for the tree asks it predicates."""
         if self._tree_built is None and self._n_tree:
+            self._prepare()
             self._tree_built = shapely.STRtree(self._arr[: self._n_tree])
         return self._tree_built
 
