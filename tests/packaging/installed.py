@@ -14,11 +14,13 @@ from pathlib import Path
 import httpx
 
 
-def user_env(tmp: Path) -> dict[str, str]:
-    """The environment of a user in ``tmp``: no PYTHONPATH into this tree."""
+def user_env(tmp: Path, venv: Path) -> dict[str, str]:
+    """The environment of a user of ``venv`` in ``tmp``: no PYTHONPATH into this tree. The
+    compiled-kernel cache belongs to the install, as a user's would (numba keys it on the
+    installed files): the first command compiles the kernels (~20 s of CPU), later ones reuse them."""
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV", "PATHCHASE_"))}
     env["HOME"] = str(tmp)
-    env["NUMBA_CACHE_DIR"] = str(tmp / "numba-cache")
+    env["NUMBA_CACHE_DIR"] = str(venv.parent / "numba-cache")
     return env
 
 
@@ -39,7 +41,7 @@ def serving(venv: Path, tmp: Path, *, workers: int, ready_within: float) -> Iter
     with open(log, "wb") as fh:
         proc = subprocess.Popen([str(venv / "bin" / "pathchase"), "serve", "--port", str(port), "--workers",
                                  str(workers), "--data-dir", str(tmp / "data")], stdout=fh, stderr=subprocess.STDOUT,
-                                stdin=subprocess.DEVNULL, cwd=tmp, env=user_env(tmp), start_new_session=True)
+                                stdin=subprocess.DEVNULL, cwd=tmp, env=user_env(tmp, venv), start_new_session=True)
     url = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + ready_within

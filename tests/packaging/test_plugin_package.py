@@ -93,7 +93,7 @@ def plugged(venv: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def _pathchase(venv: Path, tmp: Path, *args: str, stdin: str | None = None, timeout: float = 900) -> subprocess.CompletedProcess[str]:
     return subprocess.run([str(venv / "bin" / "pathchase"), *args], capture_output=True, text=True, cwd=tmp,
-                          env=user_env(tmp), input=stdin, timeout=timeout)
+                          env=user_env(tmp, venv), input=stdin, timeout=timeout)
 
 
 PAPER: dict[str, Any] = {}
@@ -199,5 +199,5 @@ def test_the_plugins_own_tests_pass_against_the_installed_wheel(plugged: Path, t
                        capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     r = subprocess.run([str(plugged / "bin" / "python"), "-m", "pytest", "-q", "-p", "no:cacheprovider", str(EXAMPLE / "tests")],
-                       capture_output=True, text=True, cwd=tmp_path, env=user_env(tmp_path), timeout=1800)
+                       capture_output=True, text=True, cwd=tmp_path, env=user_env(tmp_path, plugged), timeout=1800)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]

@@ -54,7 +54,7 @@ def test_the_wheel_holds_the_benchmark_data_and_stays_small(wheel: Path) -> None
 def test_the_installed_bench_reads_the_packaged_data(venv: Path, tmp_path: Path, suite: str, runs: int) -> None:
     """From an empty directory, with no data folder named anywhere (user_env drops PATHCHASE_*)."""
     r = subprocess.run([str(venv / "bin" / "pathchase"), "bench", "--suite", suite, "--count", "1", "--planners", "pure-pursuit",
-                        "--json", "--local", "--jobs", "1"], capture_output=True, text=True, cwd=tmp_path, env=user_env(tmp_path),
+                        "--json", "--local", "--jobs", "1"], capture_output=True, text=True, cwd=tmp_path, env=user_env(tmp_path, venv),
                        timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     (row,) = json.loads(r.stdout)
@@ -63,7 +63,7 @@ def test_the_installed_bench_reads_the_packaged_data(venv: Path, tmp_path: Path,
 
 
 def test_the_installed_cli_runs_from_the_venv(venv: Path, tmp_path: Path) -> None:
-    env = user_env(tmp_path)
+    env = user_env(tmp_path, venv)
     where = subprocess.run([str(venv / "bin" / "python"), "-c", "import clients, planner_core, service; "
                             "print(clients.__file__, planner_core.__file__, service.__file__)"],
                            capture_output=True, text=True, cwd=tmp_path, env=env, check=True)
@@ -76,7 +76,7 @@ def test_the_installed_cli_runs_from_the_venv(venv: Path, tmp_path: Path) -> Non
 
 def test_the_installed_cli_runs_the_paper_scenario(venv: Path, tmp_path: Path) -> None:
     r = subprocess.run([str(venv / "bin" / "pathchase"), "run", "--scenario", "paper", "--json"], capture_output=True,
-                       text=True, cwd=tmp_path, env=user_env(tmp_path), timeout=600)
+                       text=True, cwd=tmp_path, env=user_env(tmp_path, venv), timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     doc = json.loads(r.stdout)
     assert doc["schema"] == "pathchase.result/1" and doc["scenario"]["name"] == "paper"
