@@ -42,9 +42,10 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     docs: dict[str, Any] = {
         "tiny": TINY,
         "slow": LONG,
-        # ~470 iterations at 20 ms: still running after a few CLI round trips on a loaded machine
-        "slower": dict(LONG, room={"xmin": 0, "ymin": 0, "xmax": 1200, "ymax": 40},
-                       target={"start": [1180, 20], "goal": [1190, 30], "step": 1.0}, max_iterations=2000),
+        # ~20,000 iterations (tens of seconds even on a quiet core): still running after a few
+        # CLI round trips, however fast the chase or slow the machine; cancelled mid-run
+        "slower": dict(LONG, room={"xmin": 0, "ymin": 0, "xmax": 30000, "ymax": 40},
+                       target={"start": [29980, 20], "goal": [29990, 30], "step": 1.0}, max_iterations=30000),
         "crash": dict(TINY, name="__crash__"),
         "bad": dict(TINY, target={"start": [30, 20], "goal": [52, 30], "step": 1.0}),  # inside the circle
         "list": [TINY],

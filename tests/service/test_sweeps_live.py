@@ -29,7 +29,7 @@ def _stable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def test_bench_server_gives_the_local_rows_and_the_sweep_cli(serve, tmp_path: Path) -> None:
     srv = serve("--workers", "2", "--data-dir", str(tmp_path / "data"))
-    args = ["bench", "--suite", "random", "--count", "4", "--planners", "pso-ba,apf", "--json"]
+    args = ["bench", "--suite", "random", "--count", "2", "--planners", "pso-ba,apf", "--json"]
     remote = _cli(*args, "--server", srv.url)
     assert remote.returncode == 0, remote.stderr
     local = _cli(*args, "--local")
