@@ -59,12 +59,14 @@ def first_hit(shapes: list[PolygonShape | CircleShape | RectangleShape], p: tupl
     import shapely
 
     x, y = p
-    pt = shapely.Point(p)
+    pt = None  # made for the first shape whose box holds p: most points are in none
     for i, shape in enumerate(shapes):
         x0, y0, x1, y1 = shape.bounds()
         pad = 0.01 * max(x1 - x0, y1 - y0)  # covers a circle's circumscribed polygon
-        if x0 - pad <= x <= x1 + pad and y0 - pad <= y <= y1 + pad and shape.polygon().intersects(pt):
-            return i
+        if x0 - pad <= x <= x1 + pad and y0 - pad <= y <= y1 + pad:
+            pt = shapely.Point(p) if pt is None else pt
+            if shape.polygon().intersects(pt):
+                return i
     return None
 
 

@@ -72,13 +72,9 @@ class PolygonShape(FrozenModel):
             raise ValueError(f"a polygon needs at least 3 distinct points, got {len(set(ring))}")
         if len(ring) > LIMITS.polygon_vertices:
             raise ValueError(f"at most {LIMITS.polygon_vertices} vertices per polygon, got {len(ring)}")
-        import shapely
-
-        poly = shapely.Polygon(ring)
-        if not shapely.is_valid(poly):
-            raise ValueError(f"polygon is not simple: {shapely.is_valid_reason(poly)}")
-        if poly.area <= 0.0:
-            raise ValueError("polygon has zero area")
+        problem = _ring_problem(ring)
+        if problem is not None:
+            raise ValueError(problem)
         return points
 
     def n_vertices(self) -> int:
@@ -87,9 +83,7 @@ class PolygonShape(FrozenModel):
 
     def polygon(self, segments: int = CIRCLE_SEGMENTS) -> shapely.Polygon:
         """The polygon itself (``segments`` is ignored; it exists for a uniform interface)."""
-        import shapely
-
-        return shapely.Polygon(self.points)
+        return _polygon_of(self)
 
     def bounds(self) -> tuple[float, float, float, float]:
         """(xmin, ymin, xmax, ymax) of the vertices."""
@@ -130,18 +124,45 @@ def circle_rings(circles: Sequence[CircleShape], segments: int = CIRCLE_SEGMENTS
 
 
 def shape_polygons(shapes: Sequence[Any]) -> Any:
-    """The polygons of many shapes (circles built in one vectorised call), as an object array."""
+    """The polygons of many shapes, as an object array."""
     import numpy as np
-    import shapely
 
     out = np.empty(len(shapes), dtype=object)
-    circles = [i for i, sh in enumerate(shapes) if isinstance(sh, CircleShape)]
-    if circles:
-        out[circles] = shapely.polygons(circle_rings([shapes[i] for i in circles]))
     for i, sh in enumerate(shapes):
-        if not isinstance(sh, CircleShape):
-            out[i] = sh.polygon()
+        out[i] = sh.polygon()
     return out
+
+
+#: Shapes whose polygon is kept: a sweep's runs, and every run of a bench case, repeat one map.
+SHAPE_CACHE = 4096
+
+
+@functools.lru_cache(maxsize=SHAPE_CACHE)
+def _ring_problem(ring: tuple[tuple[float, float], ...]) -> str | None:
+    """Why the ring of distinct vertices ``ring`` is not a simple polygon of positive area (None: it is)."""
+    import shapely
+
+    poly = shapely.Polygon(ring)
+    if not shapely.is_valid(poly):
+        return f"polygon is not simple: {shapely.is_valid_reason(poly)}"
+    if poly.area <= 0.0:
+        return "polygon has zero area"
+    return None
+
+
+@functools.lru_cache(maxsize=SHAPE_CACHE)
+def _polygon_of(shape: PolygonShape | CircleShape | RectangleShape) -> shapely.Polygon:
+    """The polygon of a shape (a circle's circumscribed ``CIRCLE_SEGMENTS``-gon). Shapes are
+    frozen and shapely geometries immutable, so one polygon serves every equal shape (equal
+    fields: the same numbers, so the same polygon)."""
+    import shapely
+
+    if isinstance(shape, CircleShape):
+        polygon: shapely.Polygon = shapely.polygons(circle_rings([shape])[0])
+        return polygon
+    if isinstance(shape, RectangleShape):
+        return shapely.box(shape.min[0], shape.min[1], shape.max[0], shape.max[1])
+    return shapely.Polygon(shape.points)
 
 
 class CircleShape(FrozenModel):
@@ -162,6 +183,8 @@ class CircleShape(FrozenModel):
         point outside the polygon is outside the circle: treating the polygon as the obstacle is
         conservative for collisions.
         """
+        if segments == CIRCLE_SEGMENTS:
+            return _polygon_of(self)
         import shapely
 
         polygon: shapely.Polygon = shapely.polygons(circle_rings([self], segments)[0])
@@ -196,9 +219,7 @@ class RectangleShape(FrozenModel):
 
     def polygon(self, segments: int = CIRCLE_SEGMENTS) -> shapely.Polygon:
         """The rectangle as a polygon (``segments`` is ignored; it exists for a uniform interface)."""
-        import shapely
-
-        return shapely.box(self.min[0], self.min[1], self.max[0], self.max[1])
+        return _polygon_of(self)
 
     def bounds(self) -> tuple[float, float, float, float]:
         """(xmin, ymin, xmax, ymax): the corners."""

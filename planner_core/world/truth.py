@@ -10,8 +10,9 @@ so a query costs O(log n + hits) rather than O(n).
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import shapely
@@ -28,21 +29,41 @@ __all__ = ["Room", "World", "reflect_step", "segments"]
 _CHUNK = 256
 
 
+#: Maps whose static index and packed shapes are kept (per process): the runs of a sweep batch,
+#: or of a bench case's planners, repeat one map with other seeds and settings.
+MAP_CACHE = 16
+
+
+@functools.lru_cache(maxsize=MAP_CACHE)
+def _map_pieces(static: tuple[Any, ...], dynamic: tuple[Any, ...]) -> tuple[StaticIndex, Any, packed_geometry.Packed]:
+    """The static obstacles' index (its packed edges built) and the moving shapes' polygons and
+    packed edges at offset 0, for shapes of a validated scenario (frozen, so equal shapes give
+    equal pieces). None of them is changed by a run: a world keeps its motion and its
+    focus to itself."""
+    from planner_core.documents import shape_polygons
+
+    index = StaticIndex(list(shape_polygons(static)))
+    _ = index.packed
+    shapes = shape_polygons(dynamic)
+    return index, shapes, packed_geometry.pack_entries(shapes)
+
+
 class World(Obstacles):
     """Static and dynamic obstacles in a room (the truth), with exact vectorised queries."""
 
     def __init__(
         self,
         room: Room,
-        static: Sequence[Polygon],
+        static: Sequence[Polygon] | StaticIndex,
         dynamic: Sequence[Polygon] = (),
         velocities: np.ndarray | None = None,
         dynamic_bounds: np.ndarray | None = None,
     ) -> None:
         """``dynamic_bounds`` (n, 4) are the shapes' exact bounds used for reflection (a
-        circle's, not its polygon's); by default the polygons' own."""
+        circle's, not its polygon's); by default the polygons' own. ``static`` may be an index
+        already built (the world never adds to it, so worlds of one map can share it)."""
         super().__init__(room, dynamic)
-        self._index = StaticIndex(list(static))
+        self._index = static if isinstance(static, StaticIndex) else StaticIndex(list(static))
         self.static = self._index.geoms
         self.tree = self._index._tree
         n_dyn = len(self.dynamic)
@@ -59,16 +80,15 @@ class World(Obstacles):
         """Build the world of a validated :class:`planner_core.documents.Scenario`."""
         r = scenario.room
         room = Room(float(r.xmin), float(r.ymin), float(r.xmax), float(r.ymax))
-        from planner_core.documents import shape_polygons
-
-        static = shape_polygons(scenario.static_obstacles)
         dyn = scenario.dynamic_obstacles
-        shapes = shape_polygons([d.shape for d in dyn])
+        index, shapes, packed = _map_pieces(scenario.static_obstacles, tuple(d.shape for d in dyn))
         heading = np.radians([float(d.heading_deg) for d in dyn])
         speed = np.array([float(d.speed) for d in dyn])
         vel = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1) if dyn else None
         bounds = np.asarray([d.shape.bounds() for d in dyn], dtype=float) if dyn else None
-        return cls(room, static, shapes, vel, bounds)
+        world = cls(room, index, shapes, vel, bounds)
+        world._dyn_packed = packed
+        return world
 
     def _static_indexes(self) -> Sequence[StaticIndex]:
         return (self._index,)
