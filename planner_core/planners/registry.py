@@ -183,6 +183,26 @@ def validate_params(settings: PlannerSettings, who: str = "planner") -> BaseMode
     other than the common settings). Raises ``ScenarioError`` naming ``who.field``: a field the
     planner does not have, or one its ``Params`` refuses."""
     e = entry(settings.algorithm, f"{who}.algorithm")
+    if not _frozen(e.params_model):
+        return _validate_params(e, settings, who)
+    try:
+        return _validated_frozen(e, settings, who)
+    except TypeError:  # a setting that cannot be hashed: validated each time
+        return _validate_params(e, settings, who)
+
+
+def _frozen(model: type[BaseModel] | None) -> bool:
+    return model is None or bool(model.model_config.get("frozen"))
+
+
+@functools.lru_cache(maxsize=256)
+def _validated_frozen(e: PlannerEntry, settings: PlannerSettings, who: str) -> BaseModel | None:
+    """:func:`_validate_params` of frozen ``Params`` (an immutable answer may serve every run with
+    these settings: a sweep's, a bench case's)."""
+    return _validate_params(e, settings, who)
+
+
+def _validate_params(e: PlannerEntry, settings: PlannerSettings, who: str) -> BaseModel | None:
     given = settings.planner_fields
     model = e.params_model
     known = set(model.model_fields) if model is not None else set()
@@ -231,6 +251,20 @@ def check_scenario(sc: Scenario) -> tuple[BaseModel | None, BaseModel | None]:
 def settings_as_run(settings: PlannerSettings, params: BaseModel | None) -> PlannerSettings:
     """``settings`` with every setting of the planner filled in (defaults included): the
     result document's echo of what ran."""
+    if params is None or _frozen(type(params)):
+        try:
+            return _settings_as_run_frozen(settings, params)
+        except TypeError:  # a setting that cannot be hashed
+            pass
+    return _settings_as_run(settings, params)
+
+
+@functools.lru_cache(maxsize=256)
+def _settings_as_run_frozen(settings: PlannerSettings, params: BaseModel | None) -> PlannerSettings:
+    return _settings_as_run(settings, params)
+
+
+def _settings_as_run(settings: PlannerSettings, params: BaseModel | None) -> PlannerSettings:
     common = settings.model_dump(include=set(PlannerSettings.model_fields))
     extra = params.model_dump(mode="json") if params is not None else {}
     return PlannerSettings.model_validate({**common, **extra})
