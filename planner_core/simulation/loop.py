@@ -98,7 +98,9 @@ def _rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
     out = []
     for robot in ("target", "chaser"):
         digest = hashlib.sha256(f"pathchase.rng/{robot}/{int(seed)}".encode()).digest()
-        words = [int(w) for w in np.frombuffer(digest, dtype="<u4")]
+        # the eight little-endian 32-bit words as a uint32 array: the entropy SeedSequence makes
+        # of a list of those eight ints, without its per-int conversion
+        words = np.frombuffer(digest, dtype="<u4").astype(np.uint32)
         out.append(np.random.default_rng(np.random.SeedSequence(words)))
     return out[0], out[1]
 

@@ -52,7 +52,7 @@ def test_neither_robot_can_rebuild_the_others_stream(seed: int, monkeypatch: pyt
         assert isinstance(seq, np.random.SeedSequence)
         # the seed is not in what the robot holds ...
         words = np.atleast_1d(np.asarray(seq.entropy, dtype=object)).tolist()
-        assert seed not in words and seq.entropy != seed and tuple(seq.spawn_key) == ()
+        assert seed not in words and not np.array_equal(seq.entropy, seed) and tuple(seq.spawn_key) == ()
         # ... and nothing it can derive from it is the other robot's stream
         for derived in _rebuilds(seq):
             assert not np.array_equal(_draws(np.random.default_rng(derived)), fresh[other])
