@@ -37,17 +37,30 @@ def _box_gap(lo: np.ndarray, hi: np.ndarray, qlo: np.ndarray, qhi: np.ndarray) -
     return cast("np.ndarray", np.hypot(gap[..., 0], gap[..., 1]))
 
 
+#: Relative to the coordinates' size: far above the rounding of a distance, far below any gap
+#: a planner keeps.
+_TOUCH = 1e-7
+
+
 def collisions(world: World, path: np.ndarray) -> int:
     """Iterations with a collision as defined in docs/scenario.md#words (touching counts)."""
     path = np.asarray(path, dtype=float)
     n = len(path)
     hit = ~world.room.inside(path)
-    pts = shapely.points(path)
-    segs = segments(path[:-1], path[1:]) if n > 1 else np.zeros(0, dtype=object)
     if world.tree is not None:
-        hit[np.unique(world.tree.query(pts, predicate="intersects")[0])] = True
+        # Only a position or move whose distance to the static obstacles is within rounding of
+        # zero can touch one: the compiled distances (shapely.distance's numbers) pick those,
+        # and shapely's own intersects decides them.
+        tol = _TOUCH * max(1.0, float(np.abs(path).max()) if n else 1.0)
+        near = np.nonzero(world.segment_clearance(path, path, 0, 2.0 * tol, dynamic=False) <= tol)[0]
+        if near.size:
+            hit[near[np.unique(world.tree.query(shapely.points(path[near]), predicate="intersects")[0])]] = True
         if n > 1:
-            hit[1 + np.unique(world.tree.query(segs, predicate="intersects")[0])] = True
+            a, b = path[:-1], path[1:]
+            near = np.nonzero(world.segment_clearance(a, b, 0, 2.0 * tol, dynamic=False) <= tol)[0]
+            if near.size:
+                seg = segments(a[near], b[near])
+                hit[1 + near[np.unique(world.tree.query(seg, predicate="intersects")[0])]] = True
     if world.n_dynamic:
         offs = world.offsets_until(n - 1)  # (n_dyn, n, 2)
         bounds = world.dynamic_bounds
