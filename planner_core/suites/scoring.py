@@ -21,11 +21,13 @@ Aggregation (:func:`summarise`) gives the docs/benchmarks.md#metrics fields of o
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import statistics
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
@@ -77,6 +79,41 @@ def _segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return segs
 
 
+@dataclass(frozen=True)
+class _RecountMap:
+    """A scenario's obstacles as :func:`recount` measures them, built by this module's own
+    geometry: the static circles' centres and radii, the other static shapes in an STRtree, and
+    each moving shape (a circle's centre and radius, or its prepared polygon)."""
+
+    centers: np.ndarray
+    radii: np.ndarray
+    tree: Any
+    dynamic: tuple[tuple[np.ndarray, float] | Any, ...]
+
+
+@functools.lru_cache(maxsize=16)
+def _recount_map(key: str) -> _RecountMap:
+    """The :class:`_RecountMap` of ``key`` (the JSON of the static shapes and the moving shapes):
+    the runs of one map (a sweep's seeds, a bench case's planners) measure against one."""
+    import shapely
+
+    statics, moving = json.loads(key)
+    circles = [s for s in statics if s["type"] == "circle"]
+    polys = [_poly_of(s) for s in statics if s["type"] != "circle"]
+    dynamic: list[tuple[np.ndarray, float] | Any] = []
+    for shape in moving:
+        if shape["type"] == "circle":
+            dynamic.append((np.asarray(shape["center"], dtype=float), float(shape["radius"])))
+        else:
+            g = _poly_of(shape)
+            shapely.prepare(g)
+            dynamic.append(g)
+    return _RecountMap(centers=np.array([c["center"] for c in circles], dtype=float).reshape(-1, 2),
+                       radii=np.array([c["radius"] for c in circles], dtype=float),
+                       tree=shapely.STRtree(np.asarray(polys, dtype=object)) if polys else None,
+                       dynamic=tuple(dynamic))
+
+
 def recount(result: Mapping[str, Any], robot: str = "chaser") -> tuple[int, float | None]:
     """(iterations with a collision, minimum clearance) of ``robot``, by this module's geometry.
 
@@ -95,38 +132,30 @@ def recount(result: Mapping[str, Any], robot: str = "chaser") -> tuple[int, floa
             & (path[:, 1] >= room["ymin"]) & (path[:, 1] <= room["ymax"]))
     clear = np.full(n, np.inf)
     a, b = path[:-1], path[1:]
-    statics = sc.get("static_obstacles") or []
-    circles = [s for s in statics if s["type"] == "circle"]
-    polys = [_poly_of(s) for s in statics if s["type"] != "circle"]
-    if circles:
-        cen = np.array([c["center"] for c in circles], dtype=float)
-        rad = np.array([c["radius"] for c in circles], dtype=float)
-        for j in range(len(circles)):
-            clear = np.minimum(clear, _circle_dist(path, cen[j], rad[j]))
-            if n > 1:
-                hit[1:] |= _circle_seg_dist(a, b, cen[j], rad[j]) <= EPS
-    if polys:
-        tree = shapely.STRtree(np.asarray(polys, dtype=object))
-        _, dist = tree.query_nearest(shapely.points(path), return_distance=True, all_matches=False)
+    dyns = sc.get("dynamic_obstacles") or []
+    world = _recount_map(json.dumps([sc.get("static_obstacles") or [], [d["shape"] for d in dyns]]))
+    for j in range(len(world.radii)):
+        clear = np.minimum(clear, _circle_dist(path, world.centers[j], world.radii[j]))
+        if n > 1:
+            hit[1:] |= _circle_seg_dist(a, b, world.centers[j], world.radii[j]) <= EPS
+    if world.tree is not None:
+        _, dist = world.tree.query_nearest(shapely.points(path), return_distance=True, all_matches=False)
         clear = np.minimum(clear, dist)
         if n > 1:
-            qi, _ = tree.query(_segments(a, b), predicate="dwithin", distance=EPS)
+            qi, _ = world.tree.query(_segments(a, b), predicate="dwithin", distance=EPS)
             hit[1 + np.unique(qi)] = True
     hit |= clear <= EPS
     offsets = result.get("dynamic_obstacle_offsets") or []
-    for j, dyn in enumerate(sc.get("dynamic_obstacles") or []):
+    for j, shape in enumerate(world.dynamic):
         off = np.asarray(offsets[j], dtype=float).reshape(-1, 2)[:n]
         local = path - off
-        shape = dyn["shape"]
-        if shape["type"] == "circle":
-            cen, r = np.asarray(shape["center"], dtype=float), float(shape["radius"])
+        if isinstance(shape, tuple):
+            cen, r = shape
             dp = _circle_dist(local, cen, r)
             ds = _circle_seg_dist(a - off[1:], local[1:], cen, r) if n > 1 else np.zeros(0)
         else:
-            g = _poly_of(shape)
-            shapely.prepare(g)
-            dp = shapely.distance(shapely.points(local), g)
-            ds = shapely.distance(_segments(a - off[1:], local[1:]), g) if n > 1 else np.zeros(0)
+            dp = shapely.distance(shapely.points(local), shape)
+            ds = shapely.distance(_segments(a - off[1:], local[1:]), shape) if n > 1 else np.zeros(0)
         clear = np.minimum(clear, dp)
         hit |= dp <= EPS
         if n > 1:
