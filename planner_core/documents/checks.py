@@ -3,11 +3,26 @@ the documented size limits."""
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator, Sequence
 from typing import Any
 
 from planner_core.documents.limits import LIMITS
 from planner_core.documents.shapes import CircleShape, DynamicObstacle, PolygonShape, RectangleShape, Room
+
+
+@functools.lru_cache(maxsize=256)
+def cached_geometry_errors(
+    room: Room,
+    static: tuple[PolygonShape | CircleShape | RectangleShape, ...],
+    dynamic: tuple[DynamicObstacle, ...],
+    max_iterations: int,
+    points: tuple[tuple[str, tuple[float, float]], ...],
+) -> tuple[tuple[str, str], ...]:
+    """:func:`geometry_errors` of frozen arguments, kept: a sweep's runs and a bench case's
+    planners ask it of one map with one set of start points."""
+    return tuple(geometry_errors(room=room, static=static, dynamic=dynamic, max_iterations=max_iterations,
+                                 points=points))
 
 
 def geometry_errors(

@@ -7,7 +7,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Field, ModelWrapValidatorHandler, Strict, model_validator
 
-from planner_core.documents.checks import geometry_errors, motion_errors
+from planner_core.documents.checks import cached_geometry_errors, motion_errors
 from planner_core.documents.fields import FrozenModel, Point, PositiveLength
 from planner_core.documents.limits import LIMITS, SCENARIO_SCHEMA
 from planner_core.documents.planner_settings import PlannerSettings
@@ -105,12 +105,11 @@ class Scenario(FrozenModel):
             # a document holding one (a result) need not check its geometry again.
             return data
         self = handler(data)
-        errors = list(geometry_errors(
-            room=self.room, static=self.static_obstacles, dynamic=self.dynamic_obstacles,
-            max_iterations=self.max_iterations,
-            points=(("target.start", self.target.start),
-                    *(() if self.target.track else (("target.goal", self.target.goal),)),
-                    ("chaser.start", self.chaser.start)),
+        errors = list(cached_geometry_errors(
+            self.room, self.static_obstacles, self.dynamic_obstacles, self.max_iterations,
+            (("target.start", self.target.start),
+             *(() if self.target.track else (("target.goal", self.target.goal),)),
+             ("chaser.start", self.chaser.start)),
         ))
         errors += motion_errors(room=self.room, static=self.static_obstacles, start=self.target.start,
                                 goal=self.target.goal, step=self.target.step, route=self.target.route,

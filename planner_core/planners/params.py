@@ -11,6 +11,7 @@ validation context, ``{"common": PlannerSettings}``, which
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import fields
 from typing import Annotated
@@ -217,7 +218,24 @@ class PsoBaParams(OptimiserParams, OdaParams):
 def optimiser_config(params: BaseModel) -> PsoBaConfig:
     """The optimiser's configuration: each ``PsoBaConfig`` field taken by name from ``params``
     where it has it (a planner without a constant does not use it: its default is kept)."""
-    return PsoBaConfig(**{f.name: getattr(params, f.name) for f in fields(PsoBaConfig) if f.name in type(params).model_fields})
+    if type(params).model_config.get("frozen"):
+        try:
+            return _frozen_config(params)
+        except TypeError:  # a field that cannot be hashed
+            pass
+    return _config(params)
+
+
+@functools.lru_cache(maxsize=256)
+def _frozen_config(params: BaseModel) -> PsoBaConfig:
+    """:func:`_config` of frozen ``params``: the configuration is frozen too, so one serves every
+    planner built with equal settings (a sweep's runs, both robots of a run)."""
+    return _config(params)
+
+
+def _config(params: BaseModel) -> PsoBaConfig:
+    have = type(params).model_fields
+    return PsoBaConfig(**{f.name: getattr(params, f.name) for f in fields(PsoBaConfig) if f.name in have})
 
 
 def oda_config(params: OdaParams, *, sensing_range: float, hard_margin: float) -> OdaConfig:
