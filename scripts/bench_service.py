@@ -47,14 +47,19 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def start_server(workers: int) -> tuple[subprocess.Popen, str, tempfile.TemporaryDirectory]:
+def start_server(workers: int, checkout: Path | None = None) -> tuple[subprocess.Popen, str, tempfile.TemporaryDirectory]:
+    """``pathchase serve`` of this interpreter's environment, or of another ``checkout`` (its
+    own ``.venv``, run from it)."""
     tmp = tempfile.TemporaryDirectory(prefix="pathchase-bench-")
     port = _free_port()
-    exe = str(Path(sys.executable).parent / "pathchase")
+    exe = str((checkout / ".venv" / "bin" if checkout else Path(sys.executable).parent) / "pathchase")
+    env = dict(os.environ, PATHCHASE_LOG_LEVEL="WARNING", PATHCHASE_MAX_QUEUED="100000")
+    if checkout:
+        env["PYTHONPATH"] = str(checkout)
     proc = subprocess.Popen(
         [exe, "serve", "--port", str(port), "--workers", str(workers), "--data-dir", os.path.join(tmp.name, "data")],
         stdout=subprocess.DEVNULL, stderr=open(os.path.join(tmp.name, "serve.log"), "wb"), start_new_session=True,
-        env=dict(os.environ, PATHCHASE_LOG_LEVEL="WARNING", PATHCHASE_MAX_QUEUED="100000"),
+        env=env, cwd=checkout,
     )
     url = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + 90

@@ -5,7 +5,10 @@ Prints, for this checkout and for ``--old`` (another checkout of the project wit
 
 * ``paper``: the paper scenario's chase (pso-ba, both robots), CPU ms per iteration;
 * ``short``: a short run (the paper scenario, ``max_iterations`` 10), CPU ms per run,
-  parse + run + the result's JSON, in process;
+  parse + run + the result's JSON, in process, as a sweep's worker runs it: the same map
+  again (its geometry is built once per process and map);
+* ``short-new-map``: the same, each run on a map of its own (every obstacle moved by a
+  different millionth), as a one-off run pays it;
 * ``scaling-1000`` / ``scaling-1000-static``: the bench's scaling worlds of 1000 obstacles
   (40 % of them moving / all static), CPU ms per iteration;
 * ``random``: predictive (sensors, aim intercept) on the bench's first ``--random`` random
@@ -35,8 +38,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-FIGURES = ("paper", "short", "scaling-1000", "scaling-1000-static", "random")
-UNITS = {"paper": "ms/iteration", "short": "ms/run", "scaling-1000": "ms/iteration",
+FIGURES = ("paper", "short", "short-new-map", "scaling-1000", "scaling-1000-static", "random")
+UNITS = {"paper": "ms/iteration", "short": "ms/run", "short-new-map": "ms/run", "scaling-1000": "ms/iteration",
          "scaling-1000-static": "ms/iteration", "random": "ms/iteration (median)"}
 _PREDICTIVE = {"algorithm": "predictive", "knowledge": "sensors", "aim": "intercept"}
 
@@ -46,7 +49,7 @@ def _docs(figure: str, n_random: int) -> list[dict[str, Any]]:
 
     if figure == "paper":
         return [scenarios.get("paper")]
-    if figure == "short":
+    if figure in ("short", "short-new-map"):
         doc = copy.deepcopy(scenarios.get("paper"))
         doc["max_iterations"] = 10
         return [doc]
@@ -66,6 +69,21 @@ def _docs(figure: str, n_random: int) -> list[dict[str, Any]]:
     raise ValueError(f"figure: {figure!r} is not one of {FIGURES}")
 
 
+def _moved(doc: dict[str, Any], d: float) -> dict[str, Any]:
+    """``doc`` with every obstacle moved by (d, d): the same chase's cost on a map no run has had."""
+    def shift(shape: dict[str, Any]) -> dict[str, Any]:
+        out = dict(shape)
+        for key in ("center", "min", "max"):
+            if key in out:
+                out[key] = [out[key][0] + d, out[key][1] + d]
+        if "points" in out:
+            out["points"] = [[x + d, y + d] for x, y in out["points"]]
+        return out
+
+    return {**doc, "static_obstacles": [shift(s) for s in doc.get("static_obstacles", [])],
+            "dynamic_obstacles": [{**o, "shape": shift(o["shape"])} for o in doc.get("dynamic_obstacles", [])]}
+
+
 def measure(figure: str, repeat: int, n_random: int) -> dict[str, Any]:
     """One figure in this process: the best of ``repeat`` CPU times (median over chases for
     ``random``)."""
@@ -77,10 +95,12 @@ def measure(figure: str, repeat: int, n_random: int) -> dict[str, Any]:
     for doc in _docs(figure, n_random):
         best = float("inf")
         sc = parse_scenario(doc)
-        for _ in range(repeat):
+        for k in range(repeat):
             t = time.process_time()
-            if figure == "short":  # the whole of a run as a sweep's worker does it
-                r = run(parse_scenario(doc))
+            if figure.startswith("short"):  # the whole of a run as a sweep's worker does it
+                one = _moved(doc, 1e-6 * (len(per_doc) * repeat + k + 1)) if figure == "short-new-map" else doc
+                t = time.process_time()
+                r = run(parse_scenario(one))
                 r.model_dump_json()
                 best = min(best, time.process_time() - t)
             else:
