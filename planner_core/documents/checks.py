@@ -3,11 +3,26 @@ the documented size limits."""
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator, Sequence
 from typing import Any
 
 from planner_core.documents.limits import LIMITS
 from planner_core.documents.shapes import CircleShape, DynamicObstacle, PolygonShape, RectangleShape, Room
+
+
+@functools.lru_cache(maxsize=256)
+def cached_geometry_errors(
+    room: Room,
+    static: tuple[PolygonShape | CircleShape | RectangleShape, ...],
+    dynamic: tuple[DynamicObstacle, ...],
+    max_iterations: int,
+    points: tuple[tuple[str, tuple[float, float]], ...],
+) -> tuple[tuple[str, str], ...]:
+    """:func:`geometry_errors` of frozen arguments, kept: a sweep's runs and a bench case's
+    planners ask it of one map with one set of start points."""
+    return tuple(geometry_errors(room=room, static=static, dynamic=dynamic, max_iterations=max_iterations,
+                                 points=points))
 
 
 def geometry_errors(
@@ -59,12 +74,14 @@ def first_hit(shapes: list[PolygonShape | CircleShape | RectangleShape], p: tupl
     import shapely
 
     x, y = p
-    pt = shapely.Point(p)
+    pt = None  # made for the first shape whose box holds p: most points are in none
     for i, shape in enumerate(shapes):
         x0, y0, x1, y1 = shape.bounds()
         pad = 0.01 * max(x1 - x0, y1 - y0)  # covers a circle's circumscribed polygon
-        if x0 - pad <= x <= x1 + pad and y0 - pad <= y <= y1 + pad and shape.polygon().intersects(pt):
-            return i
+        if x0 - pad <= x <= x1 + pad and y0 - pad <= y <= y1 + pad:
+            pt = shapely.Point(p) if pt is None else pt
+            if shape.polygon().intersects(pt):
+                return i
     return None
 
 
