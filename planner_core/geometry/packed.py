@@ -181,6 +181,15 @@ def _plain(x: np.ndarray, dtype: type = np.float64) -> np.ndarray:
     return x if x.flags.writeable else x.copy()
 
 
+@njit(cache=True, inline="always")
+def _box_beyond(boxes: np.ndarray, i: int, x0: float, x1: float, y0: float, y1: float, cap: float) -> bool:
+    """Whether entry i's box is farther than ``cap`` from the box [x0, x1] × [y0, y1]: the boxes'
+    gap is a lower bound of the distance, so the entry is too."""
+    gx = max(max(boxes[i, 0] - x1, x0 - boxes[i, 2]), 0.0)
+    gy = max(max(boxes[i, 1] - y1, y0 - boxes[i, 3]), 0.0)
+    return bool(gx > cap or gy > cap or gx * gx + gy * gy > cap * cap * (1.0 + 1e-12))
+
+
 @njit(cache=True)
 def _segment_distances(a: np.ndarray, b: np.ndarray, boxes: np.ndarray, starts: np.ndarray,
                        edges: np.ndarray, cap: float, out: np.ndarray) -> None:
@@ -190,10 +199,7 @@ def _segment_distances(a: np.ndarray, b: np.ndarray, boxes: np.ndarray, starts: 
         y0, y1 = min(ay, by), max(ay, by)
         best = out[k]
         for i in range(boxes.shape[0]):
-            # the boxes' gap: a lower bound of the distance
-            gx = max(max(boxes[i, 0] - x1, x0 - boxes[i, 2]), 0.0)
-            gy = max(max(boxes[i, 1] - y1, y0 - boxes[i, 3]), 0.0)
-            if gx > cap or gy > cap or gx * gx + gy * gy > cap * cap * (1.0 + 1e-12):
+            if _box_beyond(boxes, i, x0, x1, y0, y1, cap):
                 continue
             d = _entry_distance(ax, ay, bx, by, edges, starts[i], starts[i + 1])
             if d <= cap and d < best:
@@ -217,9 +223,7 @@ def _owner_distances(ax: float, ay: float, bx: float, by: float, boxes: np.ndarr
     y0, y1 = min(ay, by), max(ay, by)
     for i in range(boxes.shape[0]):
         dist[i] = np.inf
-        gx = max(max(boxes[i, 0] - x1, x0 - boxes[i, 2]), 0.0)
-        gy = max(max(boxes[i, 1] - y1, y0 - boxes[i, 3]), 0.0)
-        if gx > cap or gy > cap or gx * gx + gy * gy > cap * cap * (1.0 + 1e-12):
+        if _box_beyond(boxes, i, x0, x1, y0, y1, cap):
             continue
         dist[i] = _entry_distance(ax, ay, bx, by, edges, starts[i], starts[i + 1])
 
@@ -243,9 +247,7 @@ def _owner_minima(ax: float, ay: float, bx: float, by: float, boxes: np.ndarray,
     x0, x1 = min(ax, bx), max(ax, bx)
     y0, y1 = min(ay, by), max(ay, by)
     for i in range(boxes.shape[0]):
-        gx = max(max(boxes[i, 0] - x1, x0 - boxes[i, 2]), 0.0)
-        gy = max(max(boxes[i, 1] - y1, y0 - boxes[i, 3]), 0.0)
-        if gx > cap or gy > cap or gx * gx + gy * gy > cap * cap * (1.0 + 1e-12):
+        if _box_beyond(boxes, i, x0, x1, y0, y1, cap):
             continue
         d = _entry_distance(ax, ay, bx, by, edges, starts[i], starts[i + 1])
         if d <= cap:
