@@ -58,11 +58,15 @@ class World(Obstacles):
         dynamic: Sequence[Polygon] = (),
         velocities: np.ndarray | None = None,
         dynamic_bounds: np.ndarray | None = None,
+        dynamic_packed: packed_geometry.Packed | None = None,
     ) -> None:
         """``dynamic_bounds`` (n, 4) are the shapes' exact bounds used for reflection (a
         circle's, not its polygon's); by default the polygons' own. ``static`` may be an index
-        already built (the world never adds to it, so worlds of one map can share it)."""
+        already built (the world never adds to it, so worlds of one map can share it), and
+        ``dynamic_packed`` the moving shapes already packed at offset 0 (by default packed at the
+        first query that needs them)."""
         super().__init__(room, dynamic)
+        self._dyn_packed = dynamic_packed
         self._index = static if isinstance(static, StaticIndex) else StaticIndex(list(static))
         self.static = self._index.geoms
         n_dyn = len(self.dynamic)
@@ -84,9 +88,7 @@ class World(Obstacles):
         speed = np.array([float(d.speed) for d in dyn])
         vel = np.stack([speed * np.cos(heading), speed * np.sin(heading)], axis=1) if dyn else None
         bounds = np.asarray([d.shape.bounds() for d in dyn], dtype=float) if dyn else None
-        world = cls(room, index, shapes, vel, bounds)
-        world._dyn_packed = packed
-        return world
+        return cls(room, index, shapes, vel, bounds, packed)
 
     @property
     def tree(self) -> shapely.STRtree | None:
