@@ -33,8 +33,11 @@ class Settings(BaseSettings):
         ),
     )
     redis_pool_timeout_s: float = Field(
-        2.0, gt=0, le=60,
-        description="How long a request waits for a pooled Redis connection before it gets 503 (Retry-After).",
+        10.0, gt=0, le=60,
+        description=(
+            "How long a request waits for a pooled Redis connection before it gets 503 (Retry-After). "
+            "A burst the API serves slowly waits rather than being turned away; Redis down is 503 at once."
+        ),
     )
     retention_s: int = Field(
         7 * 24 * 3600, ge=0,

@@ -233,15 +233,24 @@ async def get_result_async(conn: Any, job_id: str) -> bytes | None:
     return raw
 
 
+#: One page of the listing in one round trip on one pooled connection: the count, the ids and
+#: their records, read atomically (a burst of listings would otherwise hold the request pool
+#: twice as long, each waiting for the first answer before it asks for the second).
+_PAGE_LUA = """
+local ids = redis.call('ZREVRANGE', KEYS[1], ARGV[1], ARGV[2])
+local out = {redis.call('ZCARD', KEYS[1])}
+for _, id in ipairs(ids) do
+  local raw = redis.call('GET', ARGV[3] .. id)
+  if raw then out[#out + 1] = raw end
+end
+return out
+"""
+
+
 async def list_page_async(conn: Any, offset: int, limit: int) -> tuple[int, list[bytes]]:
-    """``(total, records)``: one page of the records, newest first, as stored (JSON text). A
-    record removed between the two reads is left out."""
-    async with conn.pipeline(transaction=False) as pipe:
-        pipe.zcard(K_JOBS)
-        pipe.zrevrange(K_JOBS, offset, offset + limit - 1)
-        total, ids = await pipe.execute()
-    raws = await conn.mget([k_job(i.decode()) for i in ids]) if ids else []
-    return int(total), [r for r in raws if r is not None]
+    """``(total, records)``: one page of the records, newest first, as stored (JSON text)."""
+    total, *raws = await conn.eval(_PAGE_LUA, 1, K_JOBS, offset, offset + limit - 1, k_job(""))
+    return int(total), list(raws)
 
 
 async def events_async(conn: Any, job_id: str, start: int, count: int) -> list[bytes]:
