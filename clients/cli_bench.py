@@ -45,7 +45,7 @@ def bench(
     names = [p.strip() for p in (planners or ",".join(known)).split(",") if p.strip()]
     unknown = [p for p in names if p not in known]
     if unknown or not names:
-        _fail(f"--planners: unknown planner {unknown[0] if unknown else '(none)'!r}; expected some of {','.join(known)}")
+        _fail(f"--planners: {_why_not(unknown[0], known) if unknown else 'no planner named'}")
     values: dict[str, list[str]] = {}
     for option, given, allowed in (("--knowledge", knowledge, B.KNOWLEDGE), ("--aim", aim, B.AIMS)):
         vals = [v.strip() for v in (given or allowed[0]).split(",") if v.strip()]
@@ -125,6 +125,20 @@ def bench(
         B.print_table(rows)
         sys.stdout.write(f"{len(records)} runs in {wall:.1f} s ({'server ' + server if server else f'{jobs} local process(es)'})\n")
     raise typer.Exit(EXIT_OK)
+
+
+def _why_not(name: str, known: tuple[str, ...]) -> str:
+    """Why ``name`` cannot be benched here: unknown, or found but broken or unavailable (the reason)."""
+    from planner_core.errors import ScenarioError
+    from planner_core.planners.registry import planners
+    from planner_core.planners.registry import entry as planner_entry
+
+    if name in planners():
+        try:
+            planner_entry(name)
+        except ScenarioError as exc:
+            return str(exc.errors[0]["message"])
+    return f"unknown planner {name!r}; expected some of {','.join(known)}"
 
 
 __all__ = ["bench", "EXIT_BAD_INPUT"]

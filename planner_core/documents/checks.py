@@ -116,7 +116,9 @@ def motion_errors(
         bad = _first_bad_point(room, shapes, pts)
         if bad is not None:
             errors.append((f"{field}[{bad[0]}]", bad[1]))
-    if track and not errors:
+    # The steps are checked whenever the points are good, so that a long or crossing step is
+    # named beside a misplaced goal or route rather than hidden by it.
+    if track and not any(field.startswith("target.track[") for field, _ in errors):
         bad = _first_bad_step(shapes, start, step, track)
         if bad is not None:
             errors.append((f"target.track[{bad[0]}]", bad[1]))

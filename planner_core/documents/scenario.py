@@ -43,7 +43,7 @@ class Target(FrozenModel):
         description="Waypoints [[x, y], ...] the target drives to in order before its goal, each planned by its "
         "own planner as the goal is; a waypoint counts as reached within half a step.",
     )
-    loop: bool = Field(
+    loop: Annotated[bool, Strict()] = Field(
         False, description="With a route: after the goal, drive back to the first waypoint and round again, for ever."
     )
     track: tuple[Point, ...] = Field(

@@ -14,6 +14,7 @@ from __future__ import annotations
 import functools
 import importlib.metadata as md
 import math
+import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -24,7 +25,7 @@ from pydantic import BaseModel, ValidationError
 from planner_core.documents import PlannerSettings, Scenario
 from planner_core.documents.loading import parse_scenario as documents_parse
 from planner_core.documents.loading import scenario_error_from_validation
-from planner_core.documents.planner_settings import ALGORITHM_ALIASES, COMMON_SETTINGS
+from planner_core.documents.planner_settings import ALGORITHM_ALIASES, ALGORITHM_PATTERN, COMMON_SETTINGS
 from planner_core.errors import ScenarioError
 from planner_core.geometry import obstacles, packed, segment_visibility
 from planner_core.planners.aim import Aimed
@@ -123,10 +124,30 @@ def _load(eps: Iterable[md.EntryPoint]) -> dict[str, PlannerEntry]:
             found[name] = PlannerEntry(name, ep.value, dist, version, None,
                                        f"failed to import {ep.value}: {type(exc).__name__}: {_one_line(str(exc))}")
             continue
-        error = None if callable(cls) and hasattr(cls, "plan") else (
-            f"{ep.value} is not a planner class (it has no plan method)")
+        error = _class_error(name, ep.value, cls)
         found[name] = PlannerEntry(name, ep.value, dist, version, cls if error is None else None, error)
     return found
+
+
+def _class_error(name: str, value: str, cls: Any) -> str | None:
+    """Why the class an entry point names cannot be a planner under that name, or None."""
+    if not re.fullmatch(ALGORITHM_PATTERN, name):
+        return f"{name!r} is not an algorithm name (one of [a-z][a-z0-9-]*, docs/plugins.md)"
+    if not (callable(cls) and hasattr(cls, "plan")):
+        return f"{value} is not a planner class (it has no plan method)"
+    params = getattr(cls, "Params", None)
+    if params is None:
+        return None
+    if not (isinstance(params, type) and issubclass(params, BaseModel)):
+        return f"{value}.Params is not a pydantic model (got {params!r})"
+    shadowed = sorted(set(params.model_fields) & set(COMMON_SETTINGS))
+    if shadowed:
+        return f"{value}.Params redefines the common setting(s) {', '.join(shadowed)}"
+    try:
+        params.model_json_schema(mode="serialization")
+    except Exception as exc:  # its settings could not be listed (pathchase planners, the viewer's form)
+        return f"{value}.Params has no JSON schema: {type(exc).__name__}: {_one_line(str(exc))}"
+    return None
 
 
 def _one_line(text: str) -> str:

@@ -148,6 +148,8 @@ def parse_map(source: str | bytes | os.PathLike[str], name: str = "") -> GridMap
     if isinstance(source, os.PathLike) and not name:
         name = Path(source).name
     lines = read_text(source).replace("\r\n", "\n").replace("\r", "\n").split("\n")
+    if lines[-1] == "":
+        lines.pop()  # the final newline ends the last line; it starts none
     header: dict[str, str] = {}
     i = 0
     while i < len(lines):
@@ -166,7 +168,10 @@ def parse_map(source: str | bytes | os.PathLike[str], name: str = "") -> GridMap
         raise ValueError("map: header needs 'height H' and 'width W'") from None
     rows = lines[i : i + h]
     if len(rows) < h or any(len(r) < w for r in rows):
-        raise ValueError(f"map: expected {h} rows of {w} characters")
+        # name the first row that is missing or short by its line of the file (1-based)
+        bad = next((n for n, r in enumerate(rows) if len(r) < w), len(rows))
+        got = f"line {i + bad + 1} has {len(rows[bad])}" if bad < len(rows) else f"the file ends at line {i + bad}"
+        raise ValueError(f"map: expected {h} rows of {w} characters after the 'map' line, but {got}")
     grid = np.array([[ch not in PASSABLE for ch in r[:w]] for r in rows], dtype=bool)
     return GridMap(name=name, blocked=grid)
 

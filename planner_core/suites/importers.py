@@ -250,7 +250,9 @@ def _free_region(grid: Grid) -> tuple[shapely.Geometry, list[shapely.Polygon]]:
     free = shapely.difference(room, shapely.union_all(blocked)) if blocked else room
     parts = [g for g in getattr(free, "geoms", [free]) if isinstance(g, shapely.Polygon) and not g.is_empty]
     if not parts:
-        raise ImportProblem("the map has no free cell (every pixel occupied or unknown)")
+        what = "pixel" if grid.image else "cell"
+        raise ImportProblem(f"the map has no free {what}: every one of its {h} rows x {w} columns is occupied"
+                            f"{' or unknown' if grid.image else ''}")
     largest = max(parts, key=lambda g: g.area)
     rest = shapely.simplify(shapely.difference(room, largest), 0.0)
     obstacles: list[shapely.Polygon] = []
@@ -349,7 +351,10 @@ def import_map(
         h, w = grid.blocked.shape
         x0, y0 = grid.origin
         room = {"xmin": x0, "ymin": y0, "xmax": x0 + w * grid.resolution, "ymax": y0 + h * grid.resolution}
-        largest, polys = _free_region(grid)
+        try:
+            largest, polys = _free_region(grid)
+        except ImportProblem as e:
+            raise ImportProblem(f"{path.name}: {e}") from None
         region = shapely.transform(largest, grid.to_world)
         statics = [_world_polygon(p, grid) for p in polys]
         cell = grid.resolution

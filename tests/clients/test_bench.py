@@ -224,6 +224,20 @@ def test_cli_bad_usage_exits_2(args: list[str], needle: str) -> None:
     assert p.stdout == ""
 
 
+def test_cli_a_broken_planner_is_bad_usage_saying_why(monkeypatch: pytest.MonkeyPatch) -> None:
+    from typer.testing import CliRunner
+
+    from clients.cli import app
+    from planner_core.planners import registry
+
+    broken = registry.PlannerEntry("broken", "x:Y", "someone", "1.0", None, "failed to import x:Y: ImportError: no")
+    monkeypatch.setitem(registry._TEMPORARY, "broken", broken)
+    p = CliRunner().invoke(app, ["bench", "--suite", "paper", "--count", "1", "--planners", "pso-ba,broken", "--json"])
+    assert p.exit_code == 2 and p.stdout == ""
+    assert p.stderr == ('error: --planners: planner "broken" cannot be used: failed to import x:Y: '
+                        "ImportError: no\n")
+
+
 def test_cli_unreachable_server_exits_3() -> None:
     p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pso-ba", "--server", "http://127.0.0.1:9")
     assert p.returncode == 3 and p.stderr.startswith("error:")

@@ -237,3 +237,23 @@ def test_a_track_sets_the_target_without_a_goal(tmp_path: Path) -> None:
     assert sc.target.goal == track[-1] and sc.target.step >= 0.5
     with pytest.raises(ImportProblem, match="--goal: a track replaces the goal"):
         import_map(path, track=track, goal=(5.5, 5.5))
+
+
+def test_an_image_with_no_free_pixel_names_the_file_and_its_size(tmp_path: Path) -> None:
+    PIL.fromarray(np.zeros((30, 40), dtype=np.uint8)).save(tmp_path / "black.png")
+    with pytest.raises(ImportProblem) as e:
+        import_map(tmp_path / "black.png")
+    assert str(e.value) == ("black.png: the map has no free pixel: every one of its 30 rows x 40 columns is "
+                            "occupied or unknown")
+
+
+@pytest.mark.parametrize(("rows", "words"), [
+    ("........\n.....\n", "but line 6 has 5"),  # a short row, by its line of the file
+    ("........\n", "but the file ends at line 5"),  # rows missing (the final newline starts no line)
+])
+def test_a_movingai_map_cut_short_names_the_line(tmp_path: Path, rows: str, words: str) -> None:
+    path = tmp_path / "cut.map"
+    path.write_text("type octile\nheight 3\nwidth 8\nmap\n" + rows)
+    with pytest.raises(ImportProblem) as e:
+        import_map(path)
+    assert str(e.value).startswith("cut.map: map: expected 3 rows of 8 characters") and words in str(e.value)

@@ -127,6 +127,50 @@ def test_broken_and_duplicate_plugins_are_reported_by_name_and_the_rest_work() -
     assert found["good"].describe()["summary"] == "A planner that stands still."
 
 
+class _DictParams(_Good):
+    """Its Params is a dict, not a pydantic model."""
+
+    Params = dict
+
+
+class _Shadowing(_Good):
+    """Its Params redefines a common setting."""
+
+    class Params(BaseModel):
+        knowledge: int = 3
+
+
+class _Unlistable(_Good):
+    """Its Params has a field pydantic cannot describe as JSON schema."""
+
+    class Params(BaseModel):
+        model_config = {"arbitrary_types_allowed": True}
+        grid: np.ndarray = Field(default_factory=lambda: np.zeros(2))
+
+
+@pytest.mark.parametrize(("name", "target", "words"), [
+    ("dict-params", "_DictParams", "Params is not a pydantic model"),
+    ("shadowing", "_Shadowing", "Params redefines the common setting(s) knowledge"),
+    ("unlistable", "_Unlistable", "Params has no JSON schema"),
+    ("Bad_Name", "_Good", "'Bad_Name' is not an algorithm name"),
+])
+def test_a_plugin_with_a_bad_params_model_or_name_is_reported_broken(name: str, target: str, words: str) -> None:
+    found = registry._load([md.EntryPoint(name, f"{__name__}:{target}", registry.GROUP),
+                            md.EntryPoint("good", f"{__name__}:_Good", registry.GROUP)])
+    assert found[name].cls is None and words in (found[name].error or ""), found[name].error
+    assert found["good"].error is None
+    # listing every planner still works (pathchase planners, GET /v1/planners)
+    assert {d["name"] for d in (e.describe() for e in found.values())} == {name, "good"}
+
+
+def test_using_a_plugin_that_shadows_a_common_setting_is_bad_input(monkeypatch: pytest.MonkeyPatch) -> None:
+    found = registry._load([md.EntryPoint("shadowing", f"{__name__}:_Shadowing", registry.GROUP)])
+    monkeypatch.setitem(registry._TEMPORARY, "shadowing", found["shadowing"])
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(_paper({"algorithm": "shadowing"}))
+    assert info.value.field == "planner.algorithm" and "redefines the common setting(s) knowledge" in str(info.value)
+
+
 def test_using_a_broken_plugin_is_bad_input_saying_why(monkeypatch: pytest.MonkeyPatch) -> None:
     broken = registry.PlannerEntry("broken", "x:Y", "someone", "1.0", None, "failed to import x:Y: ImportError: no")
     monkeypatch.setitem(registry._TEMPORARY, "broken", broken)

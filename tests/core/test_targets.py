@@ -70,6 +70,18 @@ def test_bad_motion_names_the_field_and_index(target: dict, field: str, words: s
     assert any(f == field and words in m for f, m in errors), errors
 
 
+@pytest.mark.parametrize("loop", ["yes", 1, "true", None])
+def test_loop_is_a_json_boolean(loop: object) -> None:
+    assert _errors(_doc(route=[[10, 90]], loop=loop)) == [("target.loop", "Input should be a valid boolean")]
+
+
+def test_a_long_track_step_is_named_beside_a_goal_that_is_not_the_tracks_end() -> None:
+    # a track added to a document that keeps its goal: both mistakes are reported, the step by its index
+    errors = _errors(_doc(track=[[10.5, 10], [11.0, 10], [14.0, 10]]))
+    assert [f for f, _ in errors] == ["target.goal", "target.track[2]"]
+    assert "3 from the point before, over target.step 1" in errors[1][1]
+
+
 def test_without_a_track_the_goal_is_required_and_with_one_it_is_the_last_point() -> None:
     doc = _doc()
     del doc["target"]["goal"]
