@@ -374,6 +374,10 @@ def import_map(
     if target is None or chaser is None or (goal is None and not track_pts):
         if kind == "barn":
             defaults = (np.asarray(B.BARN_GOAL), np.asarray(B.BARN_START), np.asarray(B.BARN_GOAL))
+            # the challenge's positions are clear in its own worlds; a user's world may block them
+            for label, given, p in (("--target", target, B.BARN_GOAL), ("--chaser", chaser, B.BARN_START)):
+                if given is None:
+                    _check_placed(f"{label} (not given: the BARN default)", p, room, region, grid)
         else:
             cand = _candidates(region, lattice, CLEARANCE * c_step)
             if len(cand) < 2:

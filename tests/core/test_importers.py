@@ -210,6 +210,17 @@ def test_barn_world_cylinders_and_the_challenge_defaults(tmp_path: Path) -> None
     parse_scenario(doc)
 
 
+def test_a_barn_world_blocking_a_default_position_says_to_give_it(tmp_path: Path) -> None:
+    # a cylinder on the challenge's goal, where the target stands by default
+    model = ("<model name='unit_cylinder_0'><pose>-2.25 13 0 0 0 0</pose><link name='link'><collision name='c'>"
+             "<geometry><cylinder><radius>0.075</radius><length>1</length></cylinder></geometry></collision></link></model>")
+    path = tmp_path / "blocked.world"
+    path.write_text(f"<?xml version='1.0'?><sdf version='1.6'><world name='default'>{model}</world></sdf>")
+    with pytest.raises(ImportProblem, match=r"^--target \(not given: the BARN default\) -2.25,13: not in the free space"):
+        import_map(path)
+    assert import_map(path, target=(-2.25, 11.0))["target"]["start"] == [-2.25, 11.0]
+
+
 # ------------------------------------------------------------------ tracks
 
 
