@@ -19,6 +19,21 @@ from clients.cli_common import fail as _fail
 app = typer.Typer()  # merged into the pathchase app by clients.cli
 
 
+def _check_settings() -> None:
+    """The service's ``PATHCHASE_*`` settings, read once here so that a bad value is bad usage
+    (exit 2, one line naming the variable) rather than a traceback from inside the service."""
+    from pydantic import ValidationError
+
+    from service.settings import get_settings
+
+    try:
+        get_settings()
+    except ValidationError as exc:
+        problems = [f"PATHCHASE_{'_'.join(str(p) for p in e['loc'][:1]).upper()}: {e['msg']} (got {e.get('input')!r})"
+                    for e in exc.errors(include_url=False)]
+        _fail("; ".join(problems))
+
+
 @app.command()
 def serve(
     host: Annotated[str, typer.Option("--host", help="Address to listen on.")] = "127.0.0.1",
@@ -32,6 +47,7 @@ def serve(
         _fail("--queue: expected a redis://HOST:PORT/DB, rediss:// or unix:// URL")
     if queue is not None and data_dir is not None:
         _fail("--data-dir is for the embedded queue; it cannot be combined with --queue")
+    _check_settings()
     from service.embedded import ServeError, serve as run_serve
 
     try:
@@ -53,6 +69,7 @@ def worker(
         _fail("--queue is required (or PATHCHASE_QUEUE_URL)")
     if not queue.startswith(("redis://", "rediss://", "unix://")):
         _fail("--queue: expected a redis://HOST:PORT/DB, rediss:// or unix:// URL")
+    _check_settings()
     import redis
 
     from service.worker import run_worker

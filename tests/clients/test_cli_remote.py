@@ -278,3 +278,11 @@ def test_queue_full_after_the_retries_exit_3(server: Server, files: dict[str, Pa
 def test_python_dash_m_registers_the_remote_commands() -> None:
     r = subprocess.run([sys.executable, "-m", "clients.cli", "status", "--help"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "--server" in r.stdout and "PATHCHASE_URL" in r.stdout
+
+
+@pytest.mark.parametrize("args", [["serve", "--workers", "0"], ["worker", "--queue", "redis://127.0.0.1:9/0"]])
+def test_serve_and_worker_refuse_a_bad_setting_naming_the_variable(args: list[str]) -> None:
+    env = base_env(PATHCHASE_JOB_TIMEOUT_S="3")
+    r = cli(None, *args, token=None, env=env, timeout=60)
+    assert r.returncode == 2
+    assert one_line_error(r) == "error: PATHCHASE_JOB_TIMEOUT_S: Input should be greater than or equal to 10 (got '3')"
