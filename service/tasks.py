@@ -94,6 +94,8 @@ def run_job(job_id: str) -> str:
         return rec.status if rec else "missing"
     log.info("attempt %d of %d started", rec.attempts, rec.max_attempts, extra=extra)
 
+    from rq.timeouts import JobTimeoutException
+
     from planner_core import parse_scenario
     from planner_core.errors import Cancelled
     from planner_core.simulation.loop import run
@@ -142,7 +144,8 @@ def run_job(job_id: str) -> str:
             state["polled"] = now
             return bool(conn.exists(store.k_cancel(job_id)))
 
-        result = run(scenario, callback=on_progress, should_stop=should_stop)
+        # RQ's time limit is raised wherever the attempt is, often inside a planner: it is not the planner's fault
+        result = run(scenario, callback=on_progress, should_stop=should_stop, interrupts=(JobTimeoutException,))
     except Cancelled:
         watch, prepare, push = store.event_writer(job_id, pending[:])
         rec = store.update_sync(conn, job_id, _terminal("cancelled", "cancelled by request"), push, watch=watch,
@@ -152,8 +155,6 @@ def run_job(job_id: str) -> str:
     except (redis.ConnectionError, redis.TimeoutError):
         raise  # Redis away for longer than the retries: RQ (or the reaper) re-queues the attempt
     except Exception as exc:  # a bug or the attempt's time limit: not worth a retry
-        from rq.timeouts import JobTimeoutException
-
         if isinstance(exc, JobTimeoutException):
             message = (f"the attempt ran longer than PATHCHASE_JOB_TIMEOUT_S ({settings.job_timeout_s} s) "
                        "and was stopped; raise that setting for longer chases")

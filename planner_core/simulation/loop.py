@@ -114,13 +114,16 @@ class PlannerFault(Exception):
 
 
 def checked_move(who: str, algorithm: str, k: int, planner: Any, view: Any, p: np.ndarray, goal: np.ndarray,
-                 step: float, room: Room) -> tuple[np.ndarray | None, str]:
+                 step: float, room: Room, interrupts: tuple[type[BaseException], ...] = ()) -> tuple[np.ndarray | None, str]:
     """The planner's answer at iteration ``k``, trusted only once checked: a finite point of
     shape (2,) within ``step`` of ``p`` (beyond rounding) and inside the room, or ``None``.
-    Anything else, or an exception, is a :class:`PlannerFault` naming planner, iteration and cause."""
+    Anything else, or an exception, is a :class:`PlannerFault` naming planner, iteration and cause
+    (except ``interrupts``, which are raised as they are)."""
     name = f'{who} planner "{algorithm}" at iteration {k}'
     try:
         q, mode = planner.plan(view, p, goal, k)
+    except interrupts:
+        raise
     except Exception as exc:  # a planner (a plugin's) may raise anything; the run, not the process, ends
         raise PlannerFault(f"{name}: raised {type(exc).__name__}: {' '.join(str(exc).split())}") from exc
     if q is None:
@@ -148,6 +151,7 @@ def run(
     *,
     callback: Callable[[Progress], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
+    interrupts: tuple[type[BaseException], ...] = (),
 ) -> Result:
     """Run one chase and return the ``pathchase.result/1`` document as a :class:`Result`.
 
@@ -160,6 +164,9 @@ def run(
         callback: called after every iteration with a :class:`Progress` (the iteration, both
             robots' positions and modes, the moving obstacles' offsets).
         should_stop: polled before every iteration; when it returns true the run stops.
+        interrupts: exceptions that are not a planner's fault although they may be raised
+            while a planner's code runs (a host's time limit, raised from a signal handler):
+            they leave ``run`` as they are instead of ending the run ``failed``.
 
     Returns:
         The result document: ``outcome`` ``"captured"``, ``"timeout"`` (``max_iterations``
@@ -170,6 +177,7 @@ def run(
     Raises:
         ScenarioError: the document is invalid (every offending field named).
         Cancelled: ``should_stop`` returned true.
+        BaseException: one of ``interrupts``.
     """
     sc = scenario if isinstance(scenario, Scenario) else parse_scenario(scenario)
     c_params, t_params = check_scenario(sc)  # the planners' own settings (bad input raises ScenarioError)
@@ -177,6 +185,8 @@ def run(
     for who, algorithm in (("target", sc.target_planner.algorithm), ("chaser", sc.planner.algorithm)):
         try:
             warm_up({algorithm})  # JIT: once per process, not run time
+        except interrupts:
+            raise
         except Exception as exc:  # a planner's own warm_up is a planner's code too
             fault = fault or f'{who} planner "{algorithm}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}'
     t0 = time.perf_counter()
@@ -199,12 +209,16 @@ def run(
         return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0, fault)
     try:
         target = make_planner(sc.target_planner, t_step, tp, course.current, t_rng, params=t_params)
+    except interrupts:
+        raise
     except Exception as exc:  # a planner's constructor is a planner's code too
         return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0,
                        f'target planner "{t_alg}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}')
     try:
         chaser = make_planner(sc.planner, c_step, cp, tp, c_rng, chaser=True,
                               capture_radius=float(sc.capture_radius), params=c_params)
+    except interrupts:
+        raise
     except Exception as exc:
         return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0,
                        f'chaser planner "{c_alg}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}')
@@ -225,8 +239,9 @@ def run(
             if k <= len(track):
                 tq, tm = track[k - 1].copy(), TRACK
             else:
-                tq, tm = checked_move("target", t_alg, k, target, t_view, tp, course.goal_at(tp), t_step, room)
-            cq, cm = checked_move("chaser", c_alg, k, chaser, c_obs.observe(k, cp, tp), cp, tp, c_step, room)
+                tq, tm = checked_move("target", t_alg, k, target, t_view, tp, course.goal_at(tp), t_step, room,
+                                      interrupts)
+            cq, cm = checked_move("chaser", c_alg, k, chaser, c_obs.observe(k, cp, tp), cp, tp, c_step, room, interrupts)
         except PlannerFault as fault:
             outcome, error = "failed", str(fault)
             k -= 1

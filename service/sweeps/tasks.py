@@ -142,7 +142,8 @@ def _run_batch(conn: Any, settings: Settings, sweep_id: str, batch: int) -> str:
                 return cancelled()
 
             try:
-                result = run(doc, callback=callback, should_stop=should_stop).model_dump(mode="json")
+                result = run(doc, callback=callback, should_stop=should_stop,
+                             interrupts=(JobTimeoutException,)).model_dump(mode="json")
                 pending.append((index, run_row(plan, index, result, cache=cache), False))
             except Cancelled:
                 if not timed_out["v"]:
@@ -184,6 +185,8 @@ def compute_result(sweep_id: str, index: int, keep_s: int = 0) -> str:
     if not conn.exists(sq.k_want(sweep_id, index)):
         return "abandoned"  # every client gave up before a worker took it
 
+    from rq.timeouts import JobTimeoutException
+
     from planner_core.errors import Cancelled
     from planner_core.simulation.loop import run
 
@@ -204,7 +207,8 @@ def compute_result(sweep_id: str, index: int, keep_s: int = 0) -> str:
         return bool(state["gone"])
 
     try:
-        text = json.dumps(run(plan.document(index), should_stop=should_stop).model_dump(mode="json"), allow_nan=False)
+        result = run(plan.document(index), should_stop=should_stop, interrupts=(JobTimeoutException,))
+        text = json.dumps(result.model_dump(mode="json"), allow_nan=False)
     except Cancelled:
         if state["gone"]:
             log.info("result of run %d abandoned: no client waits for it", index, extra={"job_id": sweep_id})

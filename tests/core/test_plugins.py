@@ -252,6 +252,33 @@ def test_a_misbehaving_planner_ends_the_run_failed_naming_it(how: str, at: int, 
         assert run(_paper({"algorithm": "pso-ba"}, max_iterations=3)).outcome == "timeout"
 
 
+class _HostTimeLimit(Exception):
+    """Stands for a host's time limit (RQ's), raised from a signal handler wherever the run is."""
+
+
+@pytest.mark.parametrize("where", ["plan", "constructor"])
+def test_a_hosts_interrupt_raised_inside_a_planner_leaves_run_as_it_is(where: str) -> None:
+    class Interrupted(_Misbehaving):
+        def __init__(self, params: _Params, **more: Any) -> None:
+            super().__init__(params, **more)
+            if where == "constructor":
+                raise _HostTimeLimit("time is up")
+
+        def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[Any, Any]:
+            if k == 3:
+                raise _HostTimeLimit("time is up")
+            return super().plan(view, p, goal, k)
+
+    with temporary_planner("interrupted", Interrupted):
+        doc = _paper({"algorithm": "interrupted"}, dynamic_obstacles=[])
+        with pytest.raises(_HostTimeLimit):
+            run(doc, interrupts=(_HostTimeLimit,))
+        # not named an interrupt, it is the planner's fault like any other exception
+        result = run(doc)
+        assert result.outcome == "failed" and result.error is not None
+        assert "raised _HostTimeLimit: time is up" in result.error
+
+
 def test_a_move_within_rounding_of_the_step_is_accepted() -> None:
     class Exact(_Misbehaving):
         def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[Any, Any]:

@@ -86,6 +86,19 @@ def test_job_timeout_names_the_setting(serve, tmp_path) -> None:
         assert rec["status"] == "failed" and "PATHCHASE_JOB_TIMEOUT_S (10 s)" in rec["error"], rec
 
 
+def test_job_timeout_inside_a_planner_is_the_jobs_timeout_not_a_planner_fault(serve, tmp_path) -> None:
+    # ~25 ms per iteration in PSO-BA's swarm, a chaser that never arrives: RQ's time limit is
+    # raised (from its signal handler) while the planner's code runs
+    busy = dict(TINY, name="busy", max_iterations=100_000, chaser={"start": [8, 20], "step": 0.01},
+                planner={"pso_particles": 40, "pso_iterations": 40})
+    srv = serve("--workers", "1", "--data-dir", str(tmp_path / "data"), env={"PATHCHASE_JOB_TIMEOUT_S": "10"})
+    with srv.client() as c:
+        job = c.post("/v1/jobs", json=busy).json()
+        rec = wait_status(c, job["id"], {"succeeded", "failed", "cancelled"}, timeout=90)
+        assert rec["status"] == "failed" and "PATHCHASE_JOB_TIMEOUT_S (10 s)" in rec["error"], rec
+        assert rec["outcome"] is None and c.get(f"/v1/jobs/{job['id']}/result").status_code == 409
+
+
 def test_killed_worker_leaves_the_metric_quickly(serve, tmp_path) -> None:
     """A worker killed -9 has no chance to unregister: it stops counting once its heartbeat is
     stale (15 s), not when RQ's registration expires (80 s)."""
