@@ -120,11 +120,12 @@ def checked_move(who: str, algorithm: str, k: int, planner: Any, view: Any, p: n
     Anything else, or an exception, is a :class:`PlannerFault` naming planner, iteration and cause
     (except ``interrupts``, which are raised as they are)."""
     name = f'{who} planner "{algorithm}" at iteration {k}'
+    passed: tuple[type[BaseException], ...] = (KeyboardInterrupt, *interrupts)  # not the planner's doing
     try:
         q, mode = planner.plan(view, p, goal, k)
-    except interrupts:
+    except passed:
         raise
-    except Exception as exc:  # a planner (a plugin's) may raise anything; the run, not the process, ends
+    except BaseException as exc:  # a planner (a plugin's) may raise anything, sys.exit() too; the run, not the process, ends
         raise PlannerFault(f"{name}: raised {type(exc).__name__}: {' '.join(str(exc).split())}") from exc
     if q is None:
         return None, str(mode)
@@ -181,13 +182,14 @@ def run(
     """
     sc = scenario if isinstance(scenario, Scenario) else parse_scenario(scenario)
     c_params, t_params = check_scenario(sc)  # the planners' own settings (bad input raises ScenarioError)
+    passed: tuple[type[BaseException], ...] = (KeyboardInterrupt, *interrupts)  # not the planner's doing
     fault: str | None = None
     for who, algorithm in (("target", sc.target_planner.algorithm), ("chaser", sc.planner.algorithm)):
         try:
             warm_up({algorithm})  # JIT: once per process, not run time
-        except interrupts:
+        except passed:
             raise
-        except Exception as exc:  # a planner's own warm_up is a planner's code too
+        except BaseException as exc:  # a planner's own warm_up is a planner's code too
             fault = fault or f'{who} planner "{algorithm}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}'
     t0 = time.perf_counter()
     world = World.from_scenario(sc)
@@ -209,17 +211,17 @@ def run(
         return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0, fault)
     try:
         target = make_planner(sc.target_planner, t_step, tp, course.current, t_rng, params=t_params)
-    except interrupts:
+    except passed:
         raise
-    except Exception as exc:  # a planner's constructor is a planner's code too
+    except BaseException as exc:  # a planner's constructor is a planner's code too
         return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0,
                        f'target planner "{t_alg}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}')
     try:
         chaser = make_planner(sc.planner, c_step, cp, tp, c_rng, chaser=True,
                               capture_radius=float(sc.capture_radius), params=c_params)
-    except interrupts:
+    except passed:
         raise
-    except Exception as exc:
+    except BaseException as exc:
         return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0,
                        f'chaser planner "{c_alg}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}')
     t_obs = Observer(world, sc.target_planner.knowledge, sc.target_planner.sensing_range)

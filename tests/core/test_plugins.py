@@ -8,6 +8,7 @@ import copy
 import importlib.metadata as md
 import inspect
 import math
+import sys
 from typing import Any
 
 import numpy as np
@@ -220,6 +221,8 @@ class _Misbehaving:
             return q, "straight"
         if self.how == "raise":
             raise RuntimeError("lost\nits way")
+        if self.how == "exit":
+            sys.exit(3)  # not an Exception, still the planner's: the process must not end
         if self.how == "long":
             return p + 2.0 * (q - p), "straight"
         if self.how == "nan":
@@ -231,6 +234,7 @@ class _Misbehaving:
 
 @pytest.mark.parametrize("how, at, cause", [
     ("raise", 5, "raised RuntimeError: lost its way"),
+    ("exit", 5, "raised SystemExit: 3"),
     ("long", 5, "longer than the step 1.5"),
     ("nan", 5, "is not finite"),
     ("outside", 1, "outside the room"),  # from a start half a step from the west wall
