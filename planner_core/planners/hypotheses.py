@@ -8,7 +8,13 @@ keeps three hypotheses of what the target does next and how much each is believe
 * ``"continue"``: the prediction's rollout (along the known obstacles, stopping at a fork);
 * ``"back"``: it turns back along the way it came (its observed track, reversed, at its
   estimated speed), and stays where it was first seen once it has retraced the whole track;
-* ``"stop"``: it stays where it is.
+* ``"stop"``: it stays where it is;
+* the ways on from a fork: where the prediction stops at a fork (a corridor's end, a
+  junction), the rollout taken on from there turning left and turning right
+  (:func:`planner_core.planners.prediction.branches`), each way that goes somewhere. These
+  share the continue hypothesis's past, so the filter cannot tell them apart before the
+  target reaches the fork; the continue weight is split (:func:`fork_weights`): half stays
+  on the fork itself, the ways share the other half.
 
 **Weights** (:class:`Belief`): a hidden-mode filter. Each iteration a hypothesis predicted the
 target's next position; the observed one has the likelihood exp(−e² / 2σ²) under it, e the
@@ -47,7 +53,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["BASE", "HYPOTHESES", "Belief", "back_track", "choose", "decision_weights", "reversal_rate",
+__all__ = ["BASE", "HYPOTHESES", "Belief", "back_track", "choose", "decision_weights", "fork_weights", "reversal_rate",
            "reversals", "step_likelihood"]
 
 HYPOTHESES: tuple[str, ...] = ("continue", "back", "stop")
@@ -121,6 +127,17 @@ def decision_weights(w: np.ndarray, t_continue: int, rate: float, drift: float =
     out[0] -= turned + other
     out[1] += turned
     out[2] += other
+    return out
+
+
+def fork_weights(w: np.ndarray, ways: int, share: float = 0.5) -> np.ndarray:
+    """The decision weights with ``ways`` fork hypotheses appended: the continue weight (the
+    prediction stopping at the fork) keeps ``share`` and the ways on from it split the rest."""
+    w = np.asarray(w, dtype=float)
+    if ways <= 0:
+        return w.copy()
+    out = np.concatenate([w, np.full(ways, w[0] * (1.0 - share) / ways)])
+    out[0] = w[0] * share
     return out
 
 

@@ -48,7 +48,8 @@ from numba import njit
 from planner_core.geometry.obstacles import Room
 from planner_core.geometry.segment_visibility import pack, seg_dist2
 
-__all__ = ["Motion", "estimate_motion", "first_aim", "predict", "room_exit", "static_edges", "warm_up"]
+__all__ = ["Motion", "branches", "estimate_motion", "first_aim", "fork", "predict", "room_exit", "static_edges",
+           "warm_up"]
 
 WINDOW = 5  # observed displacements the motion is estimated over
 MAX_TURN = math.radians(20.0)  # the largest turn rate believed, per iteration
@@ -57,6 +58,8 @@ TURN_DECAY = 0.9  # a predicted turn rate shrinks by this factor per iteration
 #: corridor's end, a junction): which way the target goes is not in its past, so it is
 #: predicted to stop there, where its future branches
 MAX_DEFLECTION = math.radians(50.0)
+#: a way on from a fork (:func:`branches`) gets at least this many steps from it
+WAY_MIN_STEPS = 3
 #: the first move's prior (:func:`first_aim`): the target's assumed speed as a fraction of the
 #: chaser's step, and the number of headings averaged over
 PRIOR_SPEED = 0.6
@@ -257,6 +260,47 @@ def predict(motion: Motion, horizon: int, room: Room, edges: np.ndarray, margin:
     return _rollout(float(p[0]), float(p[1]), float(motion.speed), float(motion.heading), float(motion.turn),
                     int(horizon), np.ascontiguousarray(edges, dtype=np.float64), float(margin),
                     room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, float(motion.decay), MAX_DEFLECTION)
+
+
+def fork(pts: np.ndarray) -> int | None:
+    """The index where a moving prediction stopped at a fork (:func:`predict`: the first point
+    the rollout did not leave), or None when it moves to its horizon."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    if len(pts) < 2:
+        return None
+    still = np.all(pts[1:] == pts[:-1], axis=1)
+    if not still.any():
+        return None
+    k = int(np.argmax(still))
+    return k if k >= 1 else None
+
+
+def branches(pts: np.ndarray, speed: float, room: Room, edges: np.ndarray, margin: float,
+             turns: Sequence[float] = (math.pi / 2.0, -math.pi / 2.0)) -> list[np.ndarray]:
+    """The ways on from where the prediction ``pts`` stopped at a fork: for each of ``turns``
+    off the heading it arrived with, the same rollout from the fork that way (it takes the
+    smallest further turn, up to ``MAX_DEFLECTION``, that clears), appended to ``pts`` up to
+    the fork; each (len(pts), 2). A way the rollout cannot take ``WAY_MIN_STEPS`` steps from the
+    fork along is left out, as is
+    one that runs within a step of another (the same corridor). Empty when ``pts`` does not
+    stop at a fork."""
+    pts = np.asarray(pts, dtype=float).reshape(-1, 2)
+    k = fork(pts)
+    if k is None or speed <= 0.0:
+        return []
+    f, d = pts[k], pts[k] - pts[k - 1]
+    heading = math.atan2(float(d[1]), float(d[0]))
+    out: list[np.ndarray] = []
+    rest = len(pts) - 1 - k
+    for turn in turns:
+        way = predict(Motion(f.copy(), speed, heading + float(turn), 0.0), rest, room, edges, margin)
+        # a way on goes somewhere: a sidestep that stops at once (a dead end's width) is not one
+        if rest < 1 or float(np.max(np.hypot(*(way - f).T))) < WAY_MIN_STEPS * speed:
+            continue
+        if any(float(np.hypot(*(way[1] - o[k + 1]))) < speed for o in out):
+            continue
+        out.append(np.concatenate([pts[:k], way]))
+    return out
 
 
 def warm_up() -> None:

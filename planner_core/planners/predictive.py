@@ -38,13 +38,16 @@ Every iteration, from the chaser's :class:`~planner_core.world.view.View` only:
    instead of the prior (without the limit): 39 sooner, 25 later. Under ``"sensors"`` it
    changed as many sooner as later (the nearer aims run into obstacles not yet seen), so it
    is not used there.
-   **Hypotheses** (``hypotheses``, ``"off"`` by default): the aim over three weighted
-   hypotheses of the target's future (:mod:`planner_core.planners.hypotheses`: it goes on as
-   predicted, turns back along its observed track, or stops), headed for only where one's
-   route sets off the other way round an obstacle than the meeting point's. Measured on 12
-   patrol chases (seed 0), ``map``: ``"expected"`` 4 chases later, none sooner; ``"minimax"``
-   1 later by one iteration; ``sensors``: no change. On the random suite's mazes (seed 5)
-   ``"expected"`` made the worst 3.20 → 2.21 and 3 chases sooner, 6 later; so it stays off.
+   **Hypotheses** (``hypotheses``, ``"off"`` by default): the aim over weighted hypotheses of
+   the target's future (:mod:`planner_core.planners.hypotheses`: it goes on as predicted,
+   turns back along its observed track, stops, or takes one of the ways on from the fork the
+   prediction stops at), headed for only where one's route sets off the other way round an
+   obstacle than the meeting point's. Measured under ``map`` against ``"off"`` (60 chases
+   each): ``"expected"`` on ``patrol`` 1 chase sooner, 14 later (median 1.010 → 1.012, worst
+   1.60 → 1.65); on the random suite's seed 1, median equal, worst 1.56 → 1.69; on seed 5,
+   worst 3.20 → 1.69, median 1.012 → 1.013. ``"minimax"``: ``patrol`` 0 sooner, 3 later; seed
+   1, 1 sooner (a maze, 1.42 → 1.06), 2 later, median and worst equal. Neither wins, so it
+   stays off.
 3. **Route**: the shortest path to the meeting point around the known static obstacles
    inflated by ``visibility_margin`` under ``"sensors"`` and by 0.6 × ``visibility_margin``
    under ``"map"`` (then by 2 × ``hard_margin``, then not at all, when the robot or the point
@@ -425,6 +428,7 @@ class PredictivePlanner:
         self.hedged = whole_map
         self.hypotheses = str(settings.hypotheses)
         self.belief = hypotheses.Belief()
+        self._prediction_margin = 0.0
         self._chosen: int | None = None  # the hypothesis headed for last (hysteresis)
         self._version = -1
         self._built_version = -1  # the view's static_version the graphs were built on
@@ -531,6 +535,7 @@ class PredictivePlanner:
         if len(self._edges):
             here = min(here, float(view.static_nearest_distance(motion.position[None, :])[0]))
         margin = max(0.0, min(PREDICTION_MARGIN * motion.speed, 0.9 * here))
+        self._prediction_margin = margin
         return prediction.predict(motion, horizon, view.room, self._edges, margin), motion.speed
 
     def aim(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -564,7 +569,10 @@ class PredictivePlanner:
     def _hypotheses(self, view: View, p: np.ndarray, pts: np.ndarray, speed: float, t: int, q: np.ndarray,
                     horizon: int) -> np.ndarray:
         """The aim over the weighted hypotheses (:mod:`planner_core.planners.hypotheses`):
-        ``q`` (the continue hypothesis's aim) or the back or stop hypothesis's meeting point."""
+        ``q`` (the continue hypothesis's aim), the back or stop hypothesis's meeting point, or
+        that of a way on from the fork the prediction stops at (:func:`prediction.branches`:
+        the left turn's, then the right turn's, so an index names the same way from one
+        iteration to the next)."""
         track = view.target_track
         w = self.belief.update(track, speed, self.step)
         back = hypotheses.back_track(track, speed, horizon)
@@ -574,8 +582,14 @@ class PredictivePlanner:
         rate = hypotheses.reversal_rate(track)
         dw = hypotheses.decision_weights(w, t, rate, hypotheses.DRIFT)
         aims = [np.asarray(q, dtype=float), m_back, np.asarray(pts[0], dtype=float)]
+        ways = prediction.branches(pts, speed, view.room, self._edges, self._prediction_margin)
+        for way in ways:
+            aims.append(meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, way, self.step,
+                                      speed, self.capture_radius)[1])
+        dw = hypotheses.fork_weights(dw, len(ways))
         dirs = np.stack([self._first_direction(view, p, a) for a in aims])
-        c = hypotheses.choose(dirs, dw, self._chosen, self.hypotheses)
+        previous = self._chosen if self._chosen is not None and self._chosen < len(aims) else None
+        c = hypotheses.choose(dirs, dw, previous, self.hypotheses)
         self._chosen = c
         return np.array(aims[c], dtype=float)
 

@@ -166,3 +166,54 @@ def test_first_point_is_on_a_shortest_path() -> None:
             float(np.sum(np.hypot(*np.diff(path, axis=0).T))), abs=1e-6)
         checked += 1
     assert checked > 100
+
+
+def _corridor_world(north: bool, south: bool) -> tuple[object, np.ndarray]:
+    """A corridor y ∈ [4, 6] running east from x = 0 to a cross wall at x = 12, with side
+    corridors x ∈ [10, 12] opening north and/or south at its end (walls 2 thick)."""
+    import shapely
+
+    from planner_core.geometry.obstacles import Room
+    from planner_core.planners.prediction import static_edges
+
+    walls = [shapely.box(-2.0, 6.0, 10.0, 8.0), shapely.box(-2.0, 2.0, 10.0, 4.0), shapely.box(12.0, -10.0, 14.0, 20.0)]
+    if not north:
+        walls.append(shapely.box(10.0, 6.0, 12.0, 8.0))
+    if not south:
+        walls.append(shapely.box(10.0, 2.0, 12.0, 4.0))
+    return Room(-10.0, -10.0, 20.0, 20.0), static_edges(walls), walls
+
+
+@pytest.mark.parametrize(("north", "south"), [(True, True), (True, False), (False, True), (False, False)])
+def test_the_ways_on_from_a_fork_follow_the_side_corridors(north: bool, south: bool) -> None:
+    import shapely
+
+    from planner_core.planners import prediction as P
+
+    room, edges, walls = _corridor_world(north, south)
+    motion = P.Motion(np.array([1.0, 5.0]), 0.5, 0.0, 0.0)  # heading east along the corridor
+    pts = P.predict(motion, 60, room, edges, 0.3)
+    k = P.fork(pts)
+    assert k is not None and 10.0 <= pts[k][0] <= 12.0  # it stops at the corridor's end
+    ways = P.branches(pts, 0.5, room, edges, 0.3)
+    # one way per open side corridor, none at a dead end; each begins as the prediction does
+    # and then leaves the end of the corridor north (y grows past the corridor) or south
+    assert len(ways) == int(north) + int(south)
+    union = shapely.union_all(walls)
+    went = set()
+    for way in ways:
+        assert way.shape == pts.shape
+        np.testing.assert_array_equal(way[: k + 1], pts[: k + 1])
+        end = way[-1]
+        went.add("north" if end[1] > 8.0 else "south" if end[1] < 2.0 else "neither")
+        # every step keeps clear of the walls (checked by shapely, not by the rollout's test)
+        assert min(union.distance(shapely.Point(*q)) for q in way) >= 0.3 - 1e-9
+        assert np.all(np.hypot(*np.diff(way, axis=0).T) <= 0.5 + 1e-9)
+    assert went == {s for s, o in (("north", north), ("south", south)) if o}
+
+
+def test_fork_weights_split_the_continue_weight() -> None:
+    w = np.array([0.6, 0.3, 0.1])
+    np.testing.assert_allclose(H.fork_weights(w, 2), [0.3, 0.3, 0.1, 0.15, 0.15])
+    np.testing.assert_allclose(H.fork_weights(w, 0), w)
+    assert H.fork_weights(w, 3).sum() == pytest.approx(1.0)
