@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import importlib.metadata as md
+import inspect
 import math
 import re
 from collections.abc import Iterable, Mapping
@@ -324,12 +325,32 @@ def make_planner(settings: PlannerSettings, step: float, start: np.ndarray, firs
     if params is None:
         params = validate_params(settings)
     radius = float(capture_radius) if chaser else 0.0
-    planner: Planner = e.cls(params, step=float(step), start=start, goal=first_goal, rng=rng, chaser=chaser,
-                             capture_radius=radius, knowledge=settings.knowledge, aim=settings.aim,
-                             sensing_range=float(settings.sensing_range), hard_margin=float(settings.hard_margin))
+    more = _accepted(e.cls, {"chaser": chaser, "capture_radius": radius, "knowledge": settings.knowledge,
+                             "aim": settings.aim, "sensing_range": float(settings.sensing_range),
+                             "hard_margin": float(settings.hard_margin)})
+    planner: Planner = e.cls(params, step=float(step), start=start, goal=first_goal, rng=rng, **more)
     if chaser and settings.aim == "intercept" and not getattr(planner, "aims_itself", False):
         return Aimed(planner, float(step), radius)
     return planner
+
+
+def _keywords(cls: type[Any]) -> frozenset[str] | None:
+    """The keywords ``cls``'s constructor names, or None when it takes ``**more`` (or cannot be read)."""
+    try:
+        sig = inspect.signature(cls)
+    except (TypeError, ValueError):
+        return None
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.parameters.values()):
+        return None
+    return frozenset(n for n, p in sig.parameters.items()
+                     if p.kind in (inspect.Parameter.KEYWORD_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD))
+
+
+def _accepted(cls: type[Any], more: dict[str, Any]) -> dict[str, Any]:
+    """The further keywords of docs/plugins.md that ``cls`` takes: all of them with ``**more``, else
+    the ones it names (a plugin that leaves ``**more`` out still gets step, start, goal and rng)."""
+    names = _keywords(cls)
+    return more if names is None else {k: v for k, v in more.items() if k in names}
 
 
 def parse_scenario(data: Mapping[str, Any] | str | bytes | Scenario) -> Scenario:

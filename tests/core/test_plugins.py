@@ -283,6 +283,27 @@ def test_a_hosts_interrupt_raised_inside_a_planner_leaves_run_as_it_is(where: st
         assert "raised _HostTimeLimit: time is up" in result.error
 
 
+def test_a_planner_whose_constructor_leaves_out_more_still_runs() -> None:
+    class Plain:
+        """Straight at the goal; its constructor names only what it uses."""
+
+        def __init__(self, params: None, *, step: float, start: np.ndarray, goal: np.ndarray,
+                     rng: np.random.Generator, capture_radius: float = -1.0) -> None:
+            self.step, self.capture_radius = step, capture_radius
+
+        def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray, str]:
+            d = goal - p
+            n = float(np.hypot(*d))
+            return (goal.copy() if n <= self.step else p + d * (self.step / n)), "plain"
+
+    with temporary_planner("plain", Plain):
+        result = run(_paper({"algorithm": "plain"}, max_iterations=5, dynamic_obstacles=[]))
+        assert result.outcome == "timeout" and result.error is None and result.modes.chaser == ["plain"] * 5
+        chaser = registry.make_planner(parse_scenario(_paper({"algorithm": "plain"})).planner, 1.5, np.zeros(2),
+                                       np.ones(2), np.random.default_rng(0), chaser=True, capture_radius=2.0)
+        assert isinstance(chaser, Plain) and chaser.capture_radius == 2.0  # the keywords it names are given
+
+
 def test_a_move_within_rounding_of_the_step_is_accepted() -> None:
     class Exact(_Misbehaving):
         def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[Any, Any]:
