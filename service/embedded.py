@@ -294,7 +294,10 @@ class Supervisor:
 
         base = self.settings if isinstance(self.settings, Settings) else Settings()
         if self.queue_url is None:
-            self.data_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
+            try:
+                self.data_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
+            except OSError as exc:
+                raise ServeError(f"--data-dir: cannot create {str(self.data_dir)!r}: {exc.strerror or exc}") from None
             self.lock = Lock(self.data_dir / LOCK_NAME)
             self.lock.acquire()
             self._kill_orphans()

@@ -286,3 +286,11 @@ def test_serve_and_worker_refuse_a_bad_setting_naming_the_variable(args: list[st
     r = cli(None, *args, token=None, env=env, timeout=60)
     assert r.returncode == 2
     assert one_line_error(r) == "error: PATHCHASE_JOB_TIMEOUT_S: Input should be greater than or equal to 10 (got '3')"
+
+
+def test_serve_with_a_data_dir_it_cannot_create_exits_2_naming_it(tmp_path: Path) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    r = cli(None, "serve", "--workers", "0", "--data-dir", str(blocker / "data"), token=None, timeout=60)
+    assert r.returncode == 2
+    assert one_line_error(r) == f"error: --data-dir: cannot create {str(blocker / 'data')!r}: Not a directory"
