@@ -579,7 +579,7 @@ def run_remote(cases: Sequence[Case], planners: Sequence[str], server: str, *, t
         row = rows.get(t)
         if row is None:
             rec_t = _failed_record(cases[i], p, f"sweep {sid} {rec['status']}: {rec.get('error') or 'run not done'}")
-        elif row.get("error"):
+        elif row.get("iterations") is None:  # a run without a result (docs/sweeps.md); a failed chase has one
             rec_t = _failed_record(cases[i], p, str(row["error"]))
         else:
             rec_t = remote_record(cases[i], p, row)

@@ -185,6 +185,7 @@ async def sweep_runs(request: Request, sweep_id: str, accept: str | None = Heade
 )
 async def sweep_run_result(request: Request, sweep_id: str, index: int) -> Response:
     from service.sweeps.results import ClientGone, ResultFailed, ResultPending, wait_result
+    from service.sweeps.rows import has_result
 
     svc = _svc(request)
     rec = await _record(svc, sweep_id)
@@ -193,8 +194,9 @@ async def sweep_run_result(request: Request, sweep_id: str, index: int) -> Respo
     row = await svc.aredis.hget(sq.k_rows(sweep_id), str(index))
     if row is None:
         raise ApiError(409, f"run {index} of sweep {sweep_id} has not finished")
-    if json.loads(row).get("error"):
-        raise ApiError(409, f"run {index} of sweep {sweep_id} ended without a result: {json.loads(row)['error']}")
+    parsed = json.loads(row)
+    if not has_result(parsed):
+        raise ApiError(409, f"run {index} of sweep {sweep_id} ended without a result: {parsed['error']}")
     retry = {"Retry-After": str(svc.settings.retry_after_s)}
     try:
         text = await wait_result(svc, request, sweep_id, index)

@@ -36,6 +36,12 @@ def run_row(plan: Plan, index: int, result: Mapping[str, Any], cache: Any = None
     return row
 
 
+def has_result(row: Mapping[str, Any]) -> bool:
+    """Whether a run row was made from a result (:func:`run_row`; its chase may still have ended
+    ``failed``, with the reason in ``error``) rather than for a run without one (:func:`failed_row`)."""
+    return row.get("iterations") is not None
+
+
 def failed_row(plan: Plan, index: int, message: str) -> dict[str, Any]:
     """The row of a run that ended without a result (an error in the run, or its batch failed)."""
     doc = plan.document(index)

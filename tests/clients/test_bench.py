@@ -184,6 +184,41 @@ def test_server_unreachable_and_failed_runs() -> None:
         (a, kn, "intercept") for a in ("pso-ba", "visibility") for kn in ("sensors", "map")]
 
 
+def test_a_failed_chase_through_the_server_keeps_its_scores() -> None:
+    """A run whose chase ended ``failed`` has a result and a scored row (docs/sweeps.md): the bench
+    record made from it is the local one, not a run without a result."""
+    from planner_core import run
+    from planner_core.suites.scoring import score_result
+
+    doc = {"room": {"xmin": 0, "ymin": 0, "xmax": 60, "ymax": 40},
+           "static_obstacles": [{"type": "rectangle", "min": [7, 20.3], "max": [9, 21]},
+                                {"type": "rectangle", "min": [7, 19], "max": [9, 19.7]},
+                                {"type": "rectangle", "min": [7, 19.7], "max": [7.7, 20.3]},
+                                {"type": "rectangle", "min": [8.3, 19.7], "max": [9, 20.3]}],
+           "target": {"start": [50, 20], "goal": [52, 30], "step": 1.0},
+           "chaser": {"start": [8, 20], "step": 1.5}, "max_iterations": 50,
+           "planner": {"hard_margin": 0.5}}  # a chaser boxed in: no move keeps its margin
+    case = B.Case("mine", "boxed", doc)
+    result = run({**doc, "planner": {"algorithm": "pure-pursuit", "hard_margin": 0.5}}).model_dump(mode="json")
+    assert result["outcome"] == "failed" and "boxed in" in (result["error"] or "")
+    row = {"index": 0, "scenario": "boxed", "seed": 0, "group": {}, "elapsed_s": result["elapsed_s"],
+           **score_result(result)}
+    sid = "0" * 32
+
+    def server(request: httpx.Request) -> httpx.Response:
+        if request.method == "POST":
+            return httpx.Response(202, json={"id": sid, "status": "queued", "runs": 1})
+        if request.url.path.endswith("/runs"):
+            return httpx.Response(200, json=[row])
+        return httpx.Response(200, json={"id": sid, "status": "succeeded", "progress": {"done": 1, "failed": 0, "total": 1}})
+
+    (remote,) = B.run_remote([case], ["pure-pursuit"], "http://bench.test", transport=httpx.MockTransport(server), poll_s=0.0)
+    (here,) = B.run_local([case], ["pure-pursuit"], jobs=1)
+    for key in ("outcome", "error", "iterations", "min_clearance", "smoothness_deg", "collisions", "path_length"):
+        assert remote[key] == here[key], key
+    assert remote["min_clearance"] is not None
+
+
 def test_cli_knowledge_and_aim_rows(tmp_path: Path) -> None:
     p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pure-pursuit", "--knowledge", "sensors,map",
                   "--aim", "target,intercept", "--json")

@@ -193,6 +193,38 @@ def test_invalid_sweeps_get_422_naming_the_field(redis_url, spec, field, needle)
         assert c.get("/v1/sweeps").json()["total"] == 0  # nothing stored
 
 
+def _boxed_in() -> dict[str, Any]:
+    """TINY with the chaser in a 0.6-wide box it cannot move in while keeping hard_margin 0.5."""
+    doc = json.loads(json.dumps(TINY))
+    x, y, h = 8.0, 20.0, 0.3
+    doc["static_obstacles"] += [
+        {"type": "rectangle", "min": [x - 1, y + h], "max": [x + 1, y + 1]},
+        {"type": "rectangle", "min": [x - 1, y - 1], "max": [x + 1, y - h]},
+        {"type": "rectangle", "min": [x - 1, y - h], "max": [x - h, y + h]},
+        {"type": "rectangle", "min": [x + h, y - h], "max": [x + 1, y + h]},
+    ]
+    doc["planner"] = {"algorithm": "pure-pursuit", "hard_margin": 0.5}
+    return doc
+
+
+def test_a_chase_that_ended_failed_has_its_result_like_any_other(redis_url) -> None:
+    doc = _boxed_in()
+    alone = local(doc)
+    assert alone["outcome"] == "failed" and "boxed in" in alone["error"]  # the premise
+    with client(redis_url) as c:
+        sweep = c.post("/v1/sweeps", json={"scenarios": [doc]}).json()
+        drain(redis_url)
+        (row,) = c.get(f"/v1/sweeps/{sweep['id']}/runs").json()
+        assert row["outcome"] == "failed" and row["error"] == alone["error"] and row["iterations"] == 0
+        assert c.get(f"/v1/sweeps/{sweep['id']}").json()["progress"] == {"done": 1, "failed": 0, "total": 1}
+        with worker(redis_url):
+            r = c.get(f"/v1/sweeps/{sweep['id']}/runs/0/result")
+        assert r.status_code == 200, r.text
+        result = r.json()
+        result.pop("elapsed_s")
+        assert result == alone
+
+
 def test_cancel_drops_the_queued_batches(redis_url) -> None:
     spec = {"scenarios": ["paper"], "seeds": {"start": 0, "count": 200}}  # ~200 batches of work: never run here
     with client(redis_url) as c:
