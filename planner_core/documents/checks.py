@@ -107,8 +107,6 @@ def motion_errors(
             errors.append(("target.route", "a target follows either a track or a route, not both"))
         if loop:
             errors.append(("target.loop", "a track is followed once, it cannot loop"))
-        if tuple(goal) != tuple(track[-1]):
-            errors.append(("target.goal", f"with a track the goal is its last point {list(track[-1])}: omit it"))
     elif loop and not route:
         errors.append(("target.loop", "a patrol needs target.route (at least one waypoint)"))
     shapes = list(static)

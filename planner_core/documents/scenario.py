@@ -34,7 +34,7 @@ class Target(FrozenModel):
     start: Point = Field(description="Start position [x, y] (paper: (120, 120)).")
     goal: Point = Field(
         description="Its fixed goal [x, y] (paper: (20, 60)); equal to start for a static target. With a track: "
-        "optional, the track's last point (if given, it must be that point)."
+        "optional and set to the track's last point (the track is followed instead)."
     )
     step: PositiveLength = Field(description="Largest move per iteration, > 0.")
     # a route and a track hold at most one point per iteration of the longest run
@@ -55,7 +55,9 @@ class Target(FrozenModel):
     @model_validator(mode="before")
     @classmethod
     def _goal_of_track(cls, data: Any) -> Any:
-        if isinstance(data, dict) and data.get("goal") is None:
+        # a track is followed instead of the goal (spec §2): the goal is where the track ends,
+        # whatever a document copied from a goal-driven one still says
+        if isinstance(data, dict):
             track = data.get("track")
             if isinstance(track, (list, tuple)) and track:
                 return {**data, "goal": track[-1]}

@@ -58,7 +58,6 @@ def _errors(doc: dict) -> list[tuple[str, str]]:
     ({"goal": None, "start": [39.5, 39.5], "track": [[40.2, 40.2]]}, "target.track[0]", "inside static_obstacles[0]"),
     # both ends clear, the step between them through the box's corner (docs/scenario.md#words: a collision)
     ({"goal": None, "start": [40.5, 39.8], "track": [[39.8, 40.5]]}, "target.track[0]", "crosses static_obstacles[0]"),
-    ({"track": [[10.5, 10]]}, "target.goal", "omit it"),
     ({"goal": None, "track": [[10.5, 10]], "route": [[10, 90]]}, "target.route", "either a track or a route"),
     ({"goal": None, "track": [[10.5, 10]], "loop": True}, "target.loop", "cannot loop"),
 ])
@@ -75,11 +74,12 @@ def test_loop_is_a_json_boolean(loop: object) -> None:
     assert _errors(_doc(route=[[10, 90]], loop=loop)) == [("target.loop", "Input should be a valid boolean")]
 
 
-def test_a_long_track_step_is_named_beside_a_goal_that_is_not_the_tracks_end() -> None:
-    # a track added to a document that keeps its goal: both mistakes are reported, the step by its index
+def test_a_long_track_step_is_named_in_a_document_that_keeps_its_goal() -> None:
+    # a track added to a goal-driven document that still says where its goal was: the track is
+    # what is followed, so only the track's mistake is reported, by its index
     errors = _errors(_doc(track=[[10.5, 10], [11.0, 10], [14.0, 10]]))
-    assert [f for f, _ in errors] == ["target.goal", "target.track[2]"]
-    assert "3 from the point before, over target.step 1" in errors[1][1]
+    assert [f for f, _ in errors] == ["target.track[2]"]
+    assert "3 from the point before, over target.step 1" in errors[0][1]
 
 
 def test_without_a_track_the_goal_is_required_and_with_one_it_is_the_last_point() -> None:
@@ -150,16 +150,22 @@ def test_a_loop_patrols_for_ever() -> None:
     assert r.outcome == "timeout"
 
 
-def test_a_track_is_followed_exactly_then_the_target_stays() -> None:
+@pytest.mark.parametrize("goal", ["omitted", "kept"])
+def test_a_track_is_followed_exactly_then_the_target_stays(goal: str) -> None:
     t = np.linspace(0.0, 1.0, 120)
     track = np.column_stack([10.0 + 25.0 * t, 10.0 + 20.0 * np.sin(3.0 * t)])
     track = np.round(track, 6)
     steps = np.hypot(*np.diff(np.vstack([[10.0, 10.0], track]), axis=0).T)
     assert steps.max() <= 1.0
     doc = _doc(track=track.tolist())
-    del doc["target"]["goal"]
+    if goal == "omitted":
+        del doc["target"]["goal"]
+    else:  # the goal of the document the track was added to, (90, 90): the track is followed instead
+        assert doc["target"]["goal"] == [90, 90]
     doc["max_iterations"] = 200
-    r = run(parse_scenario(doc))
+    sc = parse_scenario(doc)
+    assert sc.target.goal == tuple(track[-1])
+    r = run(sc)
     path = np.asarray(r.trajectories["target"])
     np.testing.assert_array_equal(path[1:121], track)
     assert np.all(path[121:] == track[-1])
