@@ -574,18 +574,20 @@ class PredictivePlanner:
         the left turn's, then the right turn's, so an index names the same way from one
         iteration to the next)."""
         track = view.target_track
+
+        def meeting(way: np.ndarray) -> np.ndarray:
+            return meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, way, self.step, speed,
+                                 self.capture_radius)[1]
+
         w = self.belief.update(track, speed, self.step)
         back = hypotheses.back_track(track, speed, horizon)
-        t_back, m_back = meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, back, self.step,
-                                       speed, self.capture_radius)
+        m_back = meeting(back)
         self.belief.expect(len(track), np.stack([pts[min(1, len(pts) - 1)], back[min(1, len(back) - 1)], pts[0]]))
         rate = hypotheses.reversal_rate(track)
         dw = hypotheses.decision_weights(w, t, rate, hypotheses.DRIFT)
         aims = [np.asarray(q, dtype=float), m_back, np.asarray(pts[0], dtype=float)]
         ways = prediction.branches(pts, speed, view.room, self._edges, self._prediction_margin)
-        for way in ways:
-            aims.append(meeting_point(lambda a, b, bound: self.distance(view, a, b, bound), p, way, self.step,
-                                      speed, self.capture_radius)[1])
+        aims.extend(meeting(way) for way in ways)
         dw = hypotheses.fork_weights(dw, len(ways))
         dirs = np.stack([self._first_direction(view, p, a) for a in aims])
         previous = self._chosen if self._chosen is not None and self._chosen < len(aims) else None

@@ -334,7 +334,8 @@ def make_planner(settings: PlannerSettings, step: float, start: np.ndarray, firs
     return planner
 
 
-def _keywords(cls: type[Any]) -> frozenset[str] | None:
+@functools.lru_cache(maxsize=256)  # per class: read once, not at every run's two constructions
+def _keywords(cls: Any) -> frozenset[str] | None:
     """The keywords ``cls``'s constructor names, or None when it takes ``**more`` (or cannot be read)."""
     try:
         sig = inspect.signature(cls)
@@ -346,7 +347,7 @@ def _keywords(cls: type[Any]) -> frozenset[str] | None:
                      if p.kind in (inspect.Parameter.KEYWORD_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD))
 
 
-def _accepted(cls: type[Any], more: dict[str, Any]) -> dict[str, Any]:
+def _accepted(cls: Any, more: dict[str, Any]) -> dict[str, Any]:
     """The further keywords of docs/plugins.md that ``cls`` takes: all of them with ``**more``, else
     the ones it names (a plugin that leaves ``**more`` out still gets step, start, goal and rng)."""
     names = _keywords(cls)

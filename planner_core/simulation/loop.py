@@ -113,20 +113,25 @@ class PlannerFault(Exception):
     """A planner broke the contract of docs/plugins.md: the run ends ``failed`` with this message."""
 
 
+def _raised(name: str, exc: BaseException) -> str:
+    """What a planner's exception ends the run with: who, and what it raised, on one line."""
+    return f"{name}: raised {type(exc).__name__}: {' '.join(str(exc).split())}"
+
+
 def checked_move(who: str, algorithm: str, k: int, planner: Any, view: Any, p: np.ndarray, goal: np.ndarray,
-                 step: float, room: Room, interrupts: tuple[type[BaseException], ...] = ()) -> tuple[np.ndarray | None, str]:
+                 step: float, room: Room,
+                 passed: tuple[type[BaseException], ...] = (KeyboardInterrupt,)) -> tuple[np.ndarray | None, str]:
     """The planner's answer at iteration ``k``, trusted only once checked: a finite point of
     shape (2,) within ``step`` of ``p`` (beyond rounding) and inside the room, or ``None``.
     Anything else, or an exception, is a :class:`PlannerFault` naming planner, iteration and cause
-    (except ``interrupts``, which are raised as they are)."""
+    (except ``passed``, not the planner's doing, which are raised as they are)."""
     name = f'{who} planner "{algorithm}" at iteration {k}'
-    passed: tuple[type[BaseException], ...] = (KeyboardInterrupt, *interrupts)  # not the planner's doing
     try:
         q, mode = planner.plan(view, p, goal, k)
     except passed:
         raise
     except BaseException as exc:  # a planner (a plugin's) may raise anything, sys.exit() too; the run, not the process, ends
-        raise PlannerFault(f"{name}: raised {type(exc).__name__}: {' '.join(str(exc).split())}") from exc
+        raise PlannerFault(_raised(name, exc)) from exc
     if q is None:
         return None, str(mode)
     try:
@@ -190,7 +195,7 @@ def run(
         except passed:
             raise
         except BaseException as exc:  # a planner's own warm_up is a planner's code too
-            fault = fault or f'{who} planner "{algorithm}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}'
+            fault = fault or _raised(f'{who} planner "{algorithm}" at iteration 0', exc)
     t0 = time.perf_counter()
     world = World.from_scenario(sc)
     t_rng, c_rng = _rngs(int(sc.seed))
@@ -215,7 +220,7 @@ def run(
         raise
     except BaseException as exc:  # a planner's constructor is a planner's code too
         return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0,
-                       f'target planner "{t_alg}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}')
+                       _raised(f'target planner "{t_alg}" at iteration 0', exc))
     try:
         chaser = make_planner(sc.planner, c_step, cp, tp, c_rng, chaser=True,
                               capture_radius=float(sc.capture_radius), params=c_params)
@@ -223,7 +228,7 @@ def run(
         raise
     except BaseException as exc:
         return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0,
-                       f'chaser planner "{c_alg}" at iteration 0: raised {type(exc).__name__}: {" ".join(str(exc).split())}')
+                       _raised(f'chaser planner "{c_alg}" at iteration 0', exc))
     t_obs = Observer(world, sc.target_planner.knowledge, sc.target_planner.sensing_range)
     c_obs = Observer(world, sc.planner.knowledge, sc.planner.sensing_range, chaser=True)
     t_obs.observe(0, tp)
@@ -241,9 +246,8 @@ def run(
             if k <= len(track):
                 tq, tm = track[k - 1].copy(), TRACK
             else:
-                tq, tm = checked_move("target", t_alg, k, target, t_view, tp, course.goal_at(tp), t_step, room,
-                                      interrupts)
-            cq, cm = checked_move("chaser", c_alg, k, chaser, c_obs.observe(k, cp, tp), cp, tp, c_step, room, interrupts)
+                tq, tm = checked_move("target", t_alg, k, target, t_view, tp, course.goal_at(tp), t_step, room, passed)
+            cq, cm = checked_move("chaser", c_alg, k, chaser, c_obs.observe(k, cp, tp), cp, tp, c_step, room, passed)
         except PlannerFault as fault:
             outcome, error = "failed", str(fault)
             k -= 1
