@@ -24,9 +24,11 @@ a planner (its constructor, ``warm_up`` or ``plan``), ends the run ``failed`` wi
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -284,9 +286,33 @@ def _failed(sc: Scenario, world: World, t_path: list[np.ndarray], c_path: list[n
     return _result(sc, world, 0, "failed", None, error, t_path, c_path, t_modes, c_modes, t0)
 
 
+@contextmanager
+def _collector_paused() -> Iterator[None]:
+    """The cyclic garbage collector held off for the block. A result is one burst of new lists
+    and tuples of floats (a point each, per robot and per moving obstacle and iteration), none
+    of which can be in a cycle; each few hundred of them would otherwise set off a collection,
+    and the older ones walk the whole heap (with 400 moving obstacles they cost more than the
+    rest of the result)."""
+    if not gc.isenabled():
+        yield
+        return
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()
+
+
 def _result(sc: Scenario, world: World, iterations: int, outcome: str, capture: int | None, error: str | None,
             t_path: list[np.ndarray], c_path: list[np.ndarray], t_modes: list[str], c_modes: list[str],
             t0: float) -> Result:
+    with _collector_paused():
+        return _build_result(sc, world, iterations, outcome, capture, error, t_path, c_path, t_modes, c_modes, t0)
+
+
+def _build_result(sc: Scenario, world: World, iterations: int, outcome: str, capture: int | None,
+                  error: str | None, t_path: list[np.ndarray], c_path: list[np.ndarray], t_modes: list[str],
+                  c_modes: list[str], t0: float) -> Result:
     t_arr, c_arr = np.asarray(t_path), np.asarray(c_path)
     offsets = world.offsets_until(iterations)
     metrics = {

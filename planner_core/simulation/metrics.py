@@ -85,8 +85,13 @@ def min_clearance(world: World, path: np.ndarray) -> float | None:
     """Smallest distance from the robot to any obstacle over the run (None: no obstacles)."""
     path = np.asarray(path, dtype=float)
     best = np.inf
-    if world.has_static():
-        best = min(best, float(world.segment_clearance(path, path, 0, np.inf, dynamic=False).min()))
+    if world.has_static() and len(path):
+        # The tree's nearest distance bounds the answer from above, so the packed distances
+        # (shapely.distance's numbers) need only look at the obstacles within that bound of
+        # the path, not at every obstacle from every point.
+        bound = float(world.static_nearest_distance(path).min())
+        cap = bound * (1.0 + 1e-9) + 1e-12
+        best = min(best, float(world.segment_clearance(path, path, 0, cap, dynamic=False).min()))
     if world.n_dynamic:
         offs = world.offsets_until(len(path) - 1)
         bounds = world.dynamic_bounds

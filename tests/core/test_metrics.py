@@ -74,3 +74,34 @@ def test_a_path_grazing_an_edge_within_rounding_counts_as_touching() -> None:
     assert metrics.collisions(world, on) == 2
     assert metrics.collisions(world, off) == 0
     assert metrics.collisions(world, np.array([[129.0, 61.0], [131.0, 59.0]])) == 1  # the move cuts the corner
+
+
+def _shapely_min_clearance(world: World, path: np.ndarray) -> float:
+    """The least shapely.distance from any position to any obstacle: every static one, and every
+    moving one at that position's iteration (its scenario shape moved by its offset)."""
+    pts = shapely.points(path)
+    best = np.inf
+    if len(world.static):
+        best = float(shapely.distance(pts[:, None], np.asarray(world.static)[None, :]).min())
+    if world.n_dynamic:
+        offs = world.offsets_until(len(path) - 1)  # (n_dyn, n, 2)
+        for j, g in enumerate(world.dynamic):
+            local = shapely.points(path - offs[j])  # the position in the obstacle's own frame
+            best = min(best, float(shapely.distance(local, g).min()))
+    return best
+
+
+def test_min_clearance_is_the_least_shapely_distance_to_every_obstacle() -> None:
+    from clients.bench import scaling_world
+
+    rng = np.random.default_rng(5)
+    worlds = [World.from_scenario(parse_scenario(_static_paper())),
+              World.from_scenario(parse_scenario(scenarios.get("paper"))),
+              World.from_scenario(parse_scenario(scaling_world(300, 0)))]
+    for world in worlds:
+        r = world.room
+        for t in range(40):
+            m = int(rng.integers(1, 60))
+            start = np.array([rng.uniform(r.xmin, r.xmax), rng.uniform(r.ymin, r.ymax)])
+            path = start + np.cumsum(rng.normal(0.0, 1.0 + 3.0 * (t % 2), (m, 2)), axis=0)
+            assert metrics.min_clearance(world, path) == _shapely_min_clearance(world, path), path.tolist()
