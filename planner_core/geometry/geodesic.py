@@ -36,19 +36,20 @@ capture_radius``.
 
 from __future__ import annotations
 
-import heapq
+import functools
 import math
 from collections.abc import Sequence
 from typing import cast
 
 import numpy as np
 import shapely
+from numba import njit
 from numpy.typing import NDArray
 from shapely import Geometry, Polygon
 
 from planner_core.geometry import segment_visibility
 
-__all__ = ["Geodesic", "graph_polygons", "hindsight_lower_bound", "outer_reduced", "path_length"]
+__all__ = ["Geodesic", "graph_polygons", "hindsight_lower_bound", "outer_reduced", "path_length", "warm_up"]
 
 _TILE_VERTICES = 200  # a united obstacle with more vertices is tiled for the visibility tests
 _EPS = 1e-9
@@ -137,6 +138,167 @@ def _tiles(geom: Polygon, size: float) -> list[Polygon]:
             if isinstance(g, Polygon) and g.area > 0.0:
                 out.append(g)
     return out
+
+
+@njit(cache=True, inline="always")
+def _before(f1: float, x1: int, f2: float, x2: int) -> bool:
+    """(f1, x1) < (f2, x2), as Python orders the tuples: the queue's order, ties by node."""
+    return f1 < f2 or (f1 == f2 and x1 < x2)
+
+
+@njit(cache=True)
+def _push(hf: np.ndarray, hx: np.ndarray, size: int, f: float, x: int) -> int:
+    i = size
+    hf[i] = f
+    hx[i] = x
+    while i > 0:
+        up = (i - 1) // 2
+        if not _before(hf[i], hx[i], hf[up], hx[up]):
+            break
+        hf[i], hf[up] = hf[up], hf[i]
+        hx[i], hx[up] = hx[up], hx[i]
+        i = up
+    return size + 1
+
+
+@njit(cache=True)
+def _pop(hf: np.ndarray, hx: np.ndarray, size: int) -> int:
+    """Moves the least entry out of the heap (it is left at index ``size - 1``); the new size."""
+    size -= 1
+    hf[0], hf[size] = hf[size], hf[0]
+    hx[0], hx[size] = hx[size], hx[0]
+    i = 0
+    while True:
+        least = i
+        left, right = 2 * i + 1, 2 * i + 2
+        if left < size and _before(hf[left], hx[left], hf[least], hx[least]):
+            least = left
+        if right < size and _before(hf[right], hx[right], hf[least], hx[least]):
+            least = right
+        if least == i:
+            return size
+        hf[i], hf[least] = hf[least], hf[i]
+        hx[i], hx[least] = hx[least], hx[i]
+        i = least
+
+
+@njit(cache=True, inline="always")
+def _tangent_to(V: np.ndarray, A: np.ndarray, B: np.ndarray, i: int, x: float, y: float) -> bool:
+    """Whether the line through vertex i and (x, y) is tangent to the obstacle at vertex i (both
+    ring neighbours on one side): :meth:`Geodesic._tangent`'s and ``_tangent_at``'s arithmetic."""
+    vx, vy = V[i, 0], V[i, 1]
+    dx, dy = vx - x, vy - y
+    s1 = dx * (A[i, 1] - vy) - dy * (A[i, 0] - vx)
+    s2 = dx * (B[i, 1] - vy) - dy * (B[i, 0] - vx)
+    return bool(s1 * s2 >= 0.0)
+
+
+@njit(cache=True)
+def _search(V: np.ndarray, A: np.ndarray, B: np.ndarray, a: np.ndarray, b: np.ndarray, limit: float,
+            boxes: np.ndarray, starts: np.ndarray, edges: np.ndarray, tol: float, room: np.ndarray) -> np.ndarray:
+    """A* from a to b over the vertices V (ring neighbours A, B) with the Euclidean heuristic,
+    pruning paths longer than ``limit``: the node ids of the path (start n + 1 first, goal n
+    last; empty when there is none). An edge is tried only from an unclosed node to an open
+    vertex it could improve and is tangent at both ends, then tested for visibility."""
+    n = V.shape[0]
+    goal, start = n, n + 1
+    px_ = np.empty(n + 2)
+    py_ = np.empty(n + 2)
+    for i in range(n):
+        px_[i] = V[i, 0]
+        py_[i] = V[i, 1]
+    px_[goal], py_[goal] = b[0], b[1]
+    px_[start], py_[start] = a[0], a[1]
+    h = np.empty(n + 2)
+    for i in range(n + 2):
+        h[i] = math.hypot(px_[i] - b[0], py_[i] - b[1])
+    g = np.full(n + 2, math.inf)
+    parent = np.full(n + 2, -1, dtype=np.int64)
+    closed = np.zeros(n + 2, dtype=np.bool_)
+    hf = np.empty(4 * (n + 2))
+    hx = np.empty(4 * (n + 2), dtype=np.int64)
+    g[start] = 0.0
+    size = _push(hf, hx, 0, h[start], start)
+    has_room = room.shape[0] > 0
+    cand = np.empty(n + 1, dtype=np.int64)
+    dists = np.empty(n + 1)
+    while size:
+        size = _pop(hf, hx, size)
+        f, x = hf[size], hx[size]
+        if closed[x] or f > g[x] + h[x] + 1e-12:
+            continue
+        if x == goal:
+            break
+        closed[x] = True
+        ax, ay = px_[x], py_[x]
+        gx = g[x]
+        reach = min(limit, g[goal])
+        m = 0
+        for j in range(n):
+            if closed[j]:
+                continue
+            d = math.hypot(V[j, 0] - ax, V[j, 1] - ay)
+            if not (gx + d < g[j] - 1e-12 and gx + d + h[j] <= reach):
+                continue
+            if not _tangent_to(V, A, B, j, ax, ay):
+                continue
+            if x < n and not _tangent_to(V, A, B, x, V[j, 0], V[j, 1]):
+                continue
+            cand[m] = j
+            dists[m] = d
+            m += 1
+        to_goal = gx + h[x]
+        if to_goal < g[goal] - 1e-12 and to_goal <= limit and (x >= n or _tangent_to(V, A, B, x, b[0], b[1])):
+            cand[m] = goal
+            dists[m] = h[x]
+            m += 1
+        for t in range(m):
+            w = cand[t]
+            bx, by = px_[w], py_[w]
+            if has_room and not (room[0] <= ax <= room[2] and room[1] <= ay <= room[3]
+                                 and room[0] <= bx <= room[2] and room[1] <= by <= room[3]):
+                continue
+            if segment_visibility.enters(ax, ay, bx, by, boxes, starts, edges, tol):
+                continue
+            ng = gx + dists[t]
+            if ng < g[w]:
+                g[w] = ng
+                parent[w] = x
+                if size == hf.shape[0]:  # the queue grows by doubling
+                    hf = np.concatenate((hf, np.empty(size)))
+                    hx = np.concatenate((hx, np.empty(size, dtype=np.int64)))
+                size = _push(hf, hx, size, ng + h[w], w)
+    if not math.isfinite(g[goal]):
+        return np.zeros(0, dtype=np.int64)
+    count = 1
+    node = goal
+    while node != start:
+        node = parent[node]
+        count += 1
+    out = np.empty(count, dtype=np.int64)
+    node = goal
+    for i in range(count - 1, -1, -1):
+        out[i] = node
+        node = parent[node] if node != start else node
+    return out
+
+
+@njit(cache=True)
+def _floyd_warshall(w: np.ndarray) -> None:
+    """All shortest distances over the edge lengths ``w`` (n, n; inf: no edge), in place. Row and
+    column k do not change in pass k (w[k, k] is 0), so updating in place adds the same sums
+    as a pass over a copy would."""
+    n = w.shape[0]
+    row = np.empty(n)
+    for k in range(n):
+        row[:] = w[k]  # a copy the inner loop reads: no aliasing with the row it writes
+        for i in range(n):
+            wik = w[i, k]
+            if wik == math.inf:
+                continue  # inf + anything improves nothing
+            out = w[i]
+            for j in range(n):
+                out[j] = min(out[j], wik + row[j])
 
 
 class Geodesic:
@@ -288,57 +450,13 @@ class Geodesic:
             return None
         if self.visible(a, b)[0]:
             return np.stack([a, b])
-        n = len(self.V)
-        goal = n  # node ids: vertices 0..n-1, goal n, start n+1
-        start = n + 1
-        pos = np.concatenate([self.V, b[None, :], a[None, :]])
-        h = np.hypot(*(pos - b).T)
-        g = np.full(n + 2, math.inf)
-        parent = np.full(n + 2, -1, dtype=np.int64)
-        closed = np.zeros(n + 2, dtype=bool)
-        g[start] = 0.0
-        heap = [(h[start], start)]
-        limit = bound * (1.0 + 1e-12) + 1e-12
-        all_v = np.arange(n)
-        while heap:
-            f, x = heapq.heappop(heap)
-            if closed[x] or f > g[x] + h[x] + 1e-12:
-                continue
-            if x == goal:
-                break
-            closed[x] = True
-            px = pos[x]
-            gx = g[x]
-            # candidates: open vertices that this node could improve within the bound
-            cand = all_v[~closed[:n]]
-            dist = np.hypot(*(self.V[cand] - px).T) if cand.size else np.zeros(0)
-            if cand.size:
-                better = (gx + dist < g[cand] - 1e-12) & (gx + dist + h[cand] <= min(limit, g[goal]))
-                cand, dist = cand[better], dist[better]
-            if cand.size:
-                keep = self._tangent(px, cand)
-                if x < n:
-                    keep &= self._tangent_at(x, self.V[cand])
-                cand, dist = cand[keep], dist[keep]
-            to_goal = gx + h[x]
-            try_goal = to_goal < g[goal] - 1e-12 and to_goal <= limit and (x >= n or self._tangent_at(x, b[None, :])[0])
-            targets = np.concatenate([cand, [goal]]) if try_goal else cand
-            if not targets.size:
-                continue
-            vis = self.visible(px, pos[targets])
-            dists = np.concatenate([dist, [h[x]]]) if try_goal else dist
-            for w, dw in zip(targets[vis], dists[vis], strict=True):
-                ng = gx + dw
-                if ng < g[w]:
-                    g[w] = ng
-                    parent[w] = x
-                    heapq.heappush(heap, (ng + h[w], int(w)))
-        if not math.isfinite(g[goal]):
+        boxes, starts, edges = self._packed
+        nodes = _search(self.V, self._A, self._B, a, b, bound * (1.0 + 1e-12) + 1e-12, boxes, starts, edges,
+                        self._tol, segment_visibility.NO_ROOM if self._room is None else self._room)
+        if not len(nodes):
             return None
-        out = [goal]
-        while out[-1] != start:
-            out.append(int(parent[out[-1]]))
-        return pos[out[::-1]].copy()
+        pos = np.concatenate([self.V, b[None, :], a[None, :]])
+        return cast("np.ndarray", pos[nodes])
 
     def distance(self, a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, *,
                  bound: float = math.inf) -> float:
@@ -420,8 +538,7 @@ class Geodesic:
             d = np.hypot(*(self.V[i] - self.V[j]).T)
             w[i, j] = d
             w[j, i] = d
-            for k in range(n):  # Floyd–Warshall, one numpy pass per vertex
-                np.minimum(w, w[:, k:k + 1] + w[k:k + 1, :], out=w)
+            _floyd_warshall(w)
             self._table = w
         return self._table
 
@@ -489,3 +606,13 @@ def hindsight_lower_bound(
         if math.isfinite(d):
             last_k, last_g = k, d
     return None
+
+
+@functools.cache
+def warm_up() -> None:
+    """Compile (or load from numba's on-disk cache) the search's and the table's kernels (once
+    per process)."""
+    segment_visibility.warm_up()
+    g = Geodesic([shapely.box(0.0, 0.0, 1.0, 1.0)], (-2.0, -2.0, 2.0, 2.0))
+    g.shortest_path((-1.0, 0.5), (2.0, 0.5))
+    g.distance((-1.0, 0.5), (2.0, 0.5))

@@ -38,7 +38,7 @@ from shapely import Geometry, Polygon
 
 from planner_core.geometry import packed as packed_geometry
 
-__all__ = ["Obstacles", "Room", "StaticIndex", "reflect_step", "reflect_steps", "segments", "translated"]
+__all__ = ["Obstacles", "Room", "StaticIndex", "reflect_step", "reflect_steps", "repeated", "segments", "translated"]
 
 _FOCUS_MIN = 16  # below this many moving obstacles, focusing costs more than it saves
 
@@ -50,6 +50,14 @@ _G = TypeVar("_G", bound=Geometry)
 def translated(geom: _G, offset: NDArray[np.float64]) -> _G:
     """``geom`` moved by ``offset``."""
     return shapely.transform(geom, lambda c: c + offset)
+
+
+def repeated(p: np.ndarray, n: int) -> NDArray[np.float64]:
+    """The point ``p`` n times, (n, 2): the start of n segments from one position (a copy, which
+    numpy makes several times faster than it makes a broadcast view)."""
+    out = np.empty((n, 2))
+    out[:] = p
+    return out
 
 
 def segments(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -448,7 +456,7 @@ class Obstacles:
         a = np.asarray(a, dtype=float).reshape(-1, 2)
         b = np.asarray(b, dtype=float).reshape(-1, 2)
         if b.shape != a.shape:
-            b = np.broadcast_to(b, a.shape) if len(a) else np.zeros((0, 2))
+            b = repeated(b, len(a))
         out = np.full(len(a), float(cap))
         if not len(a):
             return out

@@ -159,7 +159,10 @@ def _visible(a: np.ndarray, b: np.ndarray, boxes: np.ndarray, starts: np.ndarray
     return out
 
 
-_NO_ROOM = np.zeros(0)
+#: no room: :func:`visible` without one
+NO_ROOM = np.zeros(0)
+#: :func:`_enters`, for the compiled searches that test edges one at a time
+enters = _enters
 
 
 def visible(a: np.ndarray, b: np.ndarray, packed: Packed, tol: float,
@@ -173,7 +176,7 @@ def visible(a: np.ndarray, b: np.ndarray, packed: Packed, tol: float,
     b = np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 2)
     if len(a) != len(b) and min(len(a), len(b)) != 1:
         raise ValueError(f"a and b: {len(a)} and {len(b)} points (equal counts, or one point)")
-    return _visible(a, b, boxes, starts, edges, float(tol), _NO_ROOM if room is None else room)
+    return _visible(a, b, boxes, starts, edges, float(tol), NO_ROOM if room is None else room)
 
 
 @functools.cache

@@ -22,7 +22,7 @@ from typing import cast
 import numpy as np
 import shapely
 
-from planner_core.geometry.obstacles import Obstacles
+from planner_core.geometry.obstacles import Obstacles, repeated
 from planner_core.paper.repair import repair, valid_moves
 from planner_core.paper.sensors import bearing, gap_bearings, sense
 
@@ -170,7 +170,7 @@ def _follow_heading(
     qs = p + step * np.stack([np.cos(headings), np.sin(headings)], axis=1)
     ok = valid_moves(view, p, qs, k, cfg.hard_margin)
     here = float(view.point_clearance(p, k, cfg.ds)[0])
-    roomy = view.segment_clearance(np.broadcast_to(p, qs.shape), qs, k, cfg.ds) >= min(cfg.ds, 0.9 * here)
+    roomy = view.segment_clearance(repeated(p, len(qs)), qs, k, cfg.ds) >= min(cfg.ds, 0.9 * here)
     good = np.nonzero(ok & roomy)[0]
     if good.size:
         return qs[good[0]], h0

@@ -19,7 +19,7 @@ from typing import cast
 import numpy as np
 import shapely
 
-from planner_core.geometry.obstacles import Obstacles
+from planner_core.geometry.obstacles import Obstacles, repeated
 
 
 def valid_moves(view: Obstacles, p: np.ndarray, qs: np.ndarray, k: int, margin: float) -> np.ndarray:
@@ -35,7 +35,7 @@ def valid_moves(view: Obstacles, p: np.ndarray, qs: np.ndarray, k: int, margin: 
     qs = np.asarray(qs, dtype=float).reshape(-1, 2)
     p = np.asarray(p, dtype=float)
     ok = view.room.inside(qs, margin)
-    a = np.broadcast_to(p, qs.shape)
+    a = repeated(p, len(qs))
     ok &= view.segment_clearance(a, qs, k, 2 * margin) >= margin
     if view.n_dynamic:
         ok &= view.dynamic_point_clearance(qs, k + 1, 2 * margin) >= margin
@@ -62,7 +62,7 @@ def feasible(view: Obstacles, p: np.ndarray, qs: np.ndarray, k: int, s: float) -
     inside an obstacle (case 1) or a segment crossing one (case 2) always has one there.
     """
     qs = np.asarray(qs, dtype=float).reshape(-1, 2)
-    a = np.broadcast_to(np.asarray(p, dtype=float), qs.shape)
+    a = repeated(np.asarray(p, dtype=float), len(qs))
     w = band_width(view, p, k, s)
     return view.segment_clearance(a, qs, k, 2 * s) >= w
 

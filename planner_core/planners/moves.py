@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from planner_core.geometry.geodesic import graph_polygons
-from planner_core.geometry.obstacles import Obstacles
+from planner_core.geometry.obstacles import Obstacles, repeated
 from planner_core.paper.avoidance import OdaConfig, comfortable, escape
 from planner_core.paper.method import ODA
 from planner_core.paper.repair import valid_moves
@@ -37,7 +37,7 @@ def first_safe(view: Obstacles, p: np.ndarray, heading: float, length: float, k:
         if clearance > 0.0 and ok.any():
             here = float(view.segment_clearance(p[None, :], p[None, :], k, clearance, static=True)[0])
             need = min(clearance, 0.9 * here)
-            ok &= view.segment_clearance(np.broadcast_to(p, qs.shape), qs, k, clearance) >= need
+            ok &= view.segment_clearance(repeated(p, len(qs)), qs, k, clearance) >= need
         idx = np.flatnonzero(ok)
         if idx.size:
             return np.array(qs[idx[0]], dtype=float)

@@ -28,7 +28,7 @@ from planner_core.documents.loading import parse_scenario as documents_parse
 from planner_core.documents.loading import scenario_error_from_validation
 from planner_core.documents.planner_settings import ALGORITHM_ALIASES, ALGORITHM_PATTERN, COMMON_SETTINGS
 from planner_core.errors import ScenarioError
-from planner_core.geometry import obstacles, packed, segment_visibility
+from planner_core.geometry import geodesic, obstacles, packed, segment_visibility
 from planner_core.planners.aim import Aimed
 from planner_core.planners.protocol import Planner
 
@@ -301,6 +301,7 @@ def warm_up(algorithms: set[str] | None = None) -> None:
     run's hindsight bound, docs/knowledge.md#the-hindsight-lower-bound). A planner's kernels are
     its class's static ``warm_up()``, if any; once per planner per process (every run calls this)."""
     segment_visibility.warm_up()
+    geodesic.warm_up()
     obstacles.warm_up()
     packed.warm_up()
     found = planners()

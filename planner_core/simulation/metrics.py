@@ -81,16 +81,22 @@ def collisions(world: World, path: np.ndarray) -> int:
     return int(hit.sum())
 
 
+#: Below this many static obstacles, every distance from every point costs less than the tree's
+#: query that would bound them.
+_FEW_OBSTACLES = 64
+
+
 def min_clearance(world: World, path: np.ndarray) -> float | None:
     """Smallest distance from the robot to any obstacle over the run (None: no obstacles)."""
     path = np.asarray(path, dtype=float)
     best = np.inf
     if world.has_static() and len(path):
-        # The tree's nearest distance bounds the answer from above, so the packed distances
-        # (shapely.distance's numbers) need only look at the obstacles within that bound of
-        # the path, not at every obstacle from every point.
-        bound = float(world.static_nearest_distance(path).min())
-        cap = bound * (1.0 + 1e-9) + 1e-12
+        cap = np.inf
+        if world.n_static >= _FEW_OBSTACLES:
+            # The tree's nearest distance bounds the answer from above, so the packed distances
+            # (shapely.distance's numbers) need only look at the obstacles within that bound of
+            # the path, not at every obstacle from every point.
+            cap = float(world.static_nearest_distance(path).min()) * (1.0 + 1e-9) + 1e-12
         best = min(best, float(world.segment_clearance(path, path, 0, cap, dynamic=False).min()))
     if world.n_dynamic:
         offs = world.offsets_until(len(path) - 1)

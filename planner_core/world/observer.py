@@ -19,6 +19,7 @@ obstacle the robot never senses changes nothing it observes.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -38,6 +39,15 @@ _MEMORY_SPACING = 1.0 / 16.0  # remembered scans of one obstacle: from positions
 def _polygons(g: shapely.Geometry) -> list[shapely.Polygon]:
     """The polygons of a clipped piece with area (clipping can leave points, lines, several parts)."""
     return [q for q in shapely.get_parts(g) if isinstance(q, shapely.Polygon) and q.area > 0.0]
+
+
+@functools.lru_cache(maxsize=64)
+def _disc_ring(radius: float) -> np.ndarray:
+    """The ring of the range disc of ``radius`` round the origin (read-only: shared by every
+    observer of that range, as a sweep's runs share their sensing range)."""
+    ring = shapely.get_coordinates(shapely.buffer(shapely.Point(0.0, 0.0), radius, quad_segs=_DISC_SEGMENTS))
+    ring.flags.writeable = False
+    return ring
 
 
 class Observer:
@@ -65,8 +75,7 @@ class Observer:
         # as centre + r (cos, sin), so this ring plus p is the buffer of p, the same numbers in
         # the same order (tests/core/test_observation.py compares the two), for a polygon
         # construction instead of a buffer per scan.
-        self._disc_ring = shapely.get_coordinates(shapely.buffer(shapely.Point(0.0, 0.0), self.sr,
-                                                                 quad_segs=_DISC_SEGMENTS))
+        self._disc_ring = _disc_ring(self.sr)
         self._origin = np.array([world.room.xmin, world.room.ymin], dtype=float)
 
     # ------------------------------------------------------------------ static
