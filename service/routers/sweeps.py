@@ -228,8 +228,24 @@ async def _stream(request: Request, svc: Any, sid: str) -> AsyncIterator[bytes]:
     last: tuple[Any, ...] | None = None
     last_sent = time.monotonic()
     n = 0
+    failures = 0
+    pause = max(svc.settings.sse_poll_s, 0.2)
     while True:
-        rec = await sq.get_async(svc.aredis, sid)
+        try:
+            rec = await sq.get_async(svc.aredis, sid)
+            failures = 0
+        except Exception as exc:  # Redis away (restarting): the stream waits with keep-alives until it is back
+            failures += 1
+            if failures == 1:
+                log.warning("sweep event stream: Redis unavailable (%s: %s); waiting", type(exc).__name__, exc,
+                            extra={"job_id": sid})
+            if await request.is_disconnected():
+                return
+            if time.monotonic() - last_sent > 15:
+                yield b": keep-alive\n\n"
+                last_sent = time.monotonic()
+            await asyncio.sleep(min(2.0, pause * 2 ** min(failures, 4)))
+            continue
         if rec is None:
             yield b"event: end\ndata: %s\n\n" % json.dumps({"status": "deleted"}).encode()
             return
@@ -249,5 +265,5 @@ async def _stream(request: Request, svc: Any, sid: str) -> AsyncIterator[bytes]:
         if time.monotonic() - last_sent > 15:
             yield b": keep-alive\n\n"
             last_sent = time.monotonic()
-        await asyncio.sleep(max(svc.settings.sse_poll_s, 0.2))
+        await asyncio.sleep(pause)
 
