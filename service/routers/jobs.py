@@ -53,6 +53,8 @@ def _validate(body: bytes) -> tuple[str, str, int, int]:
     from service.bodies import load_json
 
     doc = load_json(body)
+    if not isinstance(doc, dict):  # parse_scenario would read a string as JSON text once more
+        raise ApiError(422, f"a scenario must be a JSON object, got {type(doc).__name__}", field="document")
     try:
         sc = parse_scenario(doc)
     except ScenarioError as exc:
