@@ -52,6 +52,24 @@ def set_path(doc: dict[str, Any], path: str, value: Any) -> None:
             raise SweepError(grid_field(path), f"{'.'.join(parts[:i])} is a value, not an object: cannot set {part!r} in it")
 
 
+#: Equation (5) of the paper, w1 + w2 = 1: a grid axis on one weight sets its partner to the rest.
+_PAIRED = {"w1": "w2", "w2": "w1"}
+_PLANNER_OBJECTS = ("planner", "target_planner")
+
+
+def _partner(path: str, value: Any, grid_paths: Sequence[str]) -> tuple[str, float] | None:
+    """``(planner.w2, 1 - value)`` for a grid path ``planner.w1`` (either weight, either planner
+    object) when the grid does not set the partner itself and the value is a weight in [0, 1];
+    else ``None`` (any other value is left for the scenario's validation to refuse)."""
+    head, _, last = path.rpartition(".")
+    if head not in _PLANNER_OBJECTS or last not in _PAIRED:
+        return None
+    partner = f"{head}.{_PAIRED[last]}"
+    if partner in grid_paths or isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1:
+        return None
+    return partner, round(1.0 - float(value), 12)  # 1 - 0.7 is 0.30000000000000004 in floating point
+
+
 def build_document(base: Mapping[str, Any], variant: Mapping[str, Any] | None, grid_paths: Sequence[str],
                    point: Sequence[Any], planner: str | None, knowledge: str | None, seed: int | None) -> dict[str, Any]:
     doc: dict[str, Any] = copy.deepcopy(dict(base))
@@ -59,6 +77,9 @@ def build_document(base: Mapping[str, Any], variant: Mapping[str, Any] | None, g
         doc = merge(doc, variant)
     for path, value in zip(grid_paths, point):
         set_path(doc, path, value)
+        paired = _partner(path, value, grid_paths)
+        if paired is not None:
+            set_path(doc, *paired)
     if planner is not None or knowledge is not None:
         settings = doc.get("planner")
         settings = dict(settings) if isinstance(settings, dict) else {}

@@ -170,7 +170,8 @@ def test_knowledge_axis_and_variants_set_the_documents(redis_url) -> None:
     ({"scenarios": ["paper"], "planners": ["apf", "pso-ba"], "variants": [{"planner": {"apf_gain": 0.3}}]}, "variants[0]",
      'planner.apf_gain: not a setting of algorithm "pso-ba"'),
     ({"scenarios": ["paper"], "grid": {"chaser.step": [1.0, -2.0]}}, 'grid["chaser.step"]', "run 1 (scenario paper, chaser.step=-2.0)"),
-    ({"scenarios": ["paper"], "grid": {"planner.w1": [0.3]}}, 'grid["planner.w1"]', "w1 + w2"),
+    # a grid on one weight sets the other to the rest (w1 + w2 = 1); a grid on both may break (5)
+    ({"scenarios": ["paper"], "grid": {"planner.w1": [0.3], "planner.w2": [0.3]}}, 'grid["planner.w2"]', "w1 + w2"),
     ({"scenarios": ["paper", "nowhere"]}, "scenarios[1]", "unknown scenario"),
     ({"scenarios": [{"generate": "labyrinth"}]}, "scenarios[0].generate", "unknown family"),
     ({"scenarios": ["paper"], "planners": ["pso-ba", "dijkstra"]}, "planners[1]", "planner.algorithm"),
