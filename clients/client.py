@@ -301,6 +301,8 @@ class _Base:
             return E.PayloadTooLargeError(message, **kw)
         if status == 422:
             return (E.InvalidScenarioError if call.submit else E.InvalidRequestError)(message, **kw)
+        if status == 400:  # a header the server refuses (Last-Event-ID): the caller's input, like a 422
+            return E.InvalidRequestError(message, **kw)
         if status == 429:
             return E.RateLimitedError(message, retry_after=_retry_after(response), **kw)
         if status == 503:

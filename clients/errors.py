@@ -8,7 +8,8 @@ class                          raised when
 ``ConflictError``              409: e.g. the result of a job that has not succeeded, deleting a
                                queued or running job
 ``PayloadTooLargeError``       413: the scenario document is larger than the server accepts
-``InvalidRequestError``        422 on anything but a submission (e.g. a bad page size)
+``InvalidRequestError``        422 on anything but a submission (e.g. a bad page size), or 400
+                               (e.g. a ``last_event_id`` the job's stream never sent)
 ``InvalidScenarioError``       422 on ``POST /v1/jobs``: ``errors`` lists the fields
 ``RateLimitedError``           429 after the retries: the queue is full; ``retry_after`` seconds
 ``ServiceUnavailableError``    503 after the retries, or the server cannot be reached at all
@@ -97,7 +98,7 @@ class PayloadTooLargeError(PathchaseClientError):
 
 
 class InvalidRequestError(PathchaseClientError):
-    """422: the server rejected the request's input; ``errors`` names the fields."""
+    """422 or 400: the server rejected the request's input; ``errors`` names the fields."""
 
     @property
     def field(self) -> str | None:

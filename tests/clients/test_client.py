@@ -129,6 +129,7 @@ ERROR_CASES = [
     (409, {}, E.ConflictError),
     (413, {}, E.PayloadTooLargeError),
     (422, {}, E.InvalidRequestError),
+    (400, {}, E.InvalidRequestError),  # e.g. a Last-Event-ID the stream never sent
     (429, {"Retry-After": "7"}, E.RateLimitedError),
     (503, {"Retry-After": "3"}, E.ServiceUnavailableError),
     (500, {}, E.ServerError),
