@@ -6,7 +6,8 @@ row exists (a re-run after a killed attempt), and runs the rest one after the ot
 :func:`planner_core.run`. Rows are written in groups, one Lua call per group at most every
 ``FLUSH_S`` and at the end (a kill loses at most the runs since the last write, which the next
 attempt runs again: the chase is deterministic, so their rows are the same). A run that raises
-gets a failed row (not retried: it would fail the same way).
+gets a failed row (not retried: it would fail the same way); a run that loses Redis (for longer
+than the connection's retries) ends the attempt instead, and RQ runs the batch again.
 
 Each run has its own deadline, ``PATHCHASE_JOB_TIMEOUT_S`` from its start, checked before every
 iteration: a run past it ends ``failed`` with the limit named, and the batch goes on with the
@@ -33,6 +34,8 @@ import json
 import logging
 import time
 from typing import Any
+
+import redis
 
 from service.models import utcnow
 from service.settings import Settings, get_settings
@@ -157,6 +160,8 @@ def _run_batch(conn: Any, settings: Settings, sweep_id: str, batch: int) -> str:
                                                      f"ran past RQ's time limit of the batch"), True)
                                for i in todo[k:])
                 return "stopped by RQ's time limit"
+            except (redis.ConnectionError, redis.TimeoutError):
+                raise  # Redis away for longer than the retries: RQ runs the batch again, as it would a job
             except Exception as exc:  # a bug in a planner: this run fails, the batch goes on
                 message = " ".join(f"{type(exc).__name__}: {exc}".split())
                 log.exception("sweep run %d failed: %s", index, message, extra=extra)
