@@ -6,10 +6,10 @@ from __future__ import annotations
 import json
 
 from fastapi.testclient import TestClient
+from svc_helpers import TINY
 
 from service import create_app
 from service.settings import Settings
-from svc_helpers import TINY
 
 JSON = {"content-type": "application/json"}
 

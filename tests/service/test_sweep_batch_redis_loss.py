@@ -10,12 +10,12 @@ from typing import Any
 import pytest
 import redis
 from fastapi.testclient import TestClient
+from svc_helpers import TINY
 
 from service import create_app
 from service.settings import Settings
 from service.sweeps import store as sq
 from service.sweeps.tasks import _run_batch
-from svc_helpers import TINY
 
 
 class _LosesRedis:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import json
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from types import SimpleNamespace
 from typing import Any
 
@@ -20,7 +20,7 @@ SID = "ab" * 16
 
 def _record(status: str, done: int) -> SweepRecord:
     return SweepRecord(id=SID, status=status, runs=3, batches=1, progress=SweepProgress(done=done, total=3),
-                       created_at=datetime(2026, 1, 1, tzinfo=timezone.utc))
+                       created_at=datetime(2026, 1, 1, tzinfo=UTC))
 
 
 class _Request:

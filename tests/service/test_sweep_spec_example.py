@@ -7,12 +7,12 @@ import json
 from typing import Any
 
 from fastapi.testclient import TestClient
+from svc_helpers import TINY
 
 from planner_core import parse_scenario
 from service import create_app
 from service.settings import Settings
 from service.sweeps import prepare
-from svc_helpers import TINY
 
 EXAMPLE: dict[str, Any] = {
     "name": "w1 study",
