@@ -269,6 +269,19 @@ class _Base:
             return self._backoff(attempt)
         return None
 
+    def _outage_pause(self, exc: E.ServiceUnavailableError, poll_interval: float, deadline: Optional[float],
+                      what: str) -> Optional[float]:
+        """Seconds a wait sleeps after a 503 that outlasted the retries (``None``: the wait ends
+        with ``exc``). A 503 means the server is up and its queue away (Redis restarting): the
+        job goes on, so the wait does too, until its ``timeout``. A server that cannot be
+        reached at all (no status) still ends it."""
+        if exc.status_code != 503:
+            return None
+        if deadline is not None and time.monotonic() >= deadline:
+            raise E.WaitTimeoutError(f"{what} did not finish in time (the server answers 503: {exc})") from exc
+        pause = min(max(exc.retry_after if exc.retry_after is not None else 0.0, poll_interval), MAX_RETRY_AFTER_S)
+        return pause if deadline is None else min(pause, max(0.0, deadline - time.monotonic()))
+
     # -- answers ----------------------------------------------------------------------------
 
     def _transport_error(self, call: _Call, exc: BaseException) -> E.PathchaseClientError:
@@ -564,7 +577,8 @@ class PathchaseClient(_Base):
         resumed where it stopped (``Last-Event-ID``), with the retry policy."""
         return self._event_stream(_job_id(job_id), None if last_event_id is None else str(last_event_id), None)
 
-    def _event_stream(self, job_id: str, last_id: Optional[str], deadline: Optional[float]) -> Iterator[Event]:
+    def _event_stream(self, job_id: str, last_id: Optional[str], deadline: Optional[float],
+                      patient: bool = False) -> Iterator[Event]:
         call = _Call("GET", f"/v1/jobs/{job_id}/events", accept="text/event-stream")
         attempt = 0
         while True:
@@ -576,6 +590,12 @@ class PathchaseClient(_Base):
                     if not response.is_success:
                         response.read()
                         delay = self._delay(call, attempt, response=response)
+                        if delay is None and patient and response.status_code == 503:
+                            # wait(): the server is up, its queue away; the job goes on
+                            error = self._error(call, response)
+                            assert isinstance(error, E.ServiceUnavailableError)
+                            delay = self._outage_pause(error, DEFAULT_POLL_INTERVAL_S, deadline, f"job {job_id}")
+                            attempt = -1
                         if delay is None:
                             raise self._error(call, response)
                     else:
@@ -641,7 +661,7 @@ class PathchaseClient(_Base):
         job: Optional[Job] = None
         if use_stream:
             status = None
-            stream_it = self._event_stream(ident, None, deadline)
+            stream_it = self._event_stream(ident, None, deadline, patient=True)
             try:
                 for event in stream_it:
                     if isinstance(event, EndEvent):
@@ -659,7 +679,14 @@ class PathchaseClient(_Base):
         else:
             last = -1
             while True:
-                job = self.get(ident)
+                try:
+                    job = self.get(ident)
+                except E.ServiceUnavailableError as exc:
+                    pause = self._outage_pause(exc, poll_interval, deadline, f"job {ident}")
+                    if pause is None:
+                        raise
+                    _sleep(pause)
+                    continue
                 if on_progress is not None and job.progress.iteration != last:
                     last = job.progress.iteration
                     on_progress(ProgressEvent(iteration=last, max_iterations=job.progress.max_iterations))
@@ -710,7 +737,14 @@ class PathchaseClient(_Base):
         deadline = None if timeout is None else time.monotonic() + max(0.0, timeout)
         last: Any = None
         while True:
-            rec = self.sweep(ident)
+            try:
+                rec = self.sweep(ident)
+            except E.ServiceUnavailableError as exc:
+                pause = self._outage_pause(exc, poll_interval, deadline, f"sweep {ident}")
+                if pause is None:
+                    raise
+                _sleep(pause)
+                continue
             state = (rec.progress.done, rec.progress.failed, rec.status)
             if on_progress is not None and state != last:
                 on_progress(rec)
@@ -905,7 +939,8 @@ class AsyncPathchaseClient(_Base):
         """``async for event in pc.events(id)``: see :meth:`PathchaseClient.events`."""
         return self._event_stream(_job_id(job_id), None if last_event_id is None else str(last_event_id), None)
 
-    async def _event_stream(self, job_id: str, last_id: Optional[str], deadline: Optional[float]) -> AsyncIterator[Event]:
+    async def _event_stream(self, job_id: str, last_id: Optional[str], deadline: Optional[float],
+                            patient: bool = False) -> AsyncIterator[Event]:
         call = _Call("GET", f"/v1/jobs/{job_id}/events", accept="text/event-stream")
         attempt = 0
         while True:
@@ -917,6 +952,12 @@ class AsyncPathchaseClient(_Base):
                     if not response.is_success:
                         await response.aread()
                         delay = self._delay(call, attempt, response=response)
+                        if delay is None and patient and response.status_code == 503:
+                            # wait(): the server is up, its queue away; the job goes on
+                            error = self._error(call, response)
+                            assert isinstance(error, E.ServiceUnavailableError)
+                            delay = self._outage_pause(error, DEFAULT_POLL_INTERVAL_S, deadline, f"job {job_id}")
+                            attempt = -1
                         if delay is None:
                             raise self._error(call, response)
                     else:
@@ -962,7 +1003,7 @@ class AsyncPathchaseClient(_Base):
         job: Optional[Job] = None
         if use_stream:
             status = None
-            stream_it = self._event_stream(ident, None, deadline)
+            stream_it = self._event_stream(ident, None, deadline, patient=True)
             try:
                 async for event in stream_it:
                     if isinstance(event, EndEvent):
@@ -979,7 +1020,14 @@ class AsyncPathchaseClient(_Base):
         else:
             last = -1
             while True:
-                job = await self.get(ident)
+                try:
+                    job = await self.get(ident)
+                except E.ServiceUnavailableError as exc:
+                    pause = self._outage_pause(exc, poll_interval, deadline, f"job {ident}")
+                    if pause is None:
+                        raise
+                    await _async_sleep(pause)
+                    continue
                 if on_progress is not None and job.progress.iteration != last:
                     last = job.progress.iteration
                     await _call_back(on_progress, ProgressEvent(iteration=last, max_iterations=job.progress.max_iterations))
@@ -1024,7 +1072,14 @@ class AsyncPathchaseClient(_Base):
         deadline = None if timeout is None else time.monotonic() + max(0.0, timeout)
         last: Any = None
         while True:
-            rec = await self.sweep(ident)
+            try:
+                rec = await self.sweep(ident)
+            except E.ServiceUnavailableError as exc:
+                pause = self._outage_pause(exc, poll_interval, deadline, f"sweep {ident}")
+                if pause is None:
+                    raise
+                await _async_sleep(pause)
+                continue
             state = (rec.progress.done, rec.progress.failed, rec.status)
             if on_progress is not None and state != last:
                 out = on_progress(rec)

@@ -710,3 +710,81 @@ def test_importing_the_client_stays_light() -> None:
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
+
+
+# ---------------------------------------------------------------------------------------------
+# waiting through an outage of the server's queue (503: the server is up, its Redis away)
+
+SWEEP_ID = "fedcba9876543210fedcba9876543210"
+
+
+def sweep_rec(status: str, done: int) -> dict[str, Any]:
+    return {"id": SWEEP_ID, "name": "s", "status": status, "runs": 4, "batches": 1, "batches_released": 1,
+            "progress": {"done": done, "failed": 0, "total": 4}, "created_at": "2026-12-14T18:16:10.123810Z",
+            "started_at": None, "finished_at": None, "error": None, "group_keys": ["scenarios"]}
+
+
+def outage(n: int) -> list[httpx.Response]:
+    """``n`` answers of a server whose Redis is away (more than the client's retries)."""
+    return [err(503, "the queue (Redis) is unavailable (ConnectionError); retry", headers={"Retry-After": "5"})
+            for _ in range(n)]
+
+
+def test_wait_outlasts_a_queue_outage_polling_and_streaming(sleeps: list[float]) -> None:
+    # polling: running, ten 503s (max_retries is 1), then succeeded
+    answers = iter([httpx.Response(200, json=job("running", 3)), *outage(10),
+                    httpx.Response(200, json=job("succeeded", 9, outcome="captured"))])
+    pc, fake = make(lambda r: httpx.Response(200, json=RESULT) if r.url.path.endswith("/result") else next(answers),
+                    max_retries=1)
+    assert pc.wait(ID, poll_interval=0.2) == RESULT
+    assert fake.paths.count(f"GET /v1/jobs/{ID}") == 12 and all(s <= 60 for s in sleeps) and 5 in sleeps
+    # streaming: the stream cannot be opened for ten answers, then it gives the job's events
+    body = sse(("progress", progress(1)), ("end", {"status": "succeeded", "iterations": 1, "outcome": "captured", "error": None}))
+    opens = iter([*outage(10), stream(body)])
+    seen: list[Any] = []
+    pc, fake = make(lambda r: httpx.Response(200, json=RESULT) if r.url.path.endswith("/result") else next(opens),
+                    max_retries=1)
+    assert pc.wait(ID, on_progress=seen.append) == RESULT
+    assert [e.iteration for e in seen] == [1] and fake.paths.count(f"GET /v1/jobs/{ID}/events") == 11
+    # the same for a sweep
+    records = iter([httpx.Response(200, json=sweep_rec("running", 1)), *outage(10),
+                    httpx.Response(200, json=sweep_rec("succeeded", 4))])
+    pc, _ = make(lambda r: next(records), max_retries=1)
+    assert pc.wait_sweep(SWEEP_ID, poll_interval=0.2).status == "succeeded"
+
+
+def test_wait_through_an_outage_still_ends_at_its_timeout_or_when_nothing_answers(
+        sleeps: list[float], monkeypatch: pytest.MonkeyPatch) -> None:
+    clock = [1000.0]
+    monkeypatch.setattr(client_mod.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(client_mod, "_sleep", lambda s: (sleeps.append(s), clock.__setitem__(0, clock[0] + s)))
+    pc, _ = make(lambda r: outage(1)[0], max_retries=1)
+    with pytest.raises(E.WaitTimeoutError):
+        pc.wait(ID, timeout=30, poll_interval=0.5)
+    assert 30 <= clock[0] - 1000.0 <= 30 + 5  # at most one request's own retry (its Retry-After) past it
+    with pytest.raises(E.WaitTimeoutError):
+        pc.wait_sweep(SWEEP_ID, timeout=30, poll_interval=0.5)
+    # a server that cannot be reached is not waited for beyond the retries
+    pc, fake = make(lambda r: httpx.ConnectError("refused"), max_retries=2)
+    with pytest.raises(E.ServiceUnavailableError) as info:
+        pc.wait(ID)
+    assert info.value.status_code is None and len(fake.requests) == 3
+
+
+def test_async_wait_outlasts_a_queue_outage(sleeps: list[float]) -> None:
+    answers = iter([httpx.Response(200, json=job("running", 3)), *outage(10),
+                    httpx.Response(200, json=job("succeeded", 9, outcome="captured"))])
+    records = iter([*outage(10), httpx.Response(200, json=sweep_rec("succeeded", 4))])
+
+    def handler(r: httpx.Request) -> httpx.Response:
+        if r.url.path.endswith("/result"):
+            return httpx.Response(200, json=RESULT)
+        return next(records) if "/sweeps/" in r.url.path else next(answers)
+
+    async def main() -> None:
+        pc, _ = amake(handler, max_retries=1)
+        async with pc:
+            assert await pc.wait(ID, poll_interval=0.2) == RESULT
+            assert (await pc.wait_sweep(SWEEP_ID, poll_interval=0.2)).status == "succeeded"
+
+    asyncio.run(main())
