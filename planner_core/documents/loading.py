@@ -26,6 +26,28 @@ def load_document(data: str | bytes | bytearray) -> Any:
         raise ScenarioError("document", "invalid JSON: nested too deeply") from None
 
 
+def json_type(value: Any) -> str:
+    """The JSON name of a parsed value's type (``null``, ``array``, ...), for messages."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, (int, float)):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, (list, tuple)):
+        return "an array"
+    return type(value).__name__
+
+
+def expect_object(data: Any, what: str) -> Mapping[str, Any]:
+    """``data`` if it is a JSON object; else :class:`ScenarioError` on ``document``."""
+    if not isinstance(data, Mapping):
+        raise ScenarioError("document", f"a {what} must be a JSON object, got {json_type(data)}")
+    return data
+
+
 def _loc_path(loc: tuple[int | str, ...]) -> str:
     out = ""
     for part in loc:
@@ -106,15 +128,11 @@ def parse_scenario(data: Mapping[str, Any] | str | bytes | Scenario) -> Scenario
         return data
     if isinstance(data, (str, bytes, bytearray)):
         data = load_document(data)
-    if not isinstance(data, Mapping):
-        raise ScenarioError("document", f"a scenario must be a JSON object, got {type(data).__name__}")
-    return _validate(Scenario, dict(data))
+    return _validate(Scenario, dict(expect_object(data, "scenario")))
 
 
 def parse_result(data: Mapping[str, Any] | str | bytes) -> Result:
     """Validate a result document (for clients reading ``pathchase.result/1``)."""
     if isinstance(data, (str, bytes, bytearray)):
         data = load_document(data)
-    if not isinstance(data, Mapping):
-        raise ScenarioError("document", f"a result must be a JSON object, got {type(data).__name__}")
-    return _validate(Result, dict(data))
+    return _validate(Result, dict(expect_object(data, "result")))

@@ -49,14 +49,13 @@ async def _record(svc: Services, job_id: str) -> JobRecord:
 def _validate(body: bytes) -> tuple[str, str, int, int]:
     """CPU work (geometry checks): runs in the thread pool."""
     from planner_core import parse_scenario
+    from planner_core.documents.loading import expect_object
     from planner_core.errors import ScenarioError
     from service.bodies import load_json
 
     doc = load_json(body)
-    if not isinstance(doc, dict):  # parse_scenario would read a string as JSON text once more
-        raise ApiError(422, f"a scenario must be a JSON object, got {type(doc).__name__}", field="document")
     try:
-        sc = parse_scenario(doc)
+        sc = parse_scenario(expect_object(doc, "scenario"))  # a string would be read as JSON text once more
     except ScenarioError as exc:
         raise ApiError(422, str(exc), items=[{"field": e["field"], "message": e["message"]} for e in exc.errors]) from None
     except RecursionError:

@@ -88,7 +88,9 @@ def field_name(loc: Sequence[Any]) -> str:
 
 def parse_spec(data: Any) -> SweepSpec:
     if not isinstance(data, dict):
-        raise SweepError("document", f"a sweep must be a JSON object, got {type(data).__name__}")
+        from planner_core.documents.loading import json_type
+
+        raise SweepError("document", f"a sweep must be a JSON object, got {json_type(data)}")
     try:
         spec = SweepSpec.model_validate(data)
     except ValidationError as exc:
