@@ -109,8 +109,10 @@ class OdaParams(BaseParams):
 class FitnessParams(BaseParams):
     """The fitness (1)–(6) of a waypoint."""
 
-    w1: Unit = Field(0.5, description="Weight of the distance objective f1 in (4); w1 + w2 = 1 (5). Ours (paper leaves it open).")
-    w2: Unit = Field(0.5, description="Weight of the angle objective f2 in (4); w1 + w2 = 1 (5). Ours (paper leaves it open).")
+    w1: Unit = Field(0.5, description=("Weight of the distance objective f1 in (4); w1 + w2 = 1 (5), so given alone "
+                                       "it sets w2 to 1 - w1. Ours (paper leaves it open)."))
+    w2: Unit = Field(0.5, description=("Weight of the angle objective f2 in (4); w1 + w2 = 1 (5), so given alone "
+                                       "it sets w1 to 1 - w2. Ours (paper leaves it open)."))
     e: Epsilon = Field(0.001, description="e of (6), keeps 1 / (f + e) finite. Paper's value (0.001).")
     distance_floor: Floor = Field(
         0.3, description="Lower end of the normalised distance range [floor, 1] of §2.1.2. Paper's value (0.3)."
@@ -124,6 +126,18 @@ class FitnessParams(BaseParams):
             "on the step circle (docs/optimiser_budget.md)."
         ),
     )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _complement(cls, data: object) -> object:
+        # (5) fixes one weight by the other: settings that give only w1 (or only w2) mean the
+        # other is 1 - it, not its default
+        if isinstance(data, dict) and ("w1" in data) != ("w2" in data):
+            given, other = ("w1", "w2") if "w1" in data else ("w2", "w1")
+            value = data[given]
+            if isinstance(value, (int, float)) and not isinstance(value, bool) and 0.0 <= value <= 1.0:
+                return {**data, other: 1.0 - float(value)}
+        return data
 
     @model_validator(mode="after")
     def _weights(self) -> FitnessParams:

@@ -41,7 +41,7 @@ def test_the_config_carries_without_validating() -> None:
 
 
 @pytest.mark.parametrize("change, field", [
-    ({"w1": 0.6}, "planner.w2"),
+    ({"w1": 0.6, "w2": 0.5}, "planner.w2"),
     ({"ba_bats": 0}, "planner.ba_bats"),
     ({"pso_iterations": 2.5}, "planner.pso_iterations"),
     ({"alpha_max": 1.0}, "planner.alpha_max"),
@@ -62,3 +62,15 @@ def test_planner_settings_validate_the_optimiser_parameters(change: dict, field:
 def test_equal_frequencies_are_allowed() -> None:
     params = validate_params(parse_scenario(with_planner(f_min=1.0, f_max=1.0)).planner)
     assert isinstance(params, PsoBaParams) and optimiser_config(params).f_max == 1.0
+
+
+@pytest.mark.parametrize("given, both", [({"w1": 0.3}, {"w1": 0.3, "w2": 0.7}), ({"w2": 0.8}, {"w1": 1.0 - 0.8, "w2": 0.8})])
+def test_one_weight_given_alone_sets_the_other_by_equation_5(given: dict, both: dict) -> None:
+    from planner_core import run
+
+    alone, explicit = with_planner(**given), with_planner(**both)
+    for doc in (alone, explicit):
+        doc["max_iterations"] = 15
+    ran = run(alone).model_dump(mode="json")
+    assert {k: ran["scenario"]["planner"][k] for k in ("w1", "w2")} == both  # the settings as run
+    assert ran["trajectories"] == run(explicit).model_dump(mode="json")["trajectories"]

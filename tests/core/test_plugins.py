@@ -55,7 +55,7 @@ def test_the_target_planner_is_checked_too() -> None:
 
 
 @pytest.mark.parametrize("planner, field, words", [
-    ({"w1": 0.6}, "planner.w2", "w1 + w2 must be 1"),
+    ({"w1": 0.6, "w2": 0.5}, "planner.w2", "w1 + w2 must be 1"),
     ({"ds": 0.01}, "planner.ds", "must be at least hard_margin"),
     ({"wall_distance": 12.0}, "planner.wall_distance", "must be less than sensing_range"),
     ({"algorithm": "apf", "wall_distance": 0.01}, "planner.wall_distance", "must be greater than hard_margin"),
