@@ -38,7 +38,7 @@ import math
 import os
 import random
 import time
-from collections.abc import AsyncIterator, Callable, Iterator, Mapping
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterator, Mapping
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from email.utils import parsedate_to_datetime
@@ -434,6 +434,18 @@ class PathchaseClient(_Base):
     """Blocking client of the pathchase REST service. Use it as a context manager (or call
     :meth:`close`): it closes the HTTP client it made, never one passed as ``http_client``."""
 
+    def _through_outage(self, fetch: Callable[[], _M], poll_interval: float, deadline: Optional[float], what: str) -> _M:
+        """``fetch()``, asked again at the ``Retry-After`` pace while the server answers 503
+        (its queue away), until ``deadline`` (:meth:`_Base._outage_pause`)."""
+        while True:
+            try:
+                return fetch()
+            except E.ServiceUnavailableError as exc:
+                pause = self._outage_pause(exc, poll_interval, deadline, what)
+                if pause is None:
+                    raise
+                _sleep(pause)
+
     def __init__(
         self,
         *,
@@ -679,14 +691,7 @@ class PathchaseClient(_Base):
         else:
             last = -1
             while True:
-                try:
-                    job = self.get(ident)
-                except E.ServiceUnavailableError as exc:
-                    pause = self._outage_pause(exc, poll_interval, deadline, f"job {ident}")
-                    if pause is None:
-                        raise
-                    _sleep(pause)
-                    continue
+                job = self._through_outage(lambda: self.get(ident), poll_interval, deadline, f"job {ident}")
                 if on_progress is not None and job.progress.iteration != last:
                     last = job.progress.iteration
                     on_progress(ProgressEvent(iteration=last, max_iterations=job.progress.max_iterations))
@@ -737,14 +742,7 @@ class PathchaseClient(_Base):
         deadline = None if timeout is None else time.monotonic() + max(0.0, timeout)
         last: Any = None
         while True:
-            try:
-                rec = self.sweep(ident)
-            except E.ServiceUnavailableError as exc:
-                pause = self._outage_pause(exc, poll_interval, deadline, f"sweep {ident}")
-                if pause is None:
-                    raise
-                _sleep(pause)
-                continue
+            rec = self._through_outage(lambda: self.sweep(ident), poll_interval, deadline, f"sweep {ident}")
             state = (rec.progress.done, rec.progress.failed, rec.status)
             if on_progress is not None and state != last:
                 on_progress(rec)
@@ -828,6 +826,18 @@ class AsyncPathchaseClient(_Base):
     """The asyncio twin of :class:`PathchaseClient`: ``async with``, ``await pc.submit(...)``,
     ``async for event in pc.events(id)``, ``async for job in pc.jobs()``. ``on_progress`` may be
     a plain function or a coroutine function."""
+
+    async def _through_outage(self, fetch: Callable[[], Awaitable[_M]], poll_interval: float, deadline: Optional[float],
+                              what: str) -> _M:
+        """:meth:`PathchaseClient._through_outage`, awaiting ``fetch()``."""
+        while True:
+            try:
+                return await fetch()
+            except E.ServiceUnavailableError as exc:
+                pause = self._outage_pause(exc, poll_interval, deadline, what)
+                if pause is None:
+                    raise
+                await _async_sleep(pause)
 
     def __init__(
         self,
@@ -1020,14 +1030,7 @@ class AsyncPathchaseClient(_Base):
         else:
             last = -1
             while True:
-                try:
-                    job = await self.get(ident)
-                except E.ServiceUnavailableError as exc:
-                    pause = self._outage_pause(exc, poll_interval, deadline, f"job {ident}")
-                    if pause is None:
-                        raise
-                    await _async_sleep(pause)
-                    continue
+                job = await self._through_outage(lambda: self.get(ident), poll_interval, deadline, f"job {ident}")
                 if on_progress is not None and job.progress.iteration != last:
                     last = job.progress.iteration
                     await _call_back(on_progress, ProgressEvent(iteration=last, max_iterations=job.progress.max_iterations))
@@ -1072,14 +1075,7 @@ class AsyncPathchaseClient(_Base):
         deadline = None if timeout is None else time.monotonic() + max(0.0, timeout)
         last: Any = None
         while True:
-            try:
-                rec = await self.sweep(ident)
-            except E.ServiceUnavailableError as exc:
-                pause = self._outage_pause(exc, poll_interval, deadline, f"sweep {ident}")
-                if pause is None:
-                    raise
-                await _async_sleep(pause)
-                continue
+            rec = await self._through_outage(lambda: self.sweep(ident), poll_interval, deadline, f"sweep {ident}")
             state = (rec.progress.done, rec.progress.failed, rec.status)
             if on_progress is not None and state != last:
                 out = on_progress(rec)
