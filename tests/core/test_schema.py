@@ -288,7 +288,7 @@ BAD: list[tuple[str, Callable[[dict[str, Any]], Any], str]] = [
     ("fractional max_iterations", setp("max_iterations", 10.5), "max_iterations"),
     ("negative seed", setp("seed", -1), "seed"),
     # planner consistency
-    ("weights do not sum to 1", setp("planner.w1", 0.7), "planner.w2"),
+    ("weights do not sum to 1", lambda d: (setp("planner.w1", 0.7)(d), setp("planner.w2", 0.5)(d)), "planner.w2"),
     ("alpha out of (0, 1)", setp("planner.alpha_max", 1.0), "planner.alpha_max"),
     ("alpha range empty", setp("planner.alpha_min", 0.995), "planner.alpha_max"),
     ("gamma not positive", setp("planner.gamma_min", 0.0), "planner.gamma_min"),
