@@ -18,6 +18,9 @@ from PIL import Image
 from svc_helpers import LONG, Server, wait_status
 from viewer_helpers import TOKEN, Page, canvas_image, changed_pixels, count_colour, playwright_expect
 
+# one worker runs the viewer's tests: one live server and one Chromium (tests/conftest.py)
+pytestmark = pytest.mark.xdist_group("browser")
+
 expect = playwright_expect(timeout_ms=30_000)
 
 # ~650 iterations at 20 ms each (the __slow__ fault injection): a job that runs ~13 s, long enough

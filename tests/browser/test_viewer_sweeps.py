@@ -11,6 +11,9 @@ import pytest
 from svc_helpers import TINY, Server, wait_until
 from viewer_helpers import playwright_expect
 
+# one worker runs the viewer's tests: one live server and one Chromium (tests/conftest.py)
+pytestmark = pytest.mark.xdist_group("browser")
+
 expect = playwright_expect(timeout_ms=60_000)
 
 

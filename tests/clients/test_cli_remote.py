@@ -20,6 +20,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "service"))
 from svc_helpers import LONG, PATHCHASE, TINY, Server, free_port, local_result  # noqa: E402
 
+# one worker runs this module: its live server starts once (tests/conftest.py)
+pytestmark = pytest.mark.xdist_group("cli-remote")
+
 TOKEN = "cli-s3cret"
 MAX_QUEUED = 4
 HEX32 = re.compile(r"^[0-9a-f]{32}$")

@@ -37,6 +37,9 @@ from clients import (  # noqa: E402
 from clients.errors import InvalidRequestError  # noqa: E402
 from clients.models import EndEvent, ProgressEvent  # noqa: E402
 
+# one worker runs this module: its live server starts once (tests/conftest.py)
+pytestmark = pytest.mark.xdist_group("client-contract")
+
 TOKEN = "contract-s3cret"
 MAX_QUEUED = 3
 

@@ -35,10 +35,12 @@ def wheel(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="session")
 def venv(wheel: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A fresh venv (no site packages of this one) with the wheel and its dependencies; one per
-    test session (the plugin test installs its plugins into it too)."""
+    test session (the plugin test installs its plugins into it too). ``--no-compile``: pip does
+    not byte-compile every installed module (~7 s of CPU, most of it for modules no test
+    imports); Python compiles what is imported, once, into the venv's ``__pycache__``."""
     root = tmp_path_factory.mktemp("user") / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(root)], check=True, timeout=300)
-    r = subprocess.run([str(root / "bin" / "python"), "-m", "pip", "install", "--quiet", str(wheel)],
+    r = subprocess.run([str(root / "bin" / "python"), "-m", "pip", "install", "--quiet", "--no-compile", str(wheel)],
                        capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     return root

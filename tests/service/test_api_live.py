@@ -12,6 +12,9 @@ import pytest
 
 from svc_helpers import LONG, PATHCHASE, TINY, local_result, wait_status
 
+# one worker runs this module: its live server (two workers) starts once (tests/conftest.py)
+pytestmark = pytest.mark.xdist_group("api-live")
+
 
 def sse(text: str) -> list[tuple[str, str | None, Any]]:
     """(event, id, data) of each event of a text/event-stream body."""
