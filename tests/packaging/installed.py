@@ -45,15 +45,17 @@ def serving(venv: Path, tmp: Path, *, workers: int, ready_within: float) -> Iter
     url = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + ready_within
-        while True:
-            assert proc.poll() is None, f"serve exited with {proc.returncode}: {log.read_text(errors='replace')[-3000:]}"
-            try:
-                if httpx.get(url + "/readyz", timeout=1).status_code == 200:
-                    break
-            except httpx.HTTPError:
-                pass
-            assert time.monotonic() < deadline, f"serve did not become ready: {log.read_text(errors='replace')[-3000:]}"
-            time.sleep(0.2)
+        # one client for the whole wait (each httpx.get() builds a client and its TLS context)
+        with httpx.Client(timeout=1) as probe:
+            while True:
+                assert proc.poll() is None, f"serve exited with {proc.returncode}: {log.read_text(errors='replace')[-3000:]}"
+                try:
+                    if probe.get(url + "/readyz").status_code == 200:
+                        break
+                except httpx.HTTPError:
+                    pass
+                assert time.monotonic() < deadline, f"serve did not become ready: {log.read_text(errors='replace')[-3000:]}"
+                time.sleep(0.2)
         yield url
     finally:
         proc.send_signal(signal.SIGTERM)

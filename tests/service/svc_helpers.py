@@ -87,17 +87,20 @@ class Server:
         fh.close()
         workers = int(self.args[self.args.index("--workers") + 1]) if "--workers" in self.args else 0
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.proc.poll() is not None:
-                raise AssertionError(f"serve exited with {self.proc.returncode}:\n{self.log_text()}")
-            try:
-                if httpx.get(self.url + "/readyz", timeout=1).status_code == 200:
-                    # ready, and (when it runs workers here) they have registered on the queue
-                    if workers == 0 or f"pathchase_workers {workers}.0" in httpx.get(self.url + "/metrics", timeout=2).text:
-                        return self
-            except httpx.HTTPError:
-                pass
-            time.sleep(0.1)
+        # one client for the whole wait: each httpx.get() builds a client and its TLS context
+        # (~40 ms of CPU), 10 times a second while the workers compile, beside them on the same cores
+        with httpx.Client(base_url=self.url, timeout=2) as probe:
+            while time.monotonic() < deadline:
+                if self.proc.poll() is not None:
+                    raise AssertionError(f"serve exited with {self.proc.returncode}:\n{self.log_text()}")
+                try:
+                    if probe.get("/readyz", timeout=1).status_code == 200:
+                        # ready, and (when it runs workers here) they have registered on the queue
+                        if workers == 0 or f"pathchase_workers {workers}.0" in probe.get("/metrics").text:
+                            return self
+                except httpx.HTTPError:
+                    pass
+                time.sleep(0.1)
         raise AssertionError(f"serve did not become ready:\n{self.log_text()}")
 
     def log_text(self) -> str:
