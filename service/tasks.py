@@ -120,7 +120,10 @@ def run_job(job_id: str) -> str:
             state["flushed"] = time.monotonic()
 
             def progress(r: JobRecord) -> JobRecord | None:
-                if r.status != "running":
+                # Not only while the record says running: a lost attempt's execution cleaned up
+                # twice (RQ's maintenance and the reaper) can mark the record queued while this
+                # re-run goes on, and dropping its events then would leave a gap in the stream.
+                if r.terminal:
                     return None
                 r.progress.iteration = iteration
                 return r
