@@ -185,7 +185,8 @@ def _pop(hf: np.ndarray, hx: np.ndarray, size: int) -> int:
 @njit(cache=True, inline="always")
 def _tangent_to(V: np.ndarray, A: np.ndarray, B: np.ndarray, i: int, x: float, y: float) -> bool:
     """Whether the line through vertex i and (x, y) is tangent to the obstacle at vertex i (both
-    ring neighbours on one side): :meth:`Geodesic._tangent`'s and ``_tangent_at``'s arithmetic."""
+    ring neighbours on one side): :meth:`Geodesic._tangent`'s arithmetic (the search also tests it
+    from the vertex's end: negating both differences leaves the product exactly as it is)."""
     vx, vy = V[i, 0], V[i, 1]
     dx, dy = vx - x, vy - y
     s1 = dx * (A[i, 1] - vy) - dy * (A[i, 0] - vx)
@@ -270,17 +271,10 @@ def _search(V: np.ndarray, A: np.ndarray, B: np.ndarray, a: np.ndarray, b: np.nd
                 size = _push(hf, hx, size, ng + h[w], w)
     if not math.isfinite(g[goal]):
         return np.zeros(0, dtype=np.int64)
-    count = 1
-    node = goal
-    while node != start:
-        node = parent[node]
-        count += 1
-    out = np.empty(count, dtype=np.int64)
-    node = goal
-    for i in range(count - 1, -1, -1):
-        out[i] = node
-        node = parent[node] if node != start else node
-    return out
+    back = [goal]
+    while back[-1] != start:
+        back.append(parent[back[-1]])
+    return np.array(back[::-1], dtype=np.int64)
 
 
 @njit(cache=True)
@@ -427,14 +421,6 @@ class Geodesic:
         d = v - x
         s1 = d[:, 0] * (self._A[cand, 1] - v[:, 1]) - d[:, 1] * (self._A[cand, 0] - v[:, 0])
         s2 = d[:, 0] * (self._B[cand, 1] - v[:, 1]) - d[:, 1] * (self._B[cand, 0] - v[:, 0])
-        return cast("NDArray[np.bool_]", s1 * s2 >= 0.0)
-
-    def _tangent_at(self, i: int, w: np.ndarray) -> np.ndarray:
-        """Whether the segments from vertex i to the points w are tangent at vertex i."""
-        v = self.V[i]
-        d = w - v
-        s1 = d[:, 0] * (self._A[i, 1] - v[1]) - d[:, 1] * (self._A[i, 0] - v[0])
-        s2 = d[:, 0] * (self._B[i, 1] - v[1]) - d[:, 1] * (self._B[i, 0] - v[0])
         return cast("NDArray[np.bool_]", s1 * s2 >= 0.0)
 
     def shortest_path(self, a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, *,
