@@ -15,6 +15,7 @@ from svc_helpers import TINY
 from service import create_app
 from service.settings import Settings
 from service.sweeps import store as sq
+from service.sweeps import tasks
 from service.sweeps.tasks import _run_batch
 
 
@@ -36,7 +37,10 @@ class _LosesRedis:
         return getattr(self._conn, name)
 
 
-def test_a_batch_that_loses_redis_mid_run_is_retried_not_failed(redis_url) -> None:
+def test_a_batch_that_loses_redis_mid_run_is_retried_not_failed(redis_url, monkeypatch) -> None:
+    # every look goes to Redis: a run shorter than the poll interval would otherwise not look
+    # again, and the loss would go unseen (a fast machine finishes this chase in under 50 ms)
+    monkeypatch.setattr(tasks, "CANCEL_POLL_S", 0.0)
     settings = Settings(queue_url=redis_url)
     doc = json.loads(json.dumps(TINY))
     with TestClient(create_app(settings)) as c:  # no worker: the batch is run here
