@@ -18,7 +18,7 @@ from typing import Any
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "service"))
-from svc_helpers import LONG, PATHCHASE, TINY, Server, free_port, local_result  # noqa: E402
+from svc_helpers import LONG, PATHCHASE, TINY, UNTIL_CANCELLED, Server, free_port, local_result, wait_until  # noqa: E402
 
 # one worker runs this module: its live server starts once (tests/conftest.py)
 pytestmark = pytest.mark.xdist_group("cli-remote")
@@ -45,10 +45,8 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     docs: dict[str, Any] = {
         "tiny": TINY,
         "slow": LONG,
-        # ~20,000 iterations (tens of seconds even on a quiet core): still running after a few
-        # CLI round trips, however fast the chase or slow the machine; cancelled mid-run
-        "slower": dict(LONG, room={"xmin": 0, "ymin": 0, "xmax": 30000, "ymax": 40},
-                       target={"start": [29980, 20], "goal": [29990, 30], "step": 1.0}, max_iterations=30000),
+        # still running after a few CLI round trips, however fast the chase or slow the machine
+        "slower": UNTIL_CANCELLED,
         "crash": dict(TINY, name="__crash__"),
         "bad": dict(TINY, target={"start": [30, 20], "goal": [52, 30], "step": 1.0}),  # inside the circle
         "list": [TINY],
@@ -266,9 +264,15 @@ def test_queue_full_after_the_retries_exit_3(server: Server, files: dict[str, Pa
     submitted: list[str] = []
     with PathchaseClient(base_url=server.url, token=TOKEN, max_retries=0) as pc:
         try:
+            # The queue must stay full through the CLI's start and its 1 s wait, however slow the
+            # machine: the one job the worker runs never ends on its own, and it runs before the
+            # others are queued (a job the worker took later would make room).
+            submitted.append(pc.submit(dict(UNTIL_CANCELLED, seed=200)).id)
+            wait_until(lambda: pc.get(submitted[0]).status == "running", 120, "the first job to run")
             with pytest.raises(RateLimitedError):
-                for seed in range(200, 200 + MAX_QUEUED + 3):  # one runs, MAX_QUEUED wait: full
-                    submitted.append(pc.submit(dict(LONG, seed=seed)).id)
+                for seed in range(201, 201 + MAX_QUEUED + 1):  # MAX_QUEUED wait: full
+                    submitted.append(pc.submit(dict(UNTIL_CANCELLED, seed=seed)).id)
+            assert len(submitted) == 1 + MAX_QUEUED
             r = cli(server, "submit", str(files["tiny"]), "--retries", "1")  # waits Retry-After (1 s) once
             assert r.returncode == 3 and r.stdout == ""
             line = one_line_error(r)

@@ -9,8 +9,6 @@ import asyncio
 import copy
 import json
 import sys
-import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -18,7 +16,7 @@ from typing import Any
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "service"))
-from svc_helpers import LONG, TINY, Server, free_port, local_result  # noqa: E402
+from svc_helpers import LONG, TINY, UNTIL_CANCELLED, Server, free_port, local_result, wait_until  # noqa: E402
 
 from clients import (  # noqa: E402
     AsyncPathchaseClient,
@@ -62,7 +60,7 @@ def pc(server: Server) -> Iterator[PathchaseClient]:
 
 
 def slow(seed: int) -> dict[str, Any]:
-    """~120 iterations at 20 ms each (the service's __slow__ fault injection): ~2.5 s."""
+    """~250 iterations at 20 ms each (the service's __slow__ fault injection): ~5 s."""
     return dict(copy.deepcopy(LONG), seed=seed)
 
 
@@ -234,7 +232,9 @@ def test_other_refusals_from_real_answers(server: Server, pc: PathchaseClient) -
     assert unreachable.value.status_code is None and "cannot reach" in str(unreachable.value)
 
 
-def test_queue_full_is_rate_limited_and_retried(server: Server) -> None:
+def test_queue_full_is_rate_limited_and_retried(server: Server, monkeypatch: pytest.MonkeyPatch) -> None:
+    import clients.client as client_mod
+
     submitted: list[str] = []
 
     def cancel_all() -> None:
@@ -244,27 +244,41 @@ def test_queue_full_is_rate_limited_and_retried(server: Server) -> None:
 
     with PathchaseClient(base_url=server.url, token=TOKEN, max_retries=0) as pc:
         try:
+            # the worker's one job never ends on its own, and it runs before the others are
+            # queued: the queue stays full until the test makes room, however slow the machine
+            submitted.append(pc.submit(dict(UNTIL_CANCELLED, seed=100)).id)
+            wait_until(lambda: pc.get(submitted[0]).status == "running", 120, "the first job to run")
             with pytest.raises(RateLimitedError) as info:
-                for seed in range(100, 100 + MAX_QUEUED + 3):  # one runs, MAX_QUEUED wait, then 429
-                    submitted.append(pc.submit(slow(seed)).id)
+                for seed in range(101, 101 + MAX_QUEUED + 1):  # MAX_QUEUED wait, then 429
+                    submitted.append(pc.submit(dict(UNTIL_CANCELLED, seed=seed)).id)
             assert info.value.status_code == 429 and info.value.retry_after == 1 and "queue full" in str(info.value)
-            assert MAX_QUEUED <= len(submitted) <= MAX_QUEUED + 1
+            assert len(submitted) == 1 + MAX_QUEUED
         except BaseException:
             cancel_all()
             raise
-    # The default client waits the 429's Retry-After (1 s) and sends again: meanwhile the queue
-    # has room (the jobs are cancelled 0.3 s in), so the submission goes through.
-    timer = threading.Timer(0.3, cancel_all)
-    timer.start()
+    # The default client waits the 429's Retry-After (1 s) and sends again. The room is made
+    # while it waits (the jobs cancelled from inside its sleep), so the first try is refused and
+    # the second goes through whatever the machine's speed.
+    waits: list[float] = []
+    real_sleep = client_mod._sleep
+
+    def room_while_waiting(seconds: float) -> None:
+        waits.append(seconds)
+        if len(waits) == 1:
+            cancel_all()
+        real_sleep(seconds)
+
+    monkeypatch.setattr(client_mod, "_sleep", room_while_waiting)
     try:
         with PathchaseClient(base_url=server.url, token=TOKEN) as pc:
-            t0 = time.monotonic()
             job = pc.submit(dict(TINY, seed=5))
-            assert time.monotonic() - t0 >= 0.9  # it was refused once, then waited
-            assert pc.wait(job.id, timeout=60)["outcome"] == "captured"
     finally:
-        timer.join()
+        monkeypatch.undo()
+        if not waits:
+            cancel_all()
+    assert waits == [1.0]  # refused once, then waited the Retry-After, then accepted
     with PathchaseClient(base_url=server.url, token=TOKEN) as pc:
+        assert pc.wait(job.id, timeout=60)["outcome"] == "captured"
         assert {pc.get(i).status for i in submitted} == {"cancelled"}
 
 

@@ -49,6 +49,13 @@ LONG: dict[str, Any] = {
     "seed": 5,
 }
 
+# __slow__ with the chaser ~30,000 from the target at 1.5 a step: about 20,000 iterations, at
+# least 400 s of 20 ms sleeps however fast the machine. A job still running whenever the test
+# acts on it (holds a worker, keeps the queue full, is cancelled mid-run); cancel it at the end.
+UNTIL_CANCELLED: dict[str, Any] = dict(
+    LONG, room={"xmin": 0, "ymin": 0, "xmax": 30000, "ymax": 40},
+    target={"start": [29980, 20], "goal": [29990, 30], "step": 1.0}, max_iterations=30000)
+
 
 def free_port() -> int:
     with socket.socket() as s:
@@ -77,7 +84,9 @@ class Server:
         self.log = tmp / f"{name}-{self.port}.log"
         self.proc: subprocess.Popen[bytes] | None = None
 
-    def start(self, timeout: float = 90) -> "Server":
+    def start(self, timeout: float = 300) -> "Server":
+        # ready means the workers registered, after their kernels were loaded or compiled: ~17 s
+        # on a quiet core with numba's cache warm, minutes with it cold (a clean clone) or loaded
         fh = open(self.log, "ab")
         self.proc = subprocess.Popen(
             [PATHCHASE, "serve", "--host", "127.0.0.1", "--port", str(self.port), *self.args],

@@ -24,7 +24,8 @@ def test_api_replicas_and_workers_on_redis(serve, redis_url, tmp_path) -> None:
     try:
         with api.client() as c, api2.client() as c2:
             job = c.post("/v1/jobs", json=TINY).json()
-            assert wait_status(c2, job["id"], {"succeeded", "failed"})["status"] == "succeeded"  # any replica answers
+            # (the worker was not waited for: it takes the job once its kernels are loaded)
+            assert wait_status(c2, job["id"], {"succeeded", "failed"}, timeout=300)["status"] == "succeeded"  # any replica answers
             result = c2.get(f"/v1/jobs/{job['id']}/result").json()
             result.pop("elapsed_s")
             assert result == local_result(TINY)
@@ -38,9 +39,10 @@ def test_api_replicas_and_workers_on_redis(serve, redis_url, tmp_path) -> None:
             workers[0].wait()
             wait_until(lambda: not pid_alive(horse), 10, "the work-horse to die with its worker")
             workers.append(_worker(redis_url, tmp_path, env))
-            # Re-queued within 60 s (12 s without a heartbeat + a reaper round), then re-run; the
+            # Re-queued after 12 s without a heartbeat + a reaper round, then re-run once the new
+            # worker has loaded its kernels (~17 s on a quiet core, more on a loaded one); the
             # heartbeat comes every 5 s, so a shorter dead-worker time would also expire live jobs.
-            wait_until(lambda: c.get(f"/v1/jobs/{slow['id']}").json()["attempts"] == 2, 60, "the job to be re-queued")
+            wait_until(lambda: c.get(f"/v1/jobs/{slow['id']}").json()["attempts"] == 2, 300, "the job to be re-queued")
             rec = wait_status(c, slow["id"], {"succeeded", "failed", "cancelled"}, timeout=120)
             assert rec["status"] == "succeeded" and rec["attempts"] == 2, rec
             assert "no heartbeat" in rec["last_error"]

@@ -80,4 +80,6 @@ def test_a_worker_that_dies_is_restarted(serve, tmp_path) -> None:
     assert pid_alive(new) and pid_alive(redis_pid)
     with srv.client() as c:
         job = c.post("/v1/jobs", json=TINY).json()
-        assert wait_status(c, job["id"], {"succeeded", "failed"}, timeout=60)["status"] == "succeeded"
+        # the replacement loads (or compiles) its kernels before it takes the job: ~17 s on a
+        # quiet core with numba's cache warm
+        assert wait_status(c, job["id"], {"succeeded", "failed"}, timeout=300)["status"] == "succeeded"

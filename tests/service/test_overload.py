@@ -55,7 +55,9 @@ def test_queue_limit_holds_under_concurrent_posts(serve, tmp_path) -> None:
 
 def test_retention_removes_a_finished_job_and_its_keys(serve, tmp_path) -> None:
     data = tmp_path / "data"
-    srv = serve("--workers", "1", "--data-dir", str(data), env={"PATHCHASE_RETENTION_S": "3"})
+    # 10 s: the record, the result and the keys are read after the job has finished, inside
+    # its retention, even when the machine is loaded
+    srv = serve("--workers", "1", "--data-dir", str(data), env={"PATHCHASE_RETENTION_S": "10"})
     import redis
 
     r = redis.Redis(unix_socket_path=str(data / "redis.sock"))
@@ -66,10 +68,10 @@ def test_retention_removes_a_finished_job_and_its_keys(serve, tmp_path) -> None:
         assert c.get(f"/v1/jobs/{job['id']}/result").status_code == 200
         ours = [k for k in r.keys("*") if job["id"].encode() in k]
         assert len(ours) >= 4, ours  # record, scenario, events, result, RQ's job and results
-        wait_until(lambda: c.get(f"/v1/jobs/{job['id']}").status_code == 404, 30, "the job to expire")
+        wait_until(lambda: c.get(f"/v1/jobs/{job['id']}").status_code == 404, 60, "the job to expire")
         gone_at = datetime.now().astimezone()
         finished = datetime.fromisoformat(rec["finished_at"].replace("Z", "+00:00"))
-        assert (gone_at - finished).total_seconds() >= 3.0  # not before its retention
+        assert (gone_at - finished).total_seconds() >= 10.0  # not before its retention
         for path in ("/result", "/events"):
             assert c.get(f"/v1/jobs/{job['id']}{path}").status_code == 404
         assert [k for k in r.keys("*") if job["id"].encode() in k] == []
@@ -87,9 +89,11 @@ def test_job_timeout_names_the_setting(serve, tmp_path) -> None:
 
 
 def test_job_timeout_inside_a_planner_is_the_jobs_timeout_not_a_planner_fault(serve, tmp_path) -> None:
-    # ~25 ms per iteration in PSO-BA's swarm, a chaser that never arrives: RQ's time limit is
-    # raised (from its signal handler) while the planner's code runs
-    busy = dict(TINY, name="busy", max_iterations=100_000, chaser={"start": [8, 20], "step": 0.01},
+    # ~18 ms per iteration in PSO-BA's swarm (a quiet core), a chaser that never arrives: RQ's
+    # time limit is raised (from its signal handler) while the planner's code runs. At 0.001 a
+    # step the chaser needs ~45,000 iterations to reach the target: ~800 s here, so the chase
+    # outlasts the 10 s limit even on a machine 50 times faster.
+    busy = dict(TINY, name="busy", max_iterations=100_000, chaser={"start": [8, 20], "step": 0.001},
                 planner={"pso_particles": 40, "pso_iterations": 40})
     srv = serve("--workers", "1", "--data-dir", str(tmp_path / "data"), env={"PATHCHASE_JOB_TIMEOUT_S": "10"})
     with srv.client() as c:
@@ -116,8 +120,10 @@ def test_killed_worker_leaves_the_metric_quickly(serve, tmp_path) -> None:
         assert "pathchase_workers 2.0" in c.get("/metrics").text
         os.kill(worker, signal.SIGKILL)
         # the supervisor starts a replacement at once (3 registrations, 2 alive); the dead one
-        # must drop out of the count while its registration still exists
-        wait_until(lambda: "pathchase_workers 2.0" in c.get("/metrics").text and len(_registered(data)) == 3,
+        # must drop out of the count while its registration still exists. The registrations are
+        # read first: the count read after them is of those 3 (read the other way round, a count
+        # of 2 taken before the replacement registered would pass with the dead one counted).
+        wait_until(lambda: len(_registered(data)) == 3 and "pathchase_workers 2.0" in c.get("/metrics").text,
                    60, "the dead worker to stop counting")
 
 

@@ -101,13 +101,15 @@ def test_distributed_redis_restart_workers_survive(serve, aof_redis, tmp_path) -
     try:
         api = serve("--queue", aof_redis.url, "--workers", "0")
         with api.client() as c:
-            wait_until(lambda: "pathchase_workers 2.0" in c.get("/metrics").text, 60, "two workers")
+            # both load their kernels side by side (~17 s each on a quiet core)
+            wait_until(lambda: "pathchase_workers 2.0" in c.get("/metrics").text, 300, "two workers")
             slow, quick = _submit_and_wait_running(c)
             aof_redis.kill9()
             down = _answers_while_down(c, slow[0])
             # /readyz reuses its last PING answer for 0.5 s (documented): ask until that has
-            # passed, Redis still down
-            until = time.monotonic() + 1.5
+            # passed, Redis still down (a generous bound: on a loaded machine the answers are
+            # slow; the workers ride out an outage of about a minute)
+            until = time.monotonic() + 15
             ready = c.get("/readyz")
             while ready.status_code != 503 and time.monotonic() < until:
                 time.sleep(0.1)
