@@ -113,6 +113,28 @@ def _rows_without_timing(c: Any, sid: str) -> list[dict[str, Any]]:
     return [{k: v for k, v in r.items() if k not in ("elapsed_s", "iteration_ms")} for r in c.get(f"/v1/sweeps/{sid}/runs").json()]
 
 
+def _mid_batch(redis_url: str, sid: str, slow: set[int], workers: list[subprocess.Popen]) -> subprocess.Popen | None:
+    """The one of ``workers`` that RQ says runs a batch of sweep ``sid`` with at least two of its
+    ``slow`` runs still to write (>= 1.2 s of sleeps: the kill lands before the batch can end)."""
+    import redis
+
+    from service.sweeps import store as sq
+
+    conn = redis.Redis.from_url(redis_url)
+    by_pid = {w.pid: w for w in workers if w.poll() is None}
+    for key in conn.scan_iter(match=f"rq:job:sweep-{sid}-*"):
+        status, name = conn.hmget(key, "status", "worker_name")
+        span = conn.hget(sq.k_batches(sid), key.decode().rsplit("-", 1)[1])
+        if status != b"started" or not name or span is None:
+            continue
+        first, end = (int(x) for x in span.decode().split(","))
+        left = [i for i in range(first, end) if i in slow and not conn.hexists(sq.k_rows(sid), str(i))]
+        pid = conn.hget(f"rq:worker:{name.decode()}", "pid")
+        if len(left) >= 2 and pid is not None and int(pid) in by_pid:
+            return by_pid[int(pid)]
+    return None
+
+
 def test_a_worker_killed_mid_sweep_loses_and_duplicates_no_run(serve, redis_url, tmp_path: Path) -> None:
     # __slow__ runs (20 ms per iteration, fault injection): a batch runs for seconds, so a worker
     # can be killed in the middle of one
@@ -125,14 +147,23 @@ def test_a_worker_killed_mid_sweep_loses_and_duplicates_no_run(serve, redis_url,
         with api.client() as c:
             sweep = c.post("/v1/sweeps", json=spec).json()
             assert sweep["runs"] == 12
-            wait_until(lambda: 0 < c.get(f"/v1/sweeps/{sweep['id']}").json()["progress"]["done"], 120, "the first run")
-            os.killpg(workers[0].pid, signal.SIGKILL)  # worker and work-horse
-            workers[0].wait()
+            # the worker in the middle of a batch once a row is written: not whichever worker came
+            # first, which may have finished its short batches and be idle (then nothing is lost)
+            from service.sweeps import prepare
+
+            plan = prepare(json.loads(json.dumps(spec)))
+            slow_runs = {i for i in range(plan.total) if plan.document(i)["name"] == "__slow__"}
+            victim = wait_until(lambda: 0 < c.get(f"/v1/sweeps/{sweep['id']}").json()["progress"]["done"]
+                                and _mid_batch(redis_url, sweep["id"], slow_runs, workers), 300, "a batch under way")
+            os.killpg(victim.pid, signal.SIGKILL)  # worker and work-horse
+            victim.wait()
             rec = wait_until(lambda: (r := c.get(f"/v1/sweeps/{sweep['id']}").json())["status"] in
                              ("succeeded", "failed", "cancelled") and r, 300, "the sweep to end")
             assert rec["status"] == "succeeded" and rec["progress"] == {"done": 12, "failed": 0, "total": 12}, rec
             disturbed = _rows_without_timing(c, sweep["id"])
             assert [r["index"] for r in disturbed] == list(range(12))  # each index once
+            # the kill cut a batch short: the reaper found its execution without a worker
+            assert "the worker of a running job is gone" in api.log.read_text(errors="replace")
 
             again = c.post("/v1/sweeps", json=spec).json()  # the same sweep, undisturbed
             wait_until(lambda: c.get(f"/v1/sweeps/{again['id']}").json()["status"] == "succeeded", 300, "the re-run")
