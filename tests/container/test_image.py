@@ -28,12 +28,20 @@ pytestmark = pytest.mark.container
 
 NUMBA_CACHE = "/home/pathchase/.cache/numba"
 
-# About 1200 iterations (seconds of work): long enough to be killed while it runs.
+# The containers under test run with PATHCHASE_FAULT_INJECTION=1 (the embedded one by `-e`, the
+# compose workers by compose.faults.yaml): a chase named __slow__ sleeps 20 ms an iteration
+# there (nothing else changes, its result is the one `pathchase run` gives here), so a job
+# killed mid-run is still running when `podman kill` lands, however fast the machine. As plain
+# CPU work these chases took about a second here, and a machine a few times faster ended them
+# before podman's kill.
+FAULTS = "PATHCHASE_FAULT_INJECTION=1"
+
+# About 520 iterations, >= 10 s under __slow__: killed 20 iterations in, it runs on for >= 9 s.
 LONG: dict[str, Any] = {
-    "name": "long-corridor",
-    "room": {"xmin": 0, "ymin": 0, "xmax": 1800, "ymax": 40},
-    "static_obstacles": [{"type": "circle", "center": [900, 20], "radius": 4}],
-    "target": {"start": [1700, 20], "goal": [1790, 30], "step": 1.0},
+    "name": "__slow__",
+    "room": {"xmin": 0, "ymin": 0, "xmax": 800, "ymax": 40},
+    "static_obstacles": [{"type": "circle", "center": [400, 20], "radius": 4}],
+    "target": {"start": [700, 20], "goal": [790, 30], "step": 1.0},
     "chaser": {"start": [10, 20], "step": 1.5},
     "max_iterations": 3000,
     "seed": 7,
@@ -41,15 +49,15 @@ LONG: dict[str, Any] = {
 
 
 def corridor(seed: int) -> dict[str, Any]:
-    """A chase of about 1000 iterations (1.5-2 s of CPU), different for each seed: long enough
-    that a job caught early in its run is still running when its worker is killed."""
+    """A __slow__ chase of about 390 iterations (>= 7.7 s of sleeps), different for each seed:
+    a job caught in its first 100 iterations runs on for >= 5.7 s after its worker is chosen."""
     return {
-        "name": f"corridor-{seed}",
-        "room": {"xmin": 0, "ymin": 0, "xmax": 1500, "ymax": 40},
-        "static_obstacles": [{"type": "circle", "center": [600 + 15 * seed, 20], "radius": 4}],
-        "target": {"start": [1300, 20], "goal": [1490, 10 + seed], "step": 1.0},
+        "name": "__slow__",
+        "room": {"xmin": 0, "ymin": 0, "xmax": 600, "ymax": 40},
+        "static_obstacles": [{"type": "circle", "center": [240 + 6 * seed, 20], "radius": 4}],
+        "target": {"start": [520, 20], "goal": [590, 10 + seed], "step": 1.0},
         "chaser": {"start": [10, 20], "step": 1.5},
-        "max_iterations": 4000,
+        "max_iterations": 2000,
         "seed": seed,
     }
 
@@ -81,7 +89,8 @@ class Embedded:
 def embedded(images: tuple[str, str]) -> Iterator[Embedded]:
     tag = f"{os.getpid()}"
     box = Embedded(images[0], f"pathchase-test-{tag}", f"pathchase-test-data-{tag}", free_port())
-    podman("run", "-d", "--name", box.name, "-p", f"127.0.0.1:{box.port}:8000", "-v", f"{box.volume}:/data", box.image)
+    podman("run", "-d", "--name", box.name, "-e", FAULTS, "-p", f"127.0.0.1:{box.port}:8000", "-v", f"{box.volume}:/data",
+           box.image)
     try:
         MEASURED["embedded: healthy after run"] = f"{wait_healthy(box.name):.1f} s"
         yield box
@@ -145,7 +154,8 @@ def compose(images: tuple[str, str], tmp_path_factory: pytest.TempPathFactory) -
     exe = Path(sys.executable).parent / "podman-compose"
     assert exe.exists(), "podman-compose is missing: the test extra installs it"
     project = f"pathchase-test-{os.getpid()}"
-    cmd = [str(exe), "--podman-path", str(shim), "-p", project, "-f", str(REPO / "compose.yaml")]
+    cmd = [str(exe), "--podman-path", str(shim), "-p", project, "-f", str(REPO / "compose.yaml"),
+           "-f", str(REPO / "tests" / "container" / "compose.faults.yaml")]
     port = free_port()
     env = dict(os.environ, PATHCHASE_IMAGE=images[0], PATHCHASE_REDIS_IMAGE=images[1], PATHCHASE_PORT=str(port))
     run = lambda *a, t=600: subprocess.run([*cmd, *a], capture_output=True, text=True, timeout=t, env=env,  # noqa: E731
@@ -192,9 +202,9 @@ def test_compose_runs_20_jobs_through_a_worker_killed_mid_run(compose: tuple[lis
         def running_on_a_worker() -> tuple[str, list[str]] | None:
             recs = [c.get(f"/v1/jobs/{i}").json() for i in ids]
             done = [r for r in recs if r["status"] == "succeeded"]
-            # a job early in its run (at most 150 of its ~1000 iterations): it will not end before the kill
+            # a job early in its run (at most 100 of its ~390 iterations): it will not end before the kill
             on = {r["worker"].rsplit(":", 1)[0] for r in recs
-                  if r["status"] == "running" and 5 < r["progress"]["iteration"] <= 150}
+                  if r["status"] == "running" and 5 < r["progress"]["iteration"] <= 100}
             victims = sorted(h for h in on if h in hosts)
             # both workers have taken jobs, and one of them is in the middle of one
             if len(done) >= 2 and len({r["worker"].rsplit(":", 1)[0] for r in done} | on) == 2 and victims:
@@ -213,7 +223,7 @@ def test_compose_runs_20_jobs_through_a_worker_killed_mid_run(compose: tuple[lis
     # nothing lost: every job succeeded, with the result it has here
     assert {i: r["status"] for i, r in recs.items()} == dict.fromkeys(ids, "succeeded")
     for doc, i in zip(docs, ids, strict=True):
-        assert results[i] == local_result(doc), doc["name"]
+        assert results[i] == local_result(doc), doc["seed"]
     # nothing duplicated: the service lists each job once; only the interrupted ones ran twice
     # (attempt 1 on the killed worker), every other exactly once; each progress event once
     assert sorted(j["id"] for j in page["jobs"]) == sorted(ids)
