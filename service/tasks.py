@@ -81,11 +81,16 @@ def run_job(job_id: str) -> str:
         return rec.status if rec else "missing"
 
     me = f"{socket.gethostname()}:{os.getpid()}"
+    # This attempt is told from an earlier one by its start time, not by host:pid alone: a
+    # container restarted after a kill has the same hostname and, often, the same pids, and its
+    # re-run must count as a new attempt (else the record is left as the dead attempt's, which
+    # the reaper then re-queues while the re-run goes on).
+    started = utcnow()
 
     def start(r: JobRecord) -> JobRecord | None:
-        if r.terminal or (r.status == "running" and r.worker == me):
+        if r.terminal or (r.status == "running" and r.worker == me and r.started_at == started):
             return None  # (the second: this very start, replayed after a lost connection)
-        r.status, r.started_at, r.worker = "running", utcnow(), me
+        r.status, r.started_at, r.worker = "running", started, me
         r.attempts += 1
         return r
 
