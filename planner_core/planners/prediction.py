@@ -48,7 +48,7 @@ from numba import njit
 from planner_core.geometry.obstacles import Room
 from planner_core.geometry.segment_visibility import pack, seg_dist2
 
-__all__ = ["Motion", "branches", "estimate_motion", "first_aim", "fork", "predict", "room_exit", "static_edges",
+__all__ = ["Motion", "branches", "estimate_motion", "first_aim", "fork", "free_heading", "predict", "room_exit", "static_edges",
            "warm_up"]
 
 WINDOW = 5  # observed displacements the motion is estimated over
@@ -58,6 +58,21 @@ TURN_DECAY = 0.9  # a predicted turn rate shrinks by this factor per iteration
 #: corridor's end, a junction): which way the target goes is not in its past, so it is
 #: predicted to stop there, where its future branches
 MAX_DEFLECTION = math.radians(50.0)
+#: the way the target wants to go (:func:`free_heading`): a step is in the open when both its
+#: ends are FREE_CLEARANCE target steps from everything known, and the heading counts when
+#: FREE_RUN such steps in a row turn by at most FREE_STRAIGHT each (a target weaving round
+#: moving obstacles or curving off a wall is not going straight for anything), among its last
+#: FREE_BACK steps. A prediction takes that heading again when it runs more than PREFER_OFF off
+#: it and PREFER_AHEAD steps that way are clear. Measured (random suite, ``map``, 60 chases ×
+#: 6 seeds, against no preferred heading): with 9 target steps of clearance and runs of 3, 14
+#: chases sooner and 10 later (407 iterations fewer in all); 4 steps of clearance and single
+#: steps, 16 sooner and 27 later; 12 steps, about as many sooner and fewer rescued.
+PREFER_OFF = math.radians(65.0)
+PREFER_AHEAD = 3
+FREE_CLEARANCE = 9.0
+FREE_BACK = 400
+FREE_RUN = 3
+FREE_STRAIGHT = math.radians(5.0)
 #: a way on from a fork (:func:`branches`) gets at least this many steps from it
 WAY_MIN_STEPS = 3
 #: the first move's prior (:func:`first_aim`): the target's assumed speed as a fraction of the
@@ -78,6 +93,9 @@ class Motion:
     turn: float
     #: the factor the turn rate shrinks by per iteration (estimated; TURN_DECAY at most)
     decay: float = TURN_DECAY
+    #: the heading of the target's last step in the open (:func:`free_heading`; NaN: none), the
+    #: way it wants to go while it slides along an obstacle
+    prefer: float = math.nan
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
@@ -219,13 +237,28 @@ def _clear(x: float, y: float, nx: float, ny: float, edges: np.ndarray, margin: 
 @njit(cache=True)
 def _rollout(x: float, y: float, speed: float, heading: float, turn: float, horizon: int,
              edges: np.ndarray, margin: float, x0: float, y0: float, x1: float, y1: float,
-             deflections: np.ndarray, decay: float, max_deflection: float) -> np.ndarray:
+             deflections: np.ndarray, decay: float, max_deflection: float, prefer: float,
+             prefer_off: float, prefer_ahead: int) -> np.ndarray:
     out = np.empty((horizon + 1, 2))
     out[0, 0], out[0, 1] = x, y
     m2 = margin * margin
+    want = not math.isnan(prefer)
     for t in range(1, horizon + 1):
         heading += turn
         turn *= decay
+        if want and math.cos(heading - prefer) < math.cos(prefer_off):
+            # sliding along an obstacle away from the way it wants to go: it takes that way
+            # again where the way is open (past the obstacle's end), as a wall follower does
+            cx, cy, ok = x, y, True
+            for _ in range(prefer_ahead):
+                nx = cx + speed * math.cos(prefer)
+                ny = cy + speed * math.sin(prefer)
+                if not _clear(cx, cy, nx, ny, edges, margin, m2, x0, y0, x1, y1):
+                    ok = False
+                    break
+                cx, cy = nx, ny
+            if ok:
+                heading, turn, want = prefer, 0.0, False
         moved = False
         for j in range(deflections.shape[0]):
             # the smallest turn that clears (towards the side it is already turning first)
@@ -259,7 +292,60 @@ def predict(motion: Motion, horizon: int, room: Room, edges: np.ndarray, margin:
     # demand more than the target has
     return _rollout(float(p[0]), float(p[1]), float(motion.speed), float(motion.heading), float(motion.turn),
                     int(horizon), np.ascontiguousarray(edges, dtype=np.float64), float(margin),
-                    room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, float(motion.decay), MAX_DEFLECTION)
+                    room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, float(motion.decay), MAX_DEFLECTION,
+                    float(motion.prefer), PREFER_OFF, PREFER_AHEAD)
+
+
+@njit(cache=True)
+def _free_heading(track: np.ndarray, edges: np.ndarray, clearance: float, x0: float, y0: float, x1: float,
+                  y1: float, back: int, run: int, straight: float) -> float:
+    c2 = clearance * clearance
+    n = track.shape[0]
+    count, newest, last = 0, math.nan, math.nan
+    for i in range(n - 1, max(n - 1 - back, 0), -1):
+        ax, ay, bx, by = track[i - 1, 0], track[i - 1, 1], track[i, 0], track[i, 1]
+        if ax == bx and ay == by:
+            continue
+        free = (min(ax, bx) - x0 >= clearance and x1 - max(ax, bx) >= clearance
+                and min(ay, by) - y0 >= clearance and y1 - max(ay, by) >= clearance)
+        if free:
+            for e in range(edges.shape[0]):
+                ex, ey, fx, fy = edges[e, 0], edges[e, 1], edges[e, 2], edges[e, 3]
+                if (min(ex, fx) > max(ax, bx) + clearance or max(ex, fx) < min(ax, bx) - clearance
+                        or min(ey, fy) > max(ay, by) + clearance or max(ey, fy) < min(ay, by) - clearance):
+                    continue
+                if seg_dist2(ax, ay, ex, ey, fx, fy) < c2 or seg_dist2(bx, by, ex, ey, fx, fy) < c2:
+                    free = False
+                    break
+        if not free:
+            count = 0
+            continue
+        h = math.atan2(by - ay, bx - ax)
+        if count > 0 and math.cos(h - last) < math.cos(straight):
+            count, newest = 0, math.nan
+        if count == 0:
+            newest = h
+        count += 1
+        last = h
+        if count >= run:
+            return newest
+    return math.nan
+
+
+def free_heading(track: np.ndarray, edges: np.ndarray, room: Room, clearance: float, back: int = FREE_BACK,
+                 run: int = FREE_RUN) -> float:
+    """The heading of the newest of the target's last ``run`` observed steps in a row taken at
+    least ``clearance`` from every known obstacle and wall (both ends of each), each turning by
+    at most ``FREE_STRAIGHT``, among its last ``back`` steps; NaN when there are none.
+
+    A target that drives to a goal goes straight for it in the open and slides along what is
+    in its way: the heading it had in the open is the way it wants to go, which it takes again
+    once past the obstacle's end (:func:`predict`)."""
+    t = np.ascontiguousarray(np.asarray(track, dtype=np.float64).reshape(-1, 2))
+    if len(t) < 2:
+        return math.nan
+    return float(_free_heading(t, np.ascontiguousarray(edges, dtype=np.float64).reshape(-1, 4), float(clearance),
+                               room.xmin, room.ymin, room.xmax, room.ymax, int(back), int(run), FREE_STRAIGHT))
 
 
 def fork(pts: np.ndarray) -> int | None:
@@ -305,4 +391,6 @@ def branches(pts: np.ndarray, speed: float, room: Room, edges: np.ndarray, margi
 
 def warm_up() -> None:
     """Compile (or load from numba's on-disk cache) the rollout kernel."""
-    predict(Motion(np.zeros(2), 1.0, 0.0, 0.0), 2, Room(-5.0, -5.0, 5.0, 5.0), np.array([[1.0, -1.0, 1.0, 1.0]]), 0.1)
+    edges = np.array([[1.0, -1.0, 1.0, 1.0]])
+    predict(Motion(np.zeros(2), 1.0, 0.0, 0.0, prefer=0.5), 2, Room(-5.0, -5.0, 5.0, 5.0), edges, 0.1)
+    free_heading(np.array([[0.0, 0.0], [0.5, 0.0], [1.0, 0.0]]), edges, Room(-5.0, -5.0, 5.0, 5.0), 0.1)

@@ -16,6 +16,15 @@ Every iteration, from the chaser's :class:`~planner_core.world.view.View` only:
    along the known obstacles (in a corridor it follows the corridor). Before the target's
    first move can be seen (the chaser's first move), the chaser heads where a prior over the
    target's unknown goal points (:func:`~planner_core.planners.prediction.first_aim`).
+   Under ``"map"`` (``resume_heading``), a target sliding along an obstacle is predicted to
+   take again, past its end, the heading of its last straight run in the open
+   (:func:`~planner_core.planners.prediction.free_heading`): a target driving to a goal goes
+   straight for it where nothing is in the way. Measured on the random suite, ``map``, 60
+   chases × 6 seeds, against the prediction without it: 14 chases sooner, 10 later (407
+   iterations fewer; seed 5's maze-0006 521 → 164, its bound 163); ``patrol`` 0 sooner, 5
+   later; ``track`` median 1.014 → 1.015. Under ``"sensors"`` it made more chases later than
+   sooner (a step that looks clear may be beside an obstacle not seen yet), so it is not used
+   there (docs: notes on ``predictive``).
 2. **Meeting point**: the earliest predicted position T(t) with D(p, T(t)) ≤ t · step + capture radius, D the
    geodesic around the *known* static obstacles (:class:`~planner_core.geometry.geodesic.Geodesic`,
    exact on the obstacles' polygons, circles as circumscribed 16-gons). Straight-line
@@ -112,6 +121,7 @@ since heading for the observed position is strictly a worse use of the same obse
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from typing import Any, Literal
@@ -283,6 +293,7 @@ def hedge(p: np.ndarray, pts: np.ndarray, t: int, d0: float, candidates: np.ndar
 # ============================================================================ fitness and pick
 
 
+
 class Objective:
     """The predictive fitness around one position (its lattice and route terms), for a pick."""
 
@@ -389,6 +400,11 @@ class PredictiveParams(OptimiserParams, OdaParams):
                                  'their weights ("expected"), or at worst ("minimax"); "off": the single prediction\'s '
                                  'meeting point. Ours.')
     )
+    resume_heading: bool = Field(
+        True, description=('Under knowledge "map": predict that a target sliding along an obstacle takes again, past '
+                           'its end, the heading it last drove straight in the open (the way to its goal, for a target '
+                           'that drives to one); false, or under "sensors": it goes on along its current heading. Ours.')
+    )
 
 
 class PredictivePlanner:
@@ -427,6 +443,9 @@ class PredictivePlanner:
         #: under "map" only (module doc, item 2)
         self.hedged = whole_map
         self.hypotheses = str(settings.hypotheses)
+        #: a sliding target resumes its heading in the open (:func:`prediction.free_heading`):
+        #: under "map" only (module doc, item 1)
+        self.resume_heading = bool(settings.resume_heading) and whole_map
         self.belief = hypotheses.Belief()
         self._prediction_margin = 0.0
         self._chosen: int | None = None  # the hypothesis headed for last (hysteresis)
@@ -536,6 +555,14 @@ class PredictivePlanner:
             here = min(here, float(view.static_nearest_distance(motion.position[None, :])[0]))
         margin = max(0.0, min(PREDICTION_MARGIN * motion.speed, 0.9 * here))
         self._prediction_margin = margin
+        if self.resume_heading and len(self._edges):
+            track, clear = view.target_track, prediction.FREE_CLEARANCE * motion.speed
+            # in the open its heading is the way it wants to go already; along an obstacle, the
+            # way it went when it was last going straight in the open
+            if math.isnan(prediction.free_heading(track, self._edges, view.room, clear, back=1, run=1)):
+                prefer = prediction.free_heading(track, self._edges, view.room, clear)
+                if not math.isnan(prefer):
+                    motion = dataclasses.replace(motion, prefer=prefer)
         return prediction.predict(motion, horizon, view.room, self._edges, margin), motion.speed
 
     def aim(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray:

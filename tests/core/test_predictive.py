@@ -176,6 +176,65 @@ def test_prediction_follows_a_corridor_and_stops_at_its_end() -> None:
     assert free[10, 1] > 4.0
 
 
+def test_free_heading_is_the_last_step_taken_in_the_open() -> None:
+    # east in the open, then north along a wall at x = 10 (its west face 1 away)
+    wall = shapely.box(10, -20, 11, 20)
+    edges = P.static_edges([wall])
+    track = np.array([[float(x), -10.0] for x in range(-10, 10)] + [[9.0, float(y)] for y in range(-9, 15)])
+    assert P.free_heading(track, edges, ROOM, 4.0) == pytest.approx(0.0)
+    # the steps along the wall are not in the open, nor are the ones nearing it
+    assert math.isnan(P.free_heading(track, edges, ROOM, 4.0, back=25))
+    assert math.isnan(P.free_heading(track[:1], edges, ROOM, 4.0))
+
+
+def test_free_heading_needs_steps_in_a_row_going_straight() -> None:
+    # in the open, weaving 20° left and right of east: no step goes on the way the last went
+    zig = np.cumsum([[0.0, 0.0]] + [[math.cos(a), math.sin(a)] for a in [math.radians(20), -math.radians(20)] * 10],
+                    axis=0)
+    assert math.isnan(P.free_heading(zig, np.zeros((0, 4)), ROOM, 4.0))
+    assert P.free_heading(zig, np.zeros((0, 4)), ROOM, 4.0, run=1) == pytest.approx(-math.radians(20))
+    # three straight steps north-east end the weave: that is the heading
+    on = np.vstack([zig, zig[-1] + np.cumsum([[math.sqrt(0.5)] * 2] * 3, axis=0)])
+    assert P.free_heading(on, np.zeros((0, 4)), ROOM, 4.0) == pytest.approx(math.pi / 4)
+
+
+def test_a_prediction_along_a_wall_takes_the_preferred_heading_past_its_end() -> None:
+    wall = shapely.box(10, -20, 11, 20)
+    edges = P.static_edges([wall])
+    m = P.Motion(np.array([9.0, 10.0]), 1.0, math.pi / 2.0, 0.0, prefer=0.0)
+    pts = P.predict(m, 60, ROOM, edges, 0.5)
+    assert not shapely.intersects_xy(wall, pts[:, 0], pts[:, 1]).any()
+    # it goes on north while the wall is in its way (east is blocked), then east past its end
+    beside = pts[pts[:, 1] < 19.5]
+    assert np.all(beside[:, 0] < 10.0)
+    far = pts[-1]
+    assert far[0] > 30.0 and 20.0 < far[1] < 25.0
+    # without a preferred heading it goes on north
+    plain = P.predict(P.Motion(np.array([9.0, 10.0]), 1.0, math.pi / 2.0, 0.0), 60, ROOM, edges, 0.5)
+    assert np.all(np.abs(plain[:, 0] - 9.0) < 1e-9) and plain[-1, 1] > 45.0  # up to the room's wall
+
+
+@pytest.mark.parametrize(("setting", "knowledge", "resume"), [(True, "map", True), (False, "map", False),
+                                                            (True, "sensors", False)])
+def test_the_predicted_target_resumes_its_open_heading_past_a_wall_it_slides_along(setting: bool, knowledge: str,
+                                                                                   resume: bool) -> None:
+    # east in the open, then north along the west face of a wall (x = 10..11, y = -20..20)
+    wall = shapely.box(10, -20, 11, 20)
+    track = [(float(x), -30.0) for x in range(-30, 8)] + [(8.0 + 0.1 * i, -30.0 + 2.0 * i / 2.0) for i in range(1, 6)]
+    track += [(8.5, y) for y in np.arange(-24.0, 10.0, 1.0)]
+    view = _view([wall], track, (-40.0, 40.0), knowledge=knowledge)
+    pl = _planner(1.5, resume_heading=setting, knowledge=knowledge)
+    pl._sync(view)
+    pts, speed = pl.predicted_track(view, 60)
+    assert speed == pytest.approx(1.0)
+    assert not shapely.intersects_xy(wall, pts[:, 0], pts[:, 1]).any()
+    if resume:
+        # past the wall's north end (y = 20) it heads east again, as it went in the open
+        assert pts[-1, 0] > 25.0 and 20.0 < pts[-1, 1] < 26.0
+    else:
+        assert np.all(pts[:, 0] < 10.0) and pts[-1, 1] > 45.0  # on north to the room's wall
+
+
 # ----------------------------------------------------------------------------- meeting point
 
 
