@@ -247,3 +247,23 @@ def _ping(conn: Any) -> bool:
         return bool(conn.ping())
     except Exception:
         return False
+
+
+def in_process_paper_job(redis_url: str, monkeypatch: pytest.MonkeyPatch, max_iterations: int) -> tuple[Any, Any]:
+    """(connection, record) of a paper-scenario job of ``max_iterations`` queued on
+    ``redis_url``, with ``rq.get_current_job`` answering that connection, so that
+    ``service.tasks.run_job`` runs it here as a worker's work-horse would."""
+    import copy
+    import types
+
+    from planner_core import scenarios
+    from service import queue as q
+    from service.settings import Settings
+
+    settings = Settings()
+    conn = q.connect(redis_url)
+    doc = copy.deepcopy(scenarios.get("paper"))
+    doc["max_iterations"] = max_iterations
+    rec = q.submit(conn, q.make_queue(conn, settings), settings, json.dumps(doc), "paper", 0, max_iterations)
+    monkeypatch.setattr("rq.get_current_job", lambda: types.SimpleNamespace(connection=conn))
+    return conn, rec

@@ -7,27 +7,18 @@ under compose: events 1..243, then 968..988)."""
 
 from __future__ import annotations
 
-import copy
 import json
-import types
 from typing import Any
 
 import pytest
+from svc_helpers import in_process_paper_job
 
-from planner_core import scenarios
-from service import queue as q
 from service import store, tasks
-from service.settings import Settings
 
 
 def test_every_progress_event_is_kept_when_the_record_is_requeued_mid_run(redis_url: str,
                                                                           monkeypatch: pytest.MonkeyPatch) -> None:
-    settings = Settings()
-    conn = q.connect(redis_url)
-    doc = copy.deepcopy(scenarios.get("paper"))
-    doc["max_iterations"] = 60
-    rec = q.submit(conn, q.make_queue(conn, settings), settings, json.dumps(doc), "paper", 0, 60)
-    monkeypatch.setattr("rq.get_current_job", lambda: types.SimpleNamespace(connection=conn))
+    conn, rec = in_process_paper_job(redis_url, monkeypatch, 60)
     monkeypatch.setattr(tasks, "FLUSH_S", 0.0)  # every iteration's event in a write of its own
 
     import planner_core.simulation.loop as loop

@@ -8,29 +8,20 @@ re-queued it while the re-run was going on (seen under compose with a worker kil
 
 from __future__ import annotations
 
-import copy
-import json
 import os
 import socket
-import types
 from datetime import timedelta
 
 import pytest
+from svc_helpers import in_process_paper_job
 
-from planner_core import scenarios
-from service import queue as q
 from service import store, tasks
 from service.models import utcnow
-from service.settings import Settings
 
 
 def test_a_rerun_from_the_same_host_and_pid_counts_as_a_new_attempt(redis_url: str,
                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
-    settings = Settings()
-    conn = q.connect(redis_url)
-    doc = copy.deepcopy(scenarios.get("paper"))
-    doc["max_iterations"] = 20
-    rec = q.submit(conn, q.make_queue(conn, settings), settings, json.dumps(doc), "paper", 0, 20)
+    conn, rec = in_process_paper_job(redis_url, monkeypatch, 20)
     dead_start = utcnow() - timedelta(seconds=30)
 
     def dead_attempt(r):  # the killed attempt, from the host:pid this process has
@@ -38,7 +29,6 @@ def test_a_rerun_from_the_same_host_and_pid_counts_as_a_new_attempt(redis_url: s
         return r
 
     store.update_sync(conn, rec.id, dead_attempt)
-    monkeypatch.setattr("rq.get_current_job", lambda: types.SimpleNamespace(connection=conn))
 
     import planner_core.simulation.loop as loop
 
