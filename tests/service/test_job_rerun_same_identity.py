@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 import socket
-from datetime import timedelta
+from datetime import datetime, timedelta
 
 import pytest
 from svc_helpers import in_process_paper_job
@@ -33,7 +33,7 @@ def test_a_rerun_from_the_same_host_and_pid_counts_as_a_new_attempt(redis_url: s
     import planner_core.simulation.loop as loop
 
     real_run = loop.run
-    seen: list[tuple[str, int, object]] = []
+    seen: list[tuple[str, int, datetime | None]] = []
 
     def run(scenario, *, callback=None, **kw):
         def look(p):
