@@ -38,7 +38,7 @@ from shapely import Geometry, Polygon
 
 from planner_core.geometry import packed as packed_geometry
 
-__all__ = ["Obstacles", "Room", "StaticIndex", "reflect_step", "reflect_steps", "repeated", "segments", "translated"]
+__all__ = ["Obstacles", "Room", "StaticIndex", "reflect_one", "reflect_step", "reflect_steps", "repeated", "segments", "translated"]
 
 _FOCUS_MIN = 16  # below this many moving obstacles, focusing costs more than it saves
 
@@ -131,6 +131,27 @@ def reflect_step(
     # A speed larger than the free span could overshoot twice; clamp to stay inside.
     new = np.clip(new, wall_lo - lo, wall_hi - hi)
     return new, vel
+
+
+def reflect_one(offset: Sequence[float] | np.ndarray, velocity: Sequence[float] | np.ndarray,
+                lo: Sequence[float] | np.ndarray, hi: Sequence[float] | np.ndarray,
+                room: Room) -> tuple[tuple[float, float], tuple[float, float]]:
+    """:func:`reflect_step` for one obstacle, in Python floats: the same operations in the same
+    order per coordinate, so the same numbers, without numpy's cost on arrays of two (the
+    view estimates a velocity for every moving obstacle it sees, every iteration)."""
+    out: list[float] = []
+    vel: list[float] = []
+    for d, (wl, wh) in enumerate(((room.xmin, room.xmax), (room.ymin, room.ymax))):
+        o, v, a, b = float(offset[d]), float(velocity[d]), float(lo[d]), float(hi[d])
+        new = o + v
+        under = a + new - wl
+        over = b + new - wh
+        x = new - 2 * under if under < 0 else new
+        if over > 0:
+            x = x - 2 * over
+        out.append(min(max(x, wl - a), wh - b))
+        vel.append(-v if (under < 0 or over > 0) else v)
+    return (out[0], out[1]), (vel[0], vel[1])
 
 
 @njit(cache=True)

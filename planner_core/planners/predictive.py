@@ -22,7 +22,7 @@ Every iteration, from the chaser's :class:`~planner_core.world.view.View` only:
    straight for it where nothing is in the way. Measured on the random suite, ``map``, 60
    chases × 6 seeds, against the prediction without it: 14 chases sooner, 10 later (407
    iterations fewer; seed 5's maze-0006 521 → 164, its bound 163); ``patrol`` 0 sooner, 5
-   later; ``track`` median 1.014 → 1.015. Under ``"sensors"`` it made more chases later than
+   later; ``track`` median 1.0137 → 1.0145. Under ``"sensors"`` it made more chases later than
    sooner (a step that looks clear may be beside an obstacle not seen yet), so it is not used
    there (docs: notes on ``predictive``).
 2. **Meeting point**: the earliest predicted position T(t) with D(p, T(t)) ≤ t · step + capture radius, D the

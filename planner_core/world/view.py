@@ -38,7 +38,7 @@ import shapely
 from shapely import Geometry, Polygon
 
 from planner_core.geometry import packed as packed_geometry
-from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_step, reflect_steps
+from planner_core.geometry.obstacles import Obstacles, Room, StaticIndex, reflect_one, reflect_steps
 from planner_core.geometry.segment_visibility import tolerance
 
 __all__ = ["DynamicSighting", "Observation", "View", "estimate_velocity"]
@@ -97,10 +97,10 @@ def estimate_velocity(seen: Sequence[tuple[int, np.ndarray]], lo: np.ndarray, hi
     if len(seen) >= 3:
         k1, o1 = seen[-3]
         if k3 - k2 == 1 and k2 - k1 == 1:
-            new, vel = reflect_step(o2[None, :], (o2 - o1)[None, :], lo[None, :], hi[None, :], room)
-            # (a plain max-abs test: np.allclose costs more than the rest of this function)
-            if float(np.abs(new[0] - o3).max()) <= 1e-9 * max(1.0, float(np.abs(o3).max())):
-                return np.asarray(vel[0], dtype=float)
+            (nx, ny), vel = reflect_one(o2, o2 - o1, lo, hi, room)
+            x3, y3 = float(o3[0]), float(o3[1])
+            if max(abs(nx - x3), abs(ny - y3)) <= 1e-9 * max(1.0, abs(x3), abs(y3)):
+                return np.array(vel, dtype=float)
     return np.asarray(delta, dtype=float)
 
 

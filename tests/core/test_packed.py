@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from planner_core.geometry.obstacles import Room, StaticIndex, reflect_step, reflect_steps, segments
+from planner_core.geometry.obstacles import Room, StaticIndex, reflect_one, reflect_step, reflect_steps, segments
 from planner_core.geometry.packed import join, owner_distances, owner_minima, pack_entries, pair_distances, segment_distances
 
 
@@ -133,6 +133,25 @@ def test_reflect_steps_is_reflect_step_repeated() -> None:
             c, v = reflect_step(c, v, lo, hi, room)
             np.testing.assert_array_equal(out[:, i], c)
         np.testing.assert_array_equal(last, v)
+
+
+def test_reflect_one_is_reflect_step_for_one_obstacle() -> None:
+    rng = np.random.default_rng(2)
+    room = Room(-3.0, 1.0, 17.0, 9.5)
+    bounced = 0
+    for trial in range(2000):
+        lo = rng.uniform(-2.0, 0.0, 2)
+        hi = lo + rng.uniform(0.01, 12.0 if trial % 5 == 0 else 3.0, 2)  # some wider than the room
+        cur = rng.uniform(-1.0, 8.0, 2)
+        vel = rng.normal(0.0, 3.0 if trial % 3 else 0.3, 2)
+        if trial % 7 == 0:
+            vel[trial % 2] = 0.0
+        want, want_v = reflect_step(cur[None, :], vel[None, :], lo[None, :], hi[None, :], room)
+        got, got_v = reflect_one(cur, vel, lo, hi, room)
+        # the same numbers, bit for bit (the sign of a zero included)
+        assert np.array(got).tobytes() == want[0].tobytes() and np.array(got_v).tobytes() == want_v[0].tobytes()
+        bounced += int(np.any(want_v[0] != vel))
+    assert bounced > 200  # the walls were met often enough to test the reflection
 
 
 def test_an_index_growing_piece_by_piece_packs_as_one_packing_of_all() -> None:
