@@ -66,7 +66,7 @@ MAX_DEFLECTION = math.radians(50.0)
 #: it and PREFER_AHEAD steps that way are clear. Measured (random suite, ``map``, 60 chases ×
 #: 6 seeds, against no preferred heading): with 9 target steps of clearance and runs of 3, 14
 #: chases sooner and 10 later (407 iterations fewer in all); 4 steps of clearance and single
-#: steps, 16 sooner and 27 later; 12 steps, about as many sooner and fewer rescued.
+#: steps, 16 sooner and 27 later; 12 steps, 11 sooner and 9 later, two worst cases not rescued.
 PREFER_OFF = math.radians(65.0)
 PREFER_AHEAD = 3
 FREE_CLEARANCE = 9.0
@@ -93,8 +93,8 @@ class Motion:
     turn: float
     #: the factor the turn rate shrinks by per iteration (estimated; TURN_DECAY at most)
     decay: float = TURN_DECAY
-    #: the heading of the target's last step in the open (:func:`free_heading`; NaN: none), the
-    #: way it wants to go while it slides along an obstacle
+    #: the heading of the target's last straight run in the open (:func:`free_heading`; NaN:
+    #: none), the way it wants to go while it slides along an obstacle
     prefer: float = math.nan
 
 

@@ -293,7 +293,6 @@ def hedge(p: np.ndarray, pts: np.ndarray, t: int, d0: float, candidates: np.ndar
 # ============================================================================ fitness and pick
 
 
-
 class Objective:
     """The predictive fitness around one position (its lattice and route terms), for a pick."""
 
