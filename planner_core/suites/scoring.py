@@ -122,46 +122,64 @@ def recount(result: Mapping[str, Any], robot: str = "chaser") -> tuple[int, floa
     iteration k meeting a static obstacle or a dynamic one where it is at the end of k. Circles
     are exact discs; distances within 1e-9 count as touching.
     """
+    return recount_robots(result, (robot,))[robot]
+
+
+def recount_robots(result: Mapping[str, Any], robots: Sequence[str] = ("chaser", "target")
+                   ) -> dict[str, tuple[int, float | None]]:
+    """:func:`recount` of each of ``robots``, measured together: their positions and segments
+    go through each obstacle's test in one array (a segment never joins two robots' paths)."""
     import shapely
 
     sc = result["scenario"]
-    path = np.asarray(result["trajectories"][robot], dtype=float).reshape(-1, 2)
+    paths = [np.asarray(result["trajectories"][r], dtype=float).reshape(-1, 2) for r in robots]
+    sizes = [len(p) for p in paths]
+    path = np.concatenate(paths) if paths else np.zeros((0, 2))
     n = len(path)
+    # segment k of a robot ends at its position k (k >= 1): ``ends`` indexes those positions in ``path``
+    first = np.cumsum([0, *sizes])[:-1]
+    ends = np.concatenate([f + np.arange(1, m) for f, m in zip(first, sizes, strict=True)]).astype(int) if n else np.zeros(0, int)
+    a, b = path[ends - 1], path[ends]
     room = sc["room"]
     hit = ~((path[:, 0] >= room["xmin"]) & (path[:, 0] <= room["xmax"])
             & (path[:, 1] >= room["ymin"]) & (path[:, 1] <= room["ymax"]))
     clear = np.full(n, np.inf)
-    a, b = path[:-1], path[1:]
     dyns = sc.get("dynamic_obstacles") or []
     world = _recount_map(json.dumps([sc.get("static_obstacles") or [], [d["shape"] for d in dyns]]))
+    segs = len(ends) > 0
     for j in range(len(world.radii)):
         clear = np.minimum(clear, _circle_dist(path, world.centers[j], world.radii[j]))
-        if n > 1:
-            hit[1:] |= _circle_seg_dist(a, b, world.centers[j], world.radii[j]) <= EPS
-    if world.tree is not None:
+        if segs:
+            hit[ends] |= _circle_seg_dist(a, b, world.centers[j], world.radii[j]) <= EPS
+    if world.tree is not None and n:
         _, dist = world.tree.query_nearest(shapely.points(path), return_distance=True, all_matches=False)
         clear = np.minimum(clear, dist)
-        if n > 1:
+        if segs:
             qi, _ = world.tree.query(_segments(a, b), predicate="dwithin", distance=EPS)
-            hit[1 + np.unique(qi)] = True
+            hit[ends[np.unique(qi)]] = True
     hit |= clear <= EPS
     offsets = result.get("dynamic_obstacle_offsets") or []
     for j, shape in enumerate(world.dynamic):
-        off = np.asarray(offsets[j], dtype=float).reshape(-1, 2)[:n]
+        off_j = np.asarray(offsets[j], dtype=float).reshape(-1, 2)
+        off = np.concatenate([off_j[:m] for m in sizes]) if n else np.zeros((0, 2))
         local = path - off
         if isinstance(shape, tuple):
             cen, r = shape
             dp = _circle_dist(local, cen, r)
-            ds = _circle_seg_dist(a - off[1:], local[1:], cen, r) if n > 1 else np.zeros(0)
+            ds = _circle_seg_dist(a - off[ends], local[ends], cen, r) if segs else np.zeros(0)
         else:
-            dp = shapely.distance(shapely.points(local), shape)
-            ds = shapely.distance(_segments(a - off[1:], local[1:]), shape) if n > 1 else np.zeros(0)
+            dp = shapely.distance(shapely.points(local), shape) if n else np.zeros(0)
+            ds = shapely.distance(_segments(a - off[ends], local[ends]), shape) if segs else np.zeros(0)
         clear = np.minimum(clear, dp)
         hit |= dp <= EPS
-        if n > 1:
-            hit[1:] |= ds <= EPS
-    m = float(clear.min()) if n and np.isfinite(clear).any() else None
-    return int(hit.sum()), (None if m is None else max(m, 0.0))
+        if segs:
+            hit[ends] |= ds <= EPS
+    out: dict[str, tuple[int, float | None]] = {}
+    for robot, f, m in zip(robots, first, sizes, strict=True):
+        c = clear[f:f + m]
+        low = float(c.min()) if m and np.isfinite(c).any() else None
+        out[robot] = (int(hit[f:f + m].sum()), None if low is None else max(low, 0.0))
+    return out
 
 
 # ============================================================================ geodesics
@@ -253,8 +271,9 @@ def score_result(result: Mapping[str, Any], *, reference: float | None = None, r
     sc = result["scenario"]
     outcome = result["outcome"]
     iterations = int(result["iterations"])
-    collisions, clearance = recount(result, "chaser")
-    t_collisions, _ = recount(result, "target")
+    counts = recount_robots(result, ("chaser", "target"))
+    collisions, clearance = counts["chaser"]
+    t_collisions, _ = counts["target"]
     captured = outcome == "captured"
     success = captured and collisions == 0 and t_collisions == 0
     cap = result.get("capture_iteration")

@@ -90,6 +90,32 @@ def test_recount_dynamic_obstacles_use_the_result_offsets() -> None:
     assert B.recount(_result(sc, path2, [[[0, 0], [0, 0]], [[0, 0], [0, 30]]]))[0] == 0
 
 
+def test_recount_of_both_robots_at_once_keeps_their_paths_apart() -> None:
+    """The score measures both robots in one pass: each robot's counts are its own, and the gap
+    from the chaser's last position to the target's first is no segment of either."""
+    from planner_core.suites.scoring import recount_robots
+
+    sc = {"room": ROOM, "target": {"start": [30, 50]},
+          "static_obstacles": [{"type": "circle", "center": [20, 50], "radius": 3},
+                               {"type": "rectangle", "min": [60, 40], "max": [64, 60]}],
+          "dynamic_obstacles": [{"shape": {"type": "polygon", "points": [[80, 10], [84, 10], [82, 14]]},
+                                 "speed": 1, "heading_deg": 0}]}
+    # the chaser ends at (10, 50) and the target starts at (30, 50): the straight line between
+    # them crosses the circle, which neither robot's own path does
+    chaser = [[10, 80], [10, 65], [10, 50]]
+    target = [[30, 50], [70, 50], [82, 12]]  # drives through the rectangle, then ends in the moving polygon
+    offsets = [[[0, 0], [0, 0], [0, 0]]]
+    result = {"scenario": sc, "trajectories": {"chaser": chaser, "target": target}, "dynamic_obstacle_offsets": offsets}
+    both = recount_robots(result, ("chaser", "target"))
+    assert both["chaser"] == B.recount(result, "chaser")
+    assert both["target"] == B.recount(result, "target")
+    assert both["chaser"][0] == 0 and both["chaser"][1] == pytest.approx(7.0)
+    assert both["target"][0] == 2  # the segment through the rectangle at 1, inside the polygon at 2
+    moved_away = [[[0, 0], [0, 0], [0, 30]]]  # the polygon elsewhere at the end of iteration 2
+    both = recount_robots({**result, "dynamic_obstacle_offsets": moved_away}, ("chaser", "target"))
+    assert both["target"][0] == 1
+
+
 # ----------------------------------------------------------------- suites and rows
 
 
