@@ -14,6 +14,7 @@ from __future__ import annotations
 import functools
 import importlib.metadata as md
 import inspect
+import logging
 import math
 import re
 from collections.abc import Iterable, Mapping
@@ -51,6 +52,8 @@ __all__ = [
 #: The entry-point group planners are registered in.
 GROUP = "pathchase.planners"
 
+_log = logging.getLogger(__name__)
+
 
 @dataclass(frozen=True)
 class PlannerEntry:
@@ -78,21 +81,48 @@ class PlannerEntry:
     def describe(self) -> dict[str, Any]:
         """The planner as ``pathchase planners --json`` and ``GET /v1/planners`` list it."""
         model = self.params_model
-        settings = model.model_json_schema(mode="serialization").get("properties", {}) if model is not None else {}
+        schema = model.model_json_schema(mode="serialization") if model is not None else {}
+        settings = {k: _setting(v, schema.get("$defs", {})) for k, v in schema.get("properties", {}).items()}
+        if model is not None:
+            for k, f in model.model_fields.items():
+                if k in settings and "default" not in settings[k] and f.default_factory is not None:
+                    settings[k]["default"] = _factory_default(model, k)
         out: dict[str, Any] = {
             "name": self.name,
             "distribution": self.distribution,
             "version": self.version,
             "summary": self.summary,
-            "settings": {k: _setting(v) for k, v in settings.items()},
-            "error": self.error,
+            "settings": settings,
+            "error": self.error if self.error is not None else self.unavailable,
         }
         return out
 
+    @property
+    def unavailable(self) -> str | None:
+        """Why this planner cannot run in this process (its ``unavailable()``), or None."""
+        why = getattr(self.cls, "unavailable", None)
+        try:
+            reason = why() if callable(why) else None
+        except Exception as exc:  # a plugin's code: its answer is that it cannot run
+            return f"its unavailable() raised {type(exc).__name__}: {_one_line(str(exc))}"
+        return f"unavailable here: {reason}" if reason else None
 
-def _setting(schema: Mapping[str, Any]) -> dict[str, Any]:
+
+def _factory_default(model: type[BaseModel], name: str) -> Any:
+    """The JSON value of a ``default_factory`` field's default (the JSON schema leaves it out)."""
+    try:
+        return model.model_construct().model_dump(mode="json", include={name})[name]
+    except Exception:  # a factory that needs validated data, or a value JSON cannot hold: no default shown
+        return None
+
+
+def _setting(schema: Mapping[str, Any], defs: Mapping[str, Any] | None = None) -> dict[str, Any]:
     keep = ("type", "default", "description", "minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum", "enum")
     out = {k: schema[k] for k in keep if k in schema}
+    ref = schema.get("$ref")
+    if "type" not in out and isinstance(ref, str) and defs:  # a nested model (or an enum) of the plugin's
+        target = defs.get(ref.rsplit("/", 1)[-1], {})
+        out.update({k: target[k] for k in ("type", "enum") if k in target and k not in out})
     if "type" not in out and "anyOf" in schema:
         out["type"] = [s.get("type") for s in schema["anyOf"] if "type" in s]
     return out
@@ -189,7 +219,7 @@ def entry(name: str, field: str = "algorithm") -> PlannerEntry:
     found = planners()
     e = found.get(name)
     if e is None:
-        usable = ", ".join(n for n, x in found.items() if x.error is None)
+        usable = ", ".join(n for n, x in found.items() if x.error is None and x.unavailable is None)
         raise ScenarioError(field, f'unknown algorithm "{name}" (expected one of {usable})')
     if e.error is not None or e.cls is None:
         raise ScenarioError(field, f'planner "{name}" cannot be used: {e.error}')
@@ -238,15 +268,21 @@ def _validate_params(e: PlannerEntry, settings: PlannerSettings, who: str) -> Ba
     if model is None:
         return None
     try:
-        return model.model_validate(given, context={"common": settings})
+        params = model.model_validate(given, context={"common": settings})
     except ValidationError as exc:
         inner = scenario_error_from_validation(exc)
         raise ScenarioError([(f"{who}.{x['field']}" if x["field"] != "document" else who, x["message"])
                              for x in inner.errors]) from None
+    # and so are the values they became: pydantic reads the strings "NaN" and "inf" as floats
+    dumped = params.model_dump(include=set(given))
+    infinite = [(f"{who}.{k}", "NaN or infinite numbers are not allowed") for k in given if not _finite(dumped.get(k))]
+    if infinite:
+        raise ScenarioError(infinite)
+    return params
 
 
 def _finite(value: Any) -> bool:
-    if isinstance(value, float):
+    if isinstance(value, (float, np.floating)):
         return math.isfinite(value)
     if isinstance(value, (list, tuple)):
         return all(_finite(v) for v in value)
@@ -299,7 +335,11 @@ def warm_up(algorithms: set[str] | None = None) -> None:
     """Compile (or load from numba's on-disk cache) the kernels of these planners (all usable
     ones: None), and the geodesics' and the packed queries' (several planners use them, and every
     run's hindsight bound, docs/knowledge.md#the-hindsight-lower-bound). A planner's kernels are
-    its class's static ``warm_up()``, if any; once per planner per process (every run calls this)."""
+    its class's static ``warm_up()``, if any; once per planner per process (every run calls this).
+
+    A planner's own ``warm_up`` that raises propagates when ``algorithms`` names it (a run then
+    ends failed naming the planner); warming every planner (None: a worker's or the bench's
+    start) logs it and goes on, so one plugin's broken kernels leave the other planners working."""
     segment_visibility.warm_up()
     geodesic.warm_up()
     obstacles.warm_up()
@@ -311,7 +351,15 @@ def warm_up(algorithms: set[str] | None = None) -> None:
             continue
         kernel = getattr(e.cls, "warm_up", None)
         if callable(kernel):
-            kernel()
+            if algorithms is not None:
+                kernel()
+            else:
+                try:
+                    kernel()
+                except (Exception, SystemExit) as exc:  # a plugin's code: not warm, so its own runs retry and fail naming it
+                    _log.warning('planner "%s": warm_up raised %s: %s (its runs will fail; the other planners work)',
+                                 name, type(exc).__name__, _one_line(str(exc)))
+                    continue
         _WARM.add(e.cls)
 
 

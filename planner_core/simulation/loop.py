@@ -120,6 +120,14 @@ def _raised(name: str, exc: BaseException) -> str:
     return f"{name}: raised {type(exc).__name__}: {' '.join(str(exc).split())}"
 
 
+def _what(answer: Any) -> str:
+    """A planner's answer, described in a few words for an error message."""
+    if isinstance(answer, (tuple, list)):
+        return f"a {type(answer).__name__} of {len(answer)}"
+    shape = getattr(answer, "shape", None)
+    return f"a {type(answer).__name__}" + (f" of shape {tuple(shape)}" if shape is not None else "")
+
+
 def checked_move(who: str, algorithm: str, k: int, planner: Any, view: Any, p: np.ndarray, goal: np.ndarray,
                  step: float, room: Room,
                  passed: tuple[type[BaseException], ...] = (KeyboardInterrupt,)) -> tuple[np.ndarray | None, str]:
@@ -129,15 +137,21 @@ def checked_move(who: str, algorithm: str, k: int, planner: Any, view: Any, p: n
     (except ``passed``, not the planner's doing, which are raised as they are)."""
     name = f'{who} planner "{algorithm}" at iteration {k}'
     try:
-        q, mode = planner.plan(view, p, goal, k)
+        # copies: the simulation's own arrays (the target's true position is the chaser's goal)
+        # are never the planner's to change in place
+        answer = planner.plan(view, p.copy(), goal.copy(), k)
     except passed:
         raise
     except BaseException as exc:  # a planner (a plugin's) may raise anything, sys.exit() too; the run, not the process, ends
         raise PlannerFault(_raised(name, exc)) from exc
+    if not (isinstance(answer, (tuple, list)) and len(answer) == 2):
+        raise PlannerFault(f"{name}: plan returned {_what(answer)}, not a (move, mode) pair")
+    q, mode = answer
     if q is None:
         return None, str(mode)
     try:
-        move = np.asarray(q, dtype=float)
+        # a copy: the path keeps this point though the planner may reuse (and refill) its array
+        move = np.array(q, dtype=float)
     except (TypeError, ValueError) as exc:
         raise PlannerFault(f"{name}: the move is not a point ({type(exc).__name__}: {exc})") from None
     if move.shape != (2,):
@@ -217,14 +231,14 @@ def run(
     if fault is not None:
         return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0, fault)
     try:
-        target = make_planner(sc.target_planner, t_step, tp, course.current, t_rng, params=t_params)
+        target = make_planner(sc.target_planner, t_step, tp.copy(), course.current.copy(), t_rng, params=t_params)
     except passed:
         raise
     except BaseException as exc:  # a planner's constructor is a planner's code too
         return _failed(echo, world, t_path, c_path, t_modes, c_modes, t0,
                        _raised(f'target planner "{t_alg}" at iteration 0', exc))
     try:
-        chaser = make_planner(sc.planner, c_step, cp, tp, c_rng, chaser=True,
+        chaser = make_planner(sc.planner, c_step, cp.copy(), tp.copy(), c_rng, chaser=True,
                               capture_radius=float(sc.capture_radius), params=c_params)
     except passed:
         raise

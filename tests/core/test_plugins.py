@@ -82,6 +82,26 @@ def test_a_plugin_setting_is_finite_whatever_its_params_accept() -> None:
         assert parse_scenario(_paper({"algorithm": "loose", "gain": 2.0})).planner.planner_fields == {"gain": 2.0}
 
 
+class _Listed(BaseModel):
+    gains: list[float] = Field(default_factory=lambda: [1.0, 2.0], description="One gain per stage.")
+    nested: _Weights = Field(default_factory=lambda: _Weights(), description="The cost's weights.")
+
+
+@pytest.mark.parametrize("setting, value", [
+    ("gains", [1.0, "NaN"]),  # pydantic reads these strings as floats
+    ("gains", ["-inf"]),
+    ("nested", {"goal": "Infinity"}),
+])
+def test_a_plugin_setting_given_as_a_non_finite_string_is_refused(setting: str, value: Any) -> None:
+    cls = type("ListedStill", (_Good,), {"Params": _Listed})
+    with temporary_planner("listed", cls):
+        with pytest.raises(ScenarioError) as info:
+            parse_scenario(_paper({"algorithm": "listed", setting: value}))
+        assert str(info.value) == f"planner.{setting}: NaN or infinite numbers are not allowed"
+        fine = parse_scenario(_paper({"algorithm": "listed", "gains": ["1.5"], "nested": {"goal": 0.5}}))
+        assert fine.planner.planner_fields == {"gains": ["1.5"], "nested": {"goal": 0.5}}
+
+
 def test_the_alias_and_each_planners_own_settings_are_accepted() -> None:
     assert parse_scenario(_paper({"algorithm": "predictive-step"})).planner.algorithm == "predictive"
     sc = parse_scenario(_paper({"algorithm": "apf", "apf_gain": 0.3, "knowledge": "map"}))
@@ -100,6 +120,11 @@ def test_the_result_echoes_the_settings_as_run() -> None:
 
 
 # ------------------------------------------------------------------ discovery
+
+
+class _Weights(BaseModel):
+    goal: float = Field(1.0, ge=0.0, description="Weight of the distance to the goal.")
+    clearance: float = Field(0.5, description="Weight of the clearance.")
 
 
 class _Good:
@@ -185,6 +210,34 @@ def test_using_a_broken_plugin_is_bad_input_saying_why(monkeypatch: pytest.Monke
     assert "broken" not in registry.usable()
 
 
+def test_a_list_or_nested_setting_is_listed_with_its_default_and_type() -> None:
+    cls = type("ListedStill", (_Good,), {"Params": _Listed})
+    with temporary_planner("listed", cls):
+        listed = {p["name"]: p for p in registry.catalogue()["planners"]}["listed"]["settings"]
+    assert listed["gains"] == {"type": "array", "default": [1.0, 2.0], "description": "One gain per stage."}
+    assert listed["nested"] == {"type": "object", "default": {"goal": 1.0, "clearance": 0.5},
+                                "description": "The cost's weights."}
+
+
+class _Unavailable(_Good):
+    """Needs a library this machine lacks."""
+
+    @staticmethod
+    def unavailable() -> str | None:
+        return "needs the frobnicate library"
+
+
+def test_a_planner_that_cannot_run_here_is_listed_with_the_reason() -> None:
+    with temporary_planner("lacking", _Unavailable):
+        listed = {p["name"]: p for p in registry.catalogue()["planners"]}
+        assert listed["lacking"]["error"] == "unavailable here: needs the frobnicate library"
+        assert listed["pso-ba"]["error"] is None
+        assert "lacking" not in registry.usable()
+        with pytest.raises(ScenarioError) as info:
+            parse_scenario(_paper({"algorithm": "dijkstra"}))
+        assert "pso-ba" in str(info.value) and "lacking" not in str(info.value)  # not offered as a choice
+
+
 def test_the_built_ins_are_found_through_the_entry_point_group() -> None:
     eps = {ep.name: ep.value for ep in md.entry_points(group=registry.GROUP)}
     for name in ("pso-ba", "pso", "ba", "pure-pursuit", "apf", "visibility", "ompl", "predictive", "predictive-pso-ba"):
@@ -229,6 +282,10 @@ class _Misbehaving:
             return np.array([math.nan, 1.0]), "straight"
         if self.how == "outside":
             return p - np.array([self.step, 0.0]), "straight"  # a step west, through the west wall
+        if self.how == "bare":
+            return q  # the move without its mode
+        if self.how == "triple":
+            return q, "straight", 1.0
         return np.zeros(3), "straight"
 
 
@@ -239,6 +296,8 @@ class _Misbehaving:
     ("nan", 5, "is not finite"),
     ("outside", 1, "outside the room"),  # from a start half a step from the west wall
     ("shape", 5, "has shape (3,), not (2,)"),
+    ("bare", 5, "plan returned a ndarray of shape (2,), not a (move, mode) pair"),
+    ("triple", 5, "plan returned a tuple of 3, not a (move, mode) pair"),
 ])
 def test_a_misbehaving_planner_ends_the_run_failed_naming_it(how: str, at: int, cause: str) -> None:
     cls = type(f"Mis_{how}", (_Misbehaving,), {"how": how})
@@ -254,6 +313,115 @@ def test_a_misbehaving_planner_ends_the_run_failed_naming_it(how: str, at: int, 
         assert result.iterations == at - 1 and len(result.trajectories.chaser) == at
         # the process lives on: the next run of a good planner is unaffected
         assert run(_paper({"algorithm": "pso-ba"}, max_iterations=3)).outcome == "timeout"
+
+
+def _straight(p: np.ndarray, goal: np.ndarray, step: float) -> np.ndarray:
+    d = goal - p
+    n = float(np.hypot(*d))
+    return goal.copy() if n <= step else p + d * (step / n)
+
+
+class _DragsTheGoal:
+    """Straight at the goal, after pulling the goal (the target's position) halfway to itself, in place."""
+
+    def __init__(self, params: None, *, step: float, **more: Any) -> None:
+        self.step = step
+
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray, str]:
+        goal -= 0.5 * (goal - p)
+        return _straight(p, goal, self.step), "pull"
+
+
+class _MovesInPlace:
+    """Three steps at a time, by moving its position array in place and returning it."""
+
+    def __init__(self, params: None, *, step: float, **more: Any) -> None:
+        self.step = step
+
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray, str]:
+        p += _straight(p, goal, 3.0 * self.step) - p
+        return p, "in place"
+
+
+class _ShiftsItsStart:
+    """Straight at the goal; its constructor shifts the start and goal it is given, in place."""
+
+    def __init__(self, params: None, *, step: float, start: np.ndarray, goal: np.ndarray, **more: Any) -> None:
+        self.step = step
+        start += 1.0
+        goal += 5.0
+
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray, str]:
+        return _straight(p, goal, self.step), "straight"
+
+
+class _HandsOff:
+    """Straight at the goal, a new array each time, changing nothing it is given."""
+
+    def __init__(self, params: None, *, step: float, **more: Any) -> None:
+        self.step = step
+
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray, str]:
+        return _straight(p, goal, self.step), "straight"
+
+
+class _OneBuffer(_ShiftsItsStart):
+    """Straight at the goal, every move written into the one array it returns each time."""
+
+    def __init__(self, params: None, *, step: float, **more: Any) -> None:
+        self.step = step
+        self.buf = np.zeros(2)
+
+    def plan(self, view: View, p: np.ndarray, goal: np.ndarray, k: int) -> tuple[np.ndarray, str]:
+        self.buf[:] = _straight(p, goal, self.step)
+        return self.buf, "straight"
+
+
+def _moves(path: Any) -> np.ndarray:
+    return np.hypot(*np.diff(np.asarray(path, dtype=float), axis=0).T)
+
+
+@pytest.mark.parametrize("cls", [_DragsTheGoal, _ShiftsItsStart, _OneBuffer])
+def test_a_planner_changing_its_arrays_in_place_changes_nothing_else(cls: type) -> None:
+    doc = _paper({"algorithm": "inplace"}, max_iterations=40, dynamic_obstacles=[])
+    with temporary_planner("inplace", cls):
+        result = run(doc)
+    for robot, step in (("target", doc["target"]["step"]), ("chaser", doc["chaser"]["step"])):
+        path = np.asarray(getattr(result.trajectories, robot))
+        assert path[0].tolist() == doc[robot]["start"], robot
+        assert np.all(_moves(path) <= step * (1.0 + 1e-9)), robot
+    # the target's chase is its own: the same as with a chaser that keeps its hands off
+    with temporary_planner("inplace", _HandsOff):
+        clean = run(doc)
+    assert result.trajectories.target == clean.trajectories.target
+    if cls is _OneBuffer:  # the same moves as the planner that returns a new array each time
+        assert result.trajectories.chaser == clean.trajectories.chaser
+
+
+def test_a_planner_moving_its_position_in_place_is_held_to_its_step() -> None:
+    with temporary_planner("inplace", _MovesInPlace):
+        result = run(_paper({"algorithm": "inplace"}, max_iterations=40, dynamic_obstacles=[]))
+    assert result.outcome == "failed"
+    assert result.error == 'chaser planner "inplace" at iteration 1: the move is 4.5 long, longer than the step 1.5'
+
+
+class _BrokenKernels(_HandsOff):
+    """Its kernels do not compile here."""
+
+    @staticmethod
+    def warm_up() -> None:
+        raise RuntimeError("no compiler for this kernel")
+
+
+def test_a_plugin_whose_warm_up_raises_leaves_the_other_planners_working() -> None:
+    with temporary_planner("broken-kernels", _BrokenKernels):
+        registry.warm_up()  # every planner, as a worker and the bench start: must not raise
+        assert _BrokenKernels not in registry._WARM
+        result = run(_paper({"algorithm": "broken-kernels"}, max_iterations=3))
+        assert result.outcome == "failed"
+        assert result.error == ('chaser planner "broken-kernels" at iteration 0: raised RuntimeError: '
+                                "no compiler for this kernel")
+        assert run(_paper({"algorithm": "pure-pursuit"}, max_iterations=3)).outcome == "timeout"
 
 
 class _HostTimeLimit(Exception):

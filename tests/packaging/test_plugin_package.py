@@ -2,9 +2,10 @@
 everywhere a built-in planner does (docs/plugins.md): ``pathchase planners --json``, ``pathchase run``,
 ``pathchase bench --planners``, a live ``pathchase serve`` job and sweep, ``GET /v1/planners``;
 a bad setting is exit 2 / 422 naming the field; a plugin that raises at iteration 5 or returns a
-move twice its step gives a ``failed`` run naming it while the service keeps serving.
+move twice its step gives a ``failed`` run naming it while the service keeps serving; one whose
+``warm_up`` raises keeps no worker from starting.
 
-The plugins: ``examples/planner-plugin`` (Bug-2) and one written here (``misbehave``, two broken
+The plugins: ``examples/planner-plugin`` (Bug-2) and one written here (``misbehave``, three broken
 planners), both installed into the session's venv (tests/packaging/conftest.py)."""
 
 from __future__ import annotations
@@ -53,6 +54,17 @@ class TwiceTheStep(_Base):
 
     def plan(self, view, p, goal, k):
         return p + 2.0 * (self.straight(p, goal) - p), "straight"
+
+
+class BrokenKernels(_Base):
+    """Straight at the goal; its kernels do not compile here."""
+
+    @staticmethod
+    def warm_up():
+        raise RuntimeError("no compiler")
+
+    def plan(self, view, p, goal, k):
+        return self.straight(p, goal), "straight"
 '''
 
 MISBEHAVE_TOML = '''
@@ -68,6 +80,7 @@ requires-python = ">=3.11"
 [project.entry-points."pathchase.planners"]
 raises-at-5 = "misbehave:RaisesAt5"
 twice-the-step = "misbehave:TwiceTheStep"
+broken-kernels = "misbehave:BrokenKernels"
 
 [tool.setuptools]
 py-modules = ["misbehave"]
@@ -177,9 +190,14 @@ def test_the_service_lists_runs_and_sweeps_the_plugin(served: str) -> None:
             assert _finished(c, f"/v1/jobs/{job}")["status"] == "succeeded"
             result = c.get(f"/v1/jobs/{job}/result").json()
             assert result["outcome"] == "failed" and result["error"].startswith(f'chaser planner "{name}" at iteration ')
-        # the worker lived on: the job queued after the broken ones ran
+        # the worker lived on: the job queued after the broken ones ran (and it started, though
+        # one plugin's warm_up raises)
         assert _finished(c, f"/v1/jobs/{good}")["status"] == "succeeded"
         assert c.get(f"/v1/jobs/{good}/result").json()["outcome"] == "captured"
+        kernels = c.post("/v1/jobs", json=_paper({"algorithm": "broken-kernels"})).json()["id"]
+        assert _finished(c, f"/v1/jobs/{kernels}")["status"] == "succeeded"
+        assert c.get(f"/v1/jobs/{kernels}/result").json()["error"] == (
+            'chaser planner "broken-kernels" at iteration 0: raised RuntimeError: no compiler')
         sweep = c.post("/v1/sweeps", json={"scenarios": [_paper({"algorithm": "bug2"})], "planners": ["bug2"],
                                            "grid": {"planner.clearance": [0.3, 0.6]}})
         assert sweep.status_code in (200, 201, 202), sweep.text
