@@ -22,6 +22,8 @@ Keys (all under ``pathchase:``; ``{id}`` is the sweep's id):
 ``sweep:{id}:result:{i}``         run i's full result document (JSON), kept for the retention
 ``sweep:{id}:result-error:{i}``   why computing it failed (a few seconds: then it is retried)
 ``sweep:{id}:want:{i}``           set while some client waits for run i's result (short TTL)
+``sweep:{id}:attempts``           hash: batch number → attempts of it started so far
+``sweep:{id}:inflight``           hash: batch number → the run a retried attempt is running now
 ================================  =========================================================
 
 The queue limit. A sweep's batches are queue jobs and count against ``PATHCHASE_MAX_QUEUED``
@@ -136,9 +138,17 @@ def k_want(sid: str, index: int) -> str:
     return f"{store.PREFIX}sweep:{sid}:want:{index}"
 
 
+def k_attempts(sid: str) -> str:
+    return f"{store.PREFIX}sweep:{sid}:attempts"
+
+
+def k_inflight(sid: str) -> str:
+    return f"{store.PREFIX}sweep:{sid}:inflight"
+
+
 def sweep_keys(sid: str) -> list[str]:
     return [k_sweep(sid), k_plan(sid), k_bases(sid), k_batches(sid), k_done(sid), k_rows(sid), k_failed(sid),
-            k_cancel(sid), k_results(sid)]
+            k_cancel(sid), k_results(sid), k_attempts(sid), k_inflight(sid)]
 
 
 def batch_id(sid: str, n: int) -> str:

@@ -24,14 +24,22 @@ A full result (``compute_result``) is a run computed again, on a worker like any
 ``sweep:{id}:result:{index}``, and abandoned (at its start, or mid-run) once no client waits for
 it any more (the waiters' key expired).
 
+A retried attempt (the last one's process died) writes each row as its run ends and marks the
+run in flight (``sweep:{id}:inflight``): when the process dies again, the next attempt gives that
+run a failed row and runs the others, so one run that ends its process (a planner calling
+``os._exit``, a crash in native code) costs no other run its result.
+
 Fault injection (``PATHCHASE_FAULT_INJECTION=1``, tests only): a run whose scenario is named
-``__slow__`` sleeps 20 ms after every iteration, as a job does (:mod:`service.tasks`).
+``__slow__`` sleeps 20 ms after every iteration, as a job does (:mod:`service.tasks`); one
+named ``__crash__`` kills its work-horse.
 """
 
 from __future__ import annotations
 
 import json
 import logging
+import os
+import signal
 import time
 from typing import Any
 
@@ -45,6 +53,9 @@ log = logging.getLogger("pathchase.task")
 
 CANCEL_POLL_S = 0.05
 FLUSH_S = 0.25
+#: The failed row's error of a run whose process died on two attempts of its batch.
+DIED = ("the process running it died, twice (the run ends its process: os._exit, a signal, or a crash in "
+        "native code, as a planner may); the other runs of its batch ran on")
 #: How often a result computation checks that someone still waits for it.
 WANT_POLL_S = 0.5
 
@@ -87,6 +98,22 @@ def _run_batch(conn: Any, settings: Settings, sweep_id: str, batch: int) -> str:
     have = conn.hmget(sq.k_rows(sweep_id), [str(i) for i in indices])
     todo = [i for i, h in zip(indices, have) if h is None]
     sq.if_exists(conn, sweep_id, "HSETNX", sq.k_sweep(sweep_id), "started_at", utcnow().isoformat())
+    sq.if_exists(conn, sweep_id, "HINCRBY", sq.k_attempts(sweep_id), str(batch), 1)
+    attempt, died = conn.hget(sq.k_attempts(sweep_id), str(batch)), conn.hget(sq.k_inflight(sweep_id), str(batch))
+    # a retried attempt: the last one's process died (a kill, or a run that ends the process: a
+    # planner calling os._exit, a crash in native code); each row is written as its run ends and
+    # the run in flight is marked, so that a run that kills the process again is the one to fail
+    careful = int(attempt or 0) > 1
+    if died is not None and int(died) in todo:
+        gone = int(died)
+        plan0 = sq.load_plan(conn, sweep_id, bases=[])
+        if plan0 is None:
+            return "deleted"
+        from service.sweeps.rows import failed_row as _failed_row
+
+        sq.write_rows(conn, sweep_id, [(gone, _failed_row(plan0, gone, DIED), True)])
+        log.warning("sweep run %d killed its work-horse on two attempts: marked failed", gone, extra=extra)
+        todo.remove(gone)
     if not todo:
         sq.mark_finished_if_complete(conn, sweep_id)
         return "nothing left"
@@ -129,6 +156,11 @@ def _run_batch(conn: Any, settings: Settings, sweep_id: str, batch: int) -> str:
                 return "cancelled"
             doc = plan.document(index)
             iteration = {"n": 0}
+            if careful:
+                sq.if_exists(conn, sweep_id, "HSET", sq.k_inflight(sweep_id), str(batch), str(index))
+            if settings.fault_injection and doc.get("name") == "__crash__":
+                log.warning("fault injection: killing this work-horse", extra=extra)
+                os.kill(os.getpid(), signal.SIGKILL)
 
             def callback(p: Any, _slow: bool = slow and doc.get("name") == "__slow__", _it: dict[str, int] = iteration) -> None:
                 _it["n"] = p.iteration
@@ -166,8 +198,10 @@ def _run_batch(conn: Any, settings: Settings, sweep_id: str, batch: int) -> str:
                 message = " ".join(f"{type(exc).__name__}: {exc}".split())
                 log.exception("sweep run %d failed: %s", index, message, extra=extra)
                 pending.append((index, failed_row(plan, index, message), True))
-            if time.monotonic() - state["flushed"] >= FLUSH_S:
+            if careful or time.monotonic() - state["flushed"] >= FLUSH_S:
                 flush()
+        if careful:
+            conn.hdel(sq.k_inflight(sweep_id), str(batch))  # the attempt ran to its end
     finally:
         flush()
         sq.mark_finished_if_complete(conn, sweep_id)

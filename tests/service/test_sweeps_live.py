@@ -175,3 +175,23 @@ def test_a_worker_killed_mid_sweep_loses_and_duplicates_no_run(serve, redis_url,
             except ProcessLookupError:
                 pass
             w.wait()
+
+
+def test_a_run_that_kills_its_work_horse_fails_alone(serve, tmp_path: Path) -> None:
+    # one batch of three short runs, the middle one's work-horse killed (fault injection: a planner
+    # calling os._exit, or crashing the interpreter, ends the process the same way)
+    short = dict(TINY, max_iterations=40)
+    spec = {"scenarios": [dict(short, name="first"), dict(short, name="__crash__"), dict(short, name="last")]}
+    srv = serve("--workers", "1", "--data-dir", str(tmp_path / "data"))
+    with srv.client() as c:
+        sweep = c.post("/v1/sweeps", json=spec).json()
+        assert sweep["runs"] == 3 and sweep["batches"] == 1, sweep
+        rec = wait_until(lambda: (r := c.get(f"/v1/sweeps/{sweep['id']}").json())["status"] in
+                         ("succeeded", "failed", "cancelled") and r, 300, "the sweep to end")
+        assert rec["progress"] == {"done": 2, "failed": 1, "total": 3}, rec
+        runs = {r["index"]: r for r in c.get(f"/v1/sweeps/{sweep['id']}/runs").json()}
+        assert runs[0]["outcome"] == runs[2]["outcome"] == "captured", runs
+        assert runs[1]["outcome"] == "failed" and runs[1]["error"].startswith("the process running it died, twice"), runs[1]
+        # the worker lives on
+        again = c.post("/v1/sweeps", json={"scenarios": [short]}).json()
+        assert wait_until(lambda: c.get(f"/v1/sweeps/{again['id']}").json()["status"] == "succeeded", 300, "the next sweep")
