@@ -222,8 +222,8 @@ export class Composer {
         box.append(el("label", { for: id, text: spec.label }), s);
         inputs = [s];
       } else {
-        const attrs = { id, type: spec.kind === "text" ? "text" : "number", placeholder: spec.placeholder || "" };
-        if (spec.kind !== "text") { attrs.step = spec.kind === "int" ? "1" : "any"; attrs.inputmode = spec.kind === "int" ? "numeric" : "decimal"; }
+        const attrs = { id, type: spec.kind === "text" || spec.kind === "json" ? "text" : "number", placeholder: spec.placeholder || "" };
+        if (spec.kind === "json") { attrs.spellcheck = "false"; } else if (spec.kind !== "text") { attrs.step = spec.kind === "int" ? "1" : "any"; attrs.inputmode = spec.kind === "int" ? "numeric" : "decimal"; }
         const i = el("input", attrs);
         box.append(el("label", { for: id, text: spec.label }), i);
         inputs = [i];
@@ -244,8 +244,10 @@ export class Composer {
     const algos = usable.length ? usable : [current];
     const spec = (name) => {
       const p = schema ? schema[name] : null;
-      const kind = name === "algorithm" || (p && p.enum) ? "select" : p && p.type === "boolean" ? "bool" : p && p.type === "integer" ? "int" : "num";
-      const dflt = p && p.default !== undefined ? String(p.default) : "";
+      // a list or a nested model of a plugin's settings is edited as JSON text
+      const kind = name === "algorithm" || (p && p.enum) ? "select" : p && p.type === "boolean" ? "bool" : p && p.type === "integer" ? "int"
+        : p && (p.type === "array" || p.type === "object") ? "json" : "num";
+      const dflt = p && p.default !== undefined ? (kind === "json" ? JSON.stringify(p.default) : String(p.default)) : "";
       const bounds = p ? [p.minimum !== undefined ? `≥ ${p.minimum}` : p.exclusiveMinimum !== undefined ? `> ${p.exclusiveMinimum}` : "",
         p.maximum !== undefined ? `≤ ${p.maximum}` : p.exclusiveMaximum !== undefined ? `< ${p.exclusiveMaximum}` : ""].filter(Boolean).join(", ") : "";
       return {
@@ -273,6 +275,8 @@ export class Composer {
         f.inputs[1].value = Array.isArray(v) && v.length > 1 ? String(v[1]) : "";
       } else if (f.spec.kind === "select" && v !== undefined && !f.spec.options.includes(v)) {
         f.inputs[0].value = "";  // an unknown value stays in the JSON (the API will say so)
+      } else if (f.spec.kind === "json") {
+        f.inputs[0].value = v === undefined ? "" : JSON.stringify(v);
       } else {
         f.inputs[0].value = v === undefined || v === null ? "" : String(v);
       }
@@ -289,7 +293,10 @@ export class Composer {
       const x = num(f.inputs[0]), y = num(f.inputs[1]);
       value = x === undefined && y === undefined ? undefined : [x === undefined ? 0 : x, y === undefined ? 0 : y];
     } else if (f.spec.kind === "int" || f.spec.kind === "num") value = num(f.inputs[0]);
-    else if (f.spec.kind === "bool") value = f.inputs[0].value === "" ? undefined : f.inputs[0].value === "true";
+    else if (f.spec.kind === "json") {
+      const text = f.inputs[0].value.trim();
+      try { value = text === "" ? undefined : JSON.parse(text); } catch (err) { this.showError(path, `not valid JSON: ${err.message}`); return; }
+    } else if (f.spec.kind === "bool") value = f.inputs[0].value === "" ? undefined : f.inputs[0].value === "true";
     else value = f.inputs[0].value === "" ? undefined : f.inputs[0].value;
     if (typeof value === "number" && !Number.isFinite(value)) { this.showError(path, "not a number"); return; }
     setPath(this.doc, path, value);

@@ -317,3 +317,38 @@ def test_narrow_screen(browser: Any, server: Server, viewport: dict[str, int]) -
 def _paper(server: Server) -> dict[str, Any]:
     with server.client() as c:
         return c.get("/v1/scenarios/paper").json()
+
+
+def test_a_plugins_list_and_nested_settings_are_edited_as_json(page: Any, server: Server) -> None:
+    # a catalogue with a plugin whose settings are a list and a nested model (GET /v1/planners as
+    # a server with such a plugin installed answers it)
+    with server.client() as c:
+        catalogue = c.get("/v1/planners").json()
+    catalogue["planners"].append({
+        "name": "listy", "distribution": "a-plugin", "version": "1.0", "summary": "Headings from a list.", "error": None,
+        "settings": {"offsets": {"type": "array", "default": [0.0, 0.5], "description": "Heading offsets (rad)."},
+                     "weights": {"type": "object", "default": {"goal": 1.0}, "description": "Cost weights."}},
+    })
+    page.route("**/v1/planners", lambda route: route.fulfill(status=200, content_type="application/json",
+                                                             body=json.dumps(catalogue)))
+    open_viewer(page, server.url)
+    page.select_option("#f-planner_algorithm", "listy")
+    page.click("#more-planner summary")  # its settings other than the paper's are under "more"
+    offsets, weights = page.locator("#f-planner_offsets"), page.locator("#f-planner_weights")
+    expect(offsets).to_have_attribute("type", "text")
+    expect(offsets).to_have_attribute("placeholder", "[0,0.5]")
+    expect(weights).to_have_attribute("placeholder", '{"goal":1}')
+    offsets.fill("[0.1, -0.2, 0.3]")
+    weights.fill('{"goal": 2, "clearance": 0.5}')
+    doc = json.loads(page.input_value("#scenario-json"))
+    assert doc["planner"]["offsets"] == [0.1, -0.2, 0.3] and doc["planner"]["weights"] == {"goal": 2, "clearance": 0.5}
+    # and back: the document's value shown in its field
+    doc["planner"]["offsets"] = [1.5]
+    page.fill("#scenario-json", json.dumps(doc))
+    expect(offsets).to_have_value("[1.5]")
+    offsets.fill("[0.1,")
+    err = page.locator("[data-field='planner.offsets'] .field-error")
+    expect(err).to_be_visible()
+    expect(err).to_contain_text("not valid JSON")
+    assert json.loads(page.input_value("#scenario-json"))["planner"]["offsets"] == [1.5]  # left as it was
+    assert page.errors == []
