@@ -92,16 +92,38 @@ def estimate_velocity(seen: Sequence[tuple[int, np.ndarray]], lo: np.ndarray, hi
     """
     if len(seen) < 2:
         return np.zeros(2)
+    # in Python floats: the same operations as on arrays of two, without numpy's cost per call
     (k2, o2), (k3, o3) = seen[-2], seen[-1]
-    delta = (o3 - o2) / float(k3 - k2)
+    x2, y2, x3, y3 = float(o2[0]), float(o2[1]), float(o3[0]), float(o3[1])
     if len(seen) >= 3:
         k1, o1 = seen[-3]
         if k3 - k2 == 1 and k2 - k1 == 1:
-            (nx, ny), vel = reflect_one(o2, o2 - o1, lo, hi, room)
-            x3, y3 = float(o3[0]), float(o3[1])
+            (nx, ny), vel = reflect_one((x2, y2), (x2 - float(o1[0]), y2 - float(o1[1])), lo, hi, room)
             if max(abs(nx - x3), abs(ny - y3)) <= 1e-9 * max(1.0, abs(x3), abs(y3)):
                 return np.array(vel, dtype=float)
-    return np.asarray(delta, dtype=float)
+    dk = float(k3 - k2)
+    return np.array(((x3 - x2) / dk, (y3 - y2) / dk))
+
+
+class _Points:
+    """A growing (n, 2) array of floats, one point appended at a time, read as a fresh copy
+    (a copy of a contiguous block: cheap, where building it again from a list of points is not)."""
+
+    def __init__(self) -> None:
+        self._buf = np.empty((32, 2))
+        self._n = 0
+
+    def __len__(self) -> int:
+        return self._n
+
+    def append(self, point: np.ndarray) -> None:
+        if self._n == len(self._buf):
+            self._buf = np.concatenate([self._buf, np.empty_like(self._buf)])
+        self._buf[self._n] = point
+        self._n += 1
+
+    def array(self) -> np.ndarray:
+        return self._buf[: self._n].copy()
 
 
 class View(Obstacles):
@@ -127,7 +149,7 @@ class View(Obstacles):
         self._n_static = 0
         self.static_version = 0  # increments whenever the remembered static obstacles change
         self._positions: list[np.ndarray] = []
-        self._target: list[np.ndarray] = []
+        self._target = _Points()
         self._tracks: dict[int, _Track] = {}
         self._visible: tuple[int, ...] = ()
         self._now = np.zeros((0, 2))
@@ -144,7 +166,7 @@ class View(Obstacles):
         self.k = int(obs.k)
         self._positions.append(np.asarray(obs.position, dtype=float).copy())
         if obs.target is not None:
-            self._target.append(np.asarray(obs.target, dtype=float).copy())
+            self._target.append(np.asarray(obs.target, dtype=float).reshape(2))
         if obs.whole and len(self._memory):
             # Pieces of an obstacle now known whole add nothing but work: drop them.
             keep = ~np.isin(self._memory.owners, list(obs.whole))
@@ -204,7 +226,7 @@ class View(Obstacles):
     @property
     def target_track(self) -> np.ndarray:
         """The target's observed positions so far, (n, 2) (the chaser's view; empty otherwise)."""
-        return np.asarray(self._target).reshape(-1, 2)
+        return self._target.array()
 
     @property
     def n_static(self) -> int:
