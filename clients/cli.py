@@ -143,9 +143,7 @@ def list_scenarios(
     origin: Annotated[Optional[str], typer.Option("--origin", metavar="X,Y", help="With --import of a bare PNG/PGM: the image's lower-left corner (default 0,0).")] = None,
     target_step: Annotated[Optional[float], typer.Option("--target-step", help="With --import: the target's step (the chaser's is 1.5 x).")] = None,
 ) -> None:
-    """List the built-in scenarios, print one as JSON (``paper`` is the paper's Figure 15),
-    ``--generate FAMILY --count N --seed S --out DIR`` scenario files, or ``--import FILE`` a
-    user's map as a scenario (see docs/import.md)."""
+    """The built-in scenarios (list, --show), generated ones (--generate) or your own map (--import)."""
     from planner_core import scenarios
     from planner_core.errors import ScenarioError
 

@@ -35,8 +35,7 @@ def planners(
     as_json: Annotated[bool, typer.Option("--json", help="Print the list as JSON (what GET /v1/planners answers).")] = False,
     check: Annotated[str | None, typer.Option("--check", metavar="NAME", help="Run the planner contract on NAME (planner_core.testing.check_planner).")] = None,
 ) -> None:
-    """List every planner found in the ``pathchase.planners`` entry-point group (built-in and
-    plugins: name, distribution, summary, settings), or check one against the contract."""
+    """Every planner in the 'pathchase.planners' entry points (built-in and plugins), or --check NAME."""
     from planner_core.errors import ScenarioError
     from planner_core.planners.registry import catalogue
 
