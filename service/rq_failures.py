@@ -6,11 +6,26 @@ without importing each other (which would be an import circle).
 
 from __future__ import annotations
 
+import os
+import re
+
 from rq.job import Job
+
+_HORSE_DIED = re.compile(r"waitpid returned (\d+)")
+
+
+def _how_it_ended(line: str) -> str:
+    """``line``, with RQ's raw wait status of a work-horse that exited by itself said in words
+    (as a planner calling ``os._exit`` makes it; RQ itself names a signal that killed one)."""
+    m = _HORSE_DIED.search(line)
+    if m is None or not os.WIFEXITED(int(m.group(1))):
+        return line
+    return f"{line} (the process running it exited with status {os.WEXITSTATUS(int(m.group(1)))}: os._exit or a crash)"
 
 
 def last_failure(job: Job) -> str:
-    """The last line of the job's latest exception, or "unknown reason"."""
+    """The last line of the job's latest exception (a work-horse's death said in words), or
+    "unknown reason"."""
     text = ""
     try:
         res = job.latest_result()
@@ -21,4 +36,4 @@ def last_failure(job: Job) -> str:
     if not text:
         text = getattr(job, "exc_info", None) or ""
     lines = [ln.strip() for ln in str(text).strip().splitlines() if ln.strip()]
-    return lines[-1].rstrip(";") if lines else "unknown reason"
+    return _how_it_ended(lines[-1].rstrip(";")) if lines else "unknown reason"
