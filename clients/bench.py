@@ -676,6 +676,26 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(out)
 
 
+_KNOWS = {"map": "every static obstacle from the start", "sensors": "only what its sensors saw"}
+
+
+def information_note(rows: Sequence[dict[str, Any]], scope: str = "Every row") -> str:
+    """One line under a table: what its rows had to go on. The rows of ``scope`` chase the same
+    cases and the same target, of which a chaser sees positions only; rows of one ``knowledge``
+    had equal information, and the line names which rows those are."""
+    groups: dict[str, list[str]] = {}
+    for r in rows:
+        if r.get("knowledge") is not None:
+            groups.setdefault(str(r["knowledge"]), []).append(str(r.get("planner")))
+    parts = [f"{k} ({_KNOWS.get(k, k)}): {', '.join(dict.fromkeys(ps))}" for k, ps in groups.items()]
+    line = f"{scope}: the same cases and the same target, seen as positions only."
+    if parts:
+        line += " Equal information within each knowledge: " + "; ".join(parts) + "."
+    else:
+        line += " What each chaser knew: its scenario's planner.knowledge."
+    return line + " Collisions recounted independently."
+
+
 def print_table(rows: Sequence[dict[str, Any]], console: Any = None) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -683,7 +703,8 @@ def print_table(rows: Sequence[dict[str, Any]], console: Any = None) -> None:
     console = console or Console(width=None if sys.stdout.isatty() else 140)
     for suite in dict.fromkeys(r["suite"] for r in rows):
         sub = [r for r in rows if r["suite"] == suite]
-        table = Table(title=f"suite {suite}", title_justify="left")
+        table = Table(title=f"suite {suite}", title_justify="left", caption=information_note(sub),
+                      caption_justify="left")
         cols = _columns(sub)
         for head, _, _ in cols:
             table.add_column(head, justify="left" if head in ("planner", "axis") else "right")
@@ -713,7 +734,8 @@ def write_report(out: Path, rows: Sequence[dict[str, Any]], records: Sequence[di
              f"Machine: {meta.get('machine')}. Date: {meta.get('date')}. Runs: {len(records)} "
              f"({meta.get('mode')}). Bench wall time: {meta.get('bench_wall_s', 0):.1f} s.", ""]
     for suite in dict.fromkeys(r["suite"] for r in rows):
-        lines += [f"## {suite}", "", markdown_table([r for r in rows if r["suite"] == suite]), ""]
+        sub = [r for r in rows if r["suite"] == suite]
+        lines += [f"## {suite}", "", markdown_table(sub), "", information_note(sub), ""]
     lines += [
         "Columns: success = captured with no collision of either robot (recounted independently) / runs; "
         "coll. = chaser iterations in collision (recount); capture ratio = median of capture iteration / "

@@ -40,7 +40,12 @@ def _print_rows(rows: list[Any]) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title="sweep rows (means with 95 % bootstrap intervals)", title_justify="left")
+    from clients.bench import information_note
+
+    note = information_note([{"knowledge": r.group.get("knowledge", r.group.get("planner.knowledge")), "planner": r.group.get("planner") or r.planner}
+                             for r in rows], scope="Rows of one scenario set")
+    table = Table(title="sweep rows (means with 95 % bootstrap intervals)", title_justify="left", caption=note,
+                  caption_justify="left")
     keys = list(dict.fromkeys(k for r in rows for k in r.group))
     for head in [*keys, "runs", "success", "coll.", "capture ratio", "path ratio"]:
         table.add_column(head, justify="left" if head in keys else "right")

@@ -130,7 +130,7 @@ def plots(suite: str, runs: list[dict[str, Any]], img: Path) -> list[Path]:
 
 def page(results: dict[str, tuple[list[dict[str, Any]], list[dict[str, Any]], float]], args: argparse.Namespace, page_path: Path,
          images: dict[str, list[Path]]) -> str:
-    from clients.bench import markdown_table
+    from clients.bench import information_note, markdown_table
 
     # the command that makes these runs afresh (--reuse only re-reads them from --runs-dir)
     shown, skip = [], False
@@ -174,7 +174,7 @@ def page(results: dict[str, tuple[list[dict[str, Any]], list[dict[str, Any]], fl
                   f"{len(rows)} rows, {len(runs)} runs in {seconds:.0f} s ({ran or 'when and commit not recorded'}); "
                   f"chaser collisions {collisions} (recounted). "
                   f"Command: `{command}`.", "",
-                  markdown_table(rows), ""]
+                  markdown_table(rows), "", information_note(rows), ""]
         for img in images[suite]:
             rel = os.path.relpath(img, page_path.parent)
             lines += [f"![{img.stem.replace('_', ' ')}]({rel})", ""]

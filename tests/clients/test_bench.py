@@ -154,6 +154,42 @@ def test_local_rows_and_records() -> None:
     assert md.count("\n") == len(rows) + 1
 
 
+def test_every_table_says_what_its_rows_knew() -> None:
+    """The terminal table, the report and the sweep's table each carry one line naming which rows
+    had equal information (one knowledge value) and that the target is the same for all."""
+    import io
+
+    from rich.console import Console
+
+    from clients.cli_sweep import _print_rows
+    from clients.models import SweepRow
+
+    rows = [{"suite": "random", "planner": p, "knowledge": k, "aim": "intercept", "runs": 2}
+            for k in ("map", "sensors") for p in ("predictive", "visibility")]
+    note = B.information_note(rows)
+    assert "the same target" in note
+    assert "map (every static obstacle from the start): predictive, visibility" in note
+    assert "sensors (only what its sensors saw): predictive, visibility" in note
+    buf = io.StringIO()
+    B.print_table(rows, console=Console(file=buf, width=400))
+    assert "Equal information within each knowledge" in buf.getvalue()
+    assert "What each chaser knew: its scenario's planner.knowledge" in B.information_note([{"suite": "x"}])
+
+    out = io.StringIO()
+    sweep_rows = [SweepRow(suite="s", planner="pso-ba", group={"planner": "pso-ba", "knowledge": "sensors"}, runs=3)]
+    import clients.cli_sweep as cs
+
+    real = cs.sys.stdout
+    cs.sys.stdout = out
+    try:
+        _print_rows(sweep_rows)
+    finally:
+        cs.sys.stdout = real
+    text = " ".join(out.getvalue().split())
+    assert "Rows of one scenario set: the same cases and the same target" in text
+    assert "sensors (only what its sensors saw): pso-ba" in text
+
+
 def test_static_target_path_ratio_against_the_geodesic() -> None:
     from planner_core.suites.generators import generate
 
