@@ -8,8 +8,9 @@ scores against.
 **Moving AI** (Sturtevant 2012; ``.map`` / ``.scen``, see the data's SOURCE.md):
 
 * a ``.map`` has the header ``type octile`` / ``height H`` / ``width W`` / ``map`` and H rows of
-  W characters; ``.``, ``G`` and ``S`` are passable, everything else (``@``, ``O``, ``T``,
-  ``W``, …) is blocked. CRLF line ends are accepted;
+  W characters; ``.``, ``G`` and ``S`` are passable, ``@``, ``O``, ``T`` and ``W`` blocked. CRLF
+  line ends and blanks at the end of a row are accepted; another letter, a row of another
+  length or more rows than the header's height are errors naming the line;
 * blocked cell (column c, row r) is the closed unit square [c, c+1] × [r, r+1] (x = column,
   y = row, as in the files: the picture is mirrored top to bottom, the geometry is not
   affected); the squares are united (shapely), collinear vertices dropped, and the union is cut
@@ -74,6 +75,7 @@ __all__ = [
 ]
 
 PASSABLE = frozenset(".GS")
+TERRAIN = ".GS@OTW"  #: every letter of the format: the passable ones, then the blocked ones
 MAX_POLYGON_VERTICES = 500  # below the schema's 1000 per polygon
 PAPER_CHASER_STEP = 1.5
 #: The built-in planners' length settings and their defaults (at the paper's scale).
@@ -166,13 +168,25 @@ def parse_map(source: str | bytes | os.PathLike[str], name: str = "") -> GridMap
         h, w = int(header["height"]), int(header["width"])
     except (KeyError, ValueError):
         raise ValueError("map: header needs 'height H' and 'width W'") from None
-    rows = lines[i : i + h]
-    if len(rows) < h or any(len(r) < w for r in rows):
-        # name the first row that is missing or short by its line of the file (1-based)
-        bad = next((n for n, r in enumerate(rows) if len(r) < w), len(rows))
+    if h < 1 or w < 1:
+        raise ValueError(f"map: height and width must be at least 1, got height {h}, width {w}")
+    # trailing blanks end a row (some editors leave them); anything else must be a cell
+    rows = [r.rstrip(" \t") for r in lines[i : i + h]]
+    expected = f"expected {h} rows of {w} characters after the 'map' line"
+    if len(rows) < h or any(len(r) != w for r in rows):
+        # name the first row that is missing or of the wrong length by its line of the file (1-based)
+        bad = next((n for n, r in enumerate(rows) if len(r) != w), len(rows))
         got = f"line {i + bad + 1} has {len(rows[bad])}" if bad < len(rows) else f"the file ends at line {i + bad}"
-        raise ValueError(f"map: expected {h} rows of {w} characters after the 'map' line, but {got}")
-    grid = np.array([[ch not in PASSABLE for ch in r[:w]] for r in rows], dtype=bool)
+        raise ValueError(f"map: {expected}, but {got}")
+    extra = next((n for n in range(i + h, len(lines)) if lines[n].strip()), None)
+    if extra is not None:
+        raise ValueError(f"map: {expected}, but line {extra + 1} holds one more (does the header's height match?)")
+    for n, r in enumerate(rows):
+        bad_col = next((c for c, ch in enumerate(r) if ch not in TERRAIN), None)
+        if bad_col is not None:
+            raise ValueError(f"map: line {i + n + 1}, column {bad_col + 1}: {r[bad_col]!r} is not a terrain letter "
+                             f"({' '.join(TERRAIN)})")
+    grid = np.array([[ch not in PASSABLE for ch in r] for r in rows], dtype=bool)
     return GridMap(name=name, blocked=grid)
 
 
@@ -400,8 +414,19 @@ def parse_barn_world(source: str | bytes | os.PathLike[str]) -> list[tuple[float
             continue  # the <state> copy: no geometry, already counted
         if pose.text is None or radius.text is None:
             raise ValueError(f"world: model {name!r} has an empty <pose> or <radius>")
-        x, y = (float(v) for v in pose.text.split()[:2])
-        out[name] = (x, y, float(radius.text))
+        try:
+            x, y = (float(v) for v in pose.text.split()[:2])
+        except ValueError:
+            raise ValueError(f"world: model {name!r}: <pose> {pose.text.strip()!r} does not start with two numbers x y") from None
+        try:
+            r = float(radius.text)
+        except ValueError:
+            raise ValueError(f"world: model {name!r}: <radius> {radius.text.strip()!r} is not a number") from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise ValueError(f"world: model {name!r}: <pose> {pose.text.strip()!r} is not finite")
+        if not (math.isfinite(r) and r > 0.0):
+            raise ValueError(f"world: model {name!r}: <radius> {radius.text.strip()!r} must be a positive number")
+        out[name] = (x, y, r)
     return list(out.values())
 
 

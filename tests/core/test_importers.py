@@ -268,3 +268,54 @@ def test_a_movingai_map_cut_short_names_the_line(tmp_path: Path, rows: str, word
     with pytest.raises(ImportProblem) as e:
         import_map(path)
     assert str(e.value).startswith("cut.map: map: expected 3 rows of 8 characters") and words in str(e.value)
+
+
+def test_every_movingai_terrain_letter_passable_or_blocked_as_the_format_says(tmp_path: Path) -> None:
+    # the format: . G S passable (S is swamp), @ O out of bounds, T trees, W water: blocked
+    rows = ["........", ".G.@.O..", "........", ".T.S.W..", "........"]
+    path = tmp_path / "letters.map"
+    path.write_text("type octile\nheight 5\nwidth 8\nmap\n" + "\n".join(rows) + "\n")
+    doc = import_map(path, target=(0.5, 0.5), goal=(7.5, 4.5), chaser=(7.5, 0.5))
+    want = shapely.union_all([shapely.box(c, r, c + 1, r + 1) for r, c in [(1, 3), (1, 5), (3, 1), (3, 5)]])
+    assert shapely.symmetric_difference(want, _obstacles(doc)).area < 1e-9
+
+
+@pytest.mark.parametrize(("header", "rows", "words"), [
+    ("height 0\nwidth 8", "", "height and width must be at least 1, got height 0, width 8"),
+    ("height -2\nwidth 8", "........\n", "line 2: 'height' needs a whole number, got '-2'"),
+    ("height 2\nwidth 8", "........\n.........\n", "expected 2 rows of 8 characters after the 'map' line, but line 6 has 9"),
+    ("height 2\nwidth 8", "........\n........\n........\n", "but line 7 holds one more (does the header's height match?)"),
+    ("height 2\nwidth 8", "........\n...X....\n", "line 6, column 4: 'X' is not a terrain letter (. G S @ O T W)"),
+])
+def test_a_movingai_map_that_disagrees_with_its_header_names_the_line(tmp_path: Path, header: str, rows: str,
+                                                                       words: str) -> None:
+    path = tmp_path / "bad.map"
+    path.write_text(f"type octile\n{header}\nmap\n{rows}")
+    with pytest.raises(ImportProblem) as e:
+        import_map(path)
+    assert str(e.value).startswith("bad.map: ") and words in str(e.value)
+
+
+def test_a_movingai_row_may_end_in_blanks_and_the_file_in_blank_lines(tmp_path: Path) -> None:
+    path = tmp_path / "blanks.map"
+    path.write_text("type octile\nheight 2\nwidth 4\nmap\n.@..  \n....\t\n\n\n")
+    doc = import_map(path, target=(0.5, 0.5), goal=(3.5, 0.5), chaser=(3.5, 1.5))
+    assert doc["static_obstacles"] == [{"type": "rectangle", "min": [1.0, 0.0], "max": [2.0, 1.0]}]
+
+
+@pytest.mark.parametrize(("pose", "radius", "words"), [
+    ("-1 7 0 0 0 0", "-0.5", "model 'unit_cylinder_0': <radius> '-0.5' must be a positive number"),
+    ("-1 7 0 0 0 0", "0", "<radius> '0' must be a positive number"),
+    ("-1 7 0 0 0 0", "big", "<radius> 'big' is not a number"),
+    ("nan 7 0 0 0 0", "0.075", "<pose> 'nan 7 0 0 0 0' is not finite"),
+    ("abc 7 0 0 0 0", "0.075", "<pose> 'abc 7 0 0 0 0' does not start with two numbers x y"),
+    ("-1", "0.075", "<pose> '-1' does not start with two numbers x y"),
+])
+def test_a_barn_cylinder_with_a_bad_pose_or_radius_is_named(tmp_path: Path, pose: str, radius: str, words: str) -> None:
+    model = (f"<model name='unit_cylinder_0'><pose>{pose}</pose><link name='link'><collision name='c'><geometry>"
+             f"<cylinder><radius>{radius}</radius><length>1</length></cylinder></geometry></collision></link></model>")
+    path = tmp_path / "bad.world"
+    path.write_text(f"<?xml version='1.0'?><sdf version='1.6'><world name='default'>{model}</world></sdf>")
+    with pytest.raises(ImportProblem) as e:
+        import_map(path)
+    assert str(e.value).startswith("bad.world: ") and words in str(e.value)
