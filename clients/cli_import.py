@@ -60,7 +60,8 @@ def import_command(
     try:
         doc = import_map(file, target=start, goal=parse_xy("--goal", goal), chaser=parse_xy("--chaser", chaser),
                          track=points, resolution=resolution, origin=parse_xy("--origin", origin),
-                         target_step=target_step)
+                         target_step=target_step,
+                         track_start=f"--track {track.name} line {lines[0]}" if track is not None else "")
     except ImportProblem as exc:
         fail(str(exc))
     except OSError as exc:

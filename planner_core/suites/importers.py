@@ -27,8 +27,8 @@ reached from every other. The room is the map's extent.
 Robots: ``target``, ``goal`` and ``chaser`` (world coordinates) where given; otherwise, among
 the free points at least :data:`CLEARANCE` × the chaser's step from every obstacle (cell
 centres for grids; a lattice for BARN), the target starts at one end and the chaser at the
-other of the pair farthest apart (two farthest-point sweeps), and the goal is the point
-farthest from both. BARN worlds default to the challenge's start (chaser) and goal (target, a
+other of the pair farthest apart (two farthest-point sweeps); when one of them is given, the
+other starts at the point farthest from it; the goal is the point farthest from both. BARN worlds default to the challenge's start (chaser) and goal (target, a
 static one). A ``track`` (x, y rows) replaces the goal; without ``target`` the track's first
 row is the target's start and the rest its track. The steps: ``target_step`` (default the
 room's longer side / 300, at least a quarter cell; with a track, at least its longest step),
@@ -281,14 +281,27 @@ def _candidates(region: Any, points: np.ndarray, clearance: float) -> np.ndarray
     return out
 
 
-def _spread(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _spread(points: np.ndarray, a_given: Sequence[float] | None = None,
+            b_given: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(a, b, c): a and b nearly the farthest pair (two farthest-point sweeps from the centroid),
-    c the point farthest from both."""
-    a = points[int(np.argmax(np.hypot(*(points - points.mean(axis=0)).T)))]
-    b = points[int(np.argmax(np.hypot(*(points - a).T)))]
-    a = points[int(np.argmax(np.hypot(*(points - b).T)))]
-    c = points[int(np.argmax(np.minimum(np.hypot(*(points - a).T), np.hypot(*(points - b).T))))]
-    return a, b, c
+    c the point farthest from both. A given a (or b) stays, and the other is the point farthest
+    from it: a robot placed by default is never put beside one placed by hand."""
+
+    def farthest(*fixed: np.ndarray) -> np.ndarray:
+        d = np.min([np.hypot(*(points - f).T) for f in fixed], axis=0)
+        out: np.ndarray = points[int(np.argmax(d))]
+        return out
+
+    if a_given is None and b_given is None:
+        b = farthest(farthest(points.mean(axis=0)))
+        a = farthest(b)
+    elif a_given is None:
+        b = np.asarray(b_given, dtype=float)
+        a = farthest(b)
+    else:
+        a = np.asarray(a_given, dtype=float)
+        b = farthest(a) if b_given is None else np.asarray(b_given, dtype=float)
+    return a, b, farthest(a, b)
 
 
 # ============================================================================ the document
@@ -305,10 +318,12 @@ def import_map(
     origin: Sequence[float] | None = None,
     target_step: float | None = None,
     name: str | None = None,
+    track_start: str = "the track's first point",
 ) -> dict[str, Any]:
     """The scenario document (``pathchase.scenario/1``) of the map at ``path`` (see the module
     docstring for the formats and defaults). ``resolution`` and ``origin`` apply to a bare
-    PNG / PGM image only (a ROS YAML gives its own)."""
+    PNG / PGM image only (a ROS YAML gives its own). ``track_start`` names the track's first
+    point in messages when it is the target's start (the CLI: its CSV line)."""
     path = Path(path)
     kind = FORMATS.get(path.suffix.lower())
     if kind is None:
@@ -323,8 +338,10 @@ def import_map(
     track_pts = [(float(p[0]), float(p[1])) for p in track] if track else []
     if track_pts and goal is not None:
         raise ImportProblem("--goal: a track replaces the goal (the target stays at the track's last point)")
+    target_label = "--target"
     if track_pts and target is None:
         target, track_pts = track_pts[0], track_pts[1:]
+        target_label = f"{track_start} (the target's start)"
         if not track_pts:
             raise ImportProblem("--track: one row is only a start; a track needs at least two rows")
 
@@ -368,7 +385,7 @@ def import_map(
         raise ImportProblem("--target-step: must be a positive number")
     c_step = 1.5 * t_step
 
-    for label, p in (("--target", target), ("--goal", goal), ("--chaser", chaser)):
+    for label, p in ((target_label, target), ("--goal", goal), ("--chaser", chaser)):
         if p is not None:
             _check_placed(label, p, room, region, grid)
     if target is None or chaser is None or (goal is None and not track_pts):
@@ -380,9 +397,9 @@ def import_map(
                     _check_placed(f"{label} (not given: the BARN default)", p, room, region, grid)
         else:
             cand = _candidates(region, lattice, CLEARANCE * c_step)
-            if len(cand) < 2:
+            if len(cand) < (1 if target is not None and chaser is not None else 2):
                 raise ImportProblem("the free space is too small to place the robots: give --target and --chaser")
-            defaults = _spread(cand)
+            defaults = _spread(cand, target, chaser)
         target = target if target is not None else defaults[0].tolist()
         chaser = chaser if chaser is not None else defaults[1].tolist()
         if goal is None and not track_pts:
@@ -456,6 +473,9 @@ def _check_placed(label: str, p: Sequence[float], room: dict[str, float], region
         raise ImportProblem(f"{label} {x:g},{y:g}: outside the map ({room['xmin']:g}..{room['xmax']:g} x "
                             f"{room['ymin']:g}..{room['ymax']:g})")
     if not shapely.contains_xy(region, x, y):
+        if shapely.intersects_xy(region, x, y):  # on the border: a collision (docs/scenario.md#words)
+            raise ImportProblem(f"{label} {x:g},{y:g}: on the border of the free space (an obstacle's edge or the "
+                                f"map's): move it inside")
         if grid is None:
             raise ImportProblem(f"{label} {x:g},{y:g}: not in the free space kept (inside a cylinder or a pocket cut off)")
         h, w = grid.blocked.shape

@@ -50,6 +50,33 @@ def test_import_a_track_and_its_errors_name_the_csv_line(tmp_path: Path) -> None
     assert_bad_input(pathchase("scenarios", "--import", str(floor), "--track", str(csv)), "walk.csv line 3")
 
 
+def test_import_a_track_from_a_wall_names_its_csv_line_and_the_chaser_starts_far_from_it(tmp_path: Path) -> None:
+    import math
+
+    floor = _floor(tmp_path)  # 15 x 10 at resolution 0.5, a wall at x in [7, 8], y in [2.5, 7.5]
+    csv = tmp_path / "walk.csv"
+    csv.write_text("x,y\n7.5,5\n7.5,5.2\n")
+    assert_bad_input(pathchase("scenarios", "--import", str(floor), "--resolution", "0.5", "--track", str(csv)),
+                     "--track walk.csv line 2 (the target's start) 7.5,5: the map's pixel")
+    csv.write_text("x,y\n" + "".join(f"{1 + 0.2 * i},1\n" for i in range(10)))
+    proc = pathchase("scenarios", "--import", str(floor), "--resolution", "0.5", "--track", str(csv))
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["target"]["start"] == [1.0, 1.0]
+    assert math.dist(doc["chaser"]["start"], (1.0, 1.0)) > 0.8 * math.hypot(15.0, 10.0)
+
+
+@pytest.mark.parametrize(("name", "text", "words"), [
+    ("zero.map", "type octile\nheight 0\nwidth 4\nmap\n", "height and width must be at least 1"),
+    ("bad.world", "<sdf version='1.6'><world name='default'><model name='unit_cylinder_0'><pose>-1 7 0 0 0 0</pose>"
+                  "<link name='l'><collision name='c'><geometry><cylinder><radius>-0.5</radius></cylinder></geometry>"
+                  "</collision></link></model></world></sdf>", "<radius> '-0.5' must be a positive number"),
+])
+def test_import_a_map_with_impossible_sizes_exits_2(tmp_path: Path, name: str, text: str, words: str) -> None:
+    (tmp_path / name).write_text(text)
+    assert_bad_input(pathchase("scenarios", "--import", str(tmp_path / name)), words)
+
+
 @pytest.mark.parametrize(("args", "words"), [
     # y = 10 is in image row 9 of 20 (row 0 at the top: y in [19, 20))
     (["--target", "15.2,10"], "pixel (row 9, column 15 from the top left) is occupied"),

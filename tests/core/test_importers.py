@@ -319,3 +319,66 @@ def test_a_barn_cylinder_with_a_bad_pose_or_radius_is_named(tmp_path: Path, pose
     with pytest.raises(ImportProblem) as e:
         import_map(path)
     assert str(e.value).startswith("bad.world: ") and words in str(e.value)
+
+
+def _clear_cell_centres(occ: np.ndarray, clearance: float) -> np.ndarray:
+    """Centres of the free pixels (1 length each, origin 0) at least ``clearance`` from every
+    occupied pixel and from the image's border: where a default robot may stand."""
+    h, w = occ.shape
+    walls = shapely.union_all([_pixel_boxes(occ, 1.0, (0.0, 0.0)), shapely.box(0, 0, w, h).exterior])
+    rr, cc = np.nonzero(~occ)
+    pts = np.column_stack([cc + 0.5, h - rr - 0.5])
+    return pts[shapely.distance(shapely.points(pts), walls) >= clearance - 1e-9]
+
+
+def test_a_robot_placed_by_default_is_the_farthest_from_those_placed_by_hand(tmp_path: Path) -> None:
+    occ = _occupancy()
+    occ[3:9, 28:34] = occ[4:8, 29:33] = True  # no pocket: every free pixel is reachable
+    path = tmp_path / "floor.png"
+    PIL.fromarray(np.where(occ, 0, 255).astype(np.uint8), "L").save(path)
+    alone = parse_scenario(import_map(path))
+
+    def farthest(*fixed: tuple[float, float], step: float = alone.chaser.step) -> float:
+        clear = _clear_cell_centres(occ, CLEARANCE * step)
+        return float(np.max(np.min([np.hypot(*(clear - np.asarray(f)).T) for f in fixed], axis=0)))
+
+    # the target where the chaser stands by default: the chaser goes to the other end of the room
+    near = alone.chaser.start
+    sc = parse_scenario(import_map(path, target=near))
+    assert sc.target.start == near
+    assert math.dist(sc.chaser.start, near) == pytest.approx(farthest(near))
+    assert math.dist(sc.chaser.start, near) > 0.6 * math.hypot(40.0, 30.0)
+    sc = parse_scenario(import_map(path, chaser=alone.target.start))
+    assert math.dist(sc.target.start, alone.target.start) == pytest.approx(farthest(alone.target.start))
+    # both given: the goal is the clear point farthest from the two
+    t, c = (3.5, 3.5), (5.5, 26.5)
+    sc = parse_scenario(import_map(path, target=t, chaser=c))
+    assert min(math.dist(sc.target.goal, t), math.dist(sc.target.goal, c)) == pytest.approx(farthest(t, c))
+    # a track's first point is the target's start: the chaser starts far from it
+    inward = np.subtract((20.0, 15.0), near) / math.dist((20.0, 15.0), near)  # toward the middle of the room
+    track = [(near[0] + 0.45 * i * inward[0], near[1] + 0.45 * i * inward[1]) for i in range(6)]
+    sc = parse_scenario(import_map(path, track=track))
+    assert sc.target.start == near
+    assert math.dist(sc.chaser.start, near) == pytest.approx(farthest(near, step=sc.chaser.step))
+
+
+@pytest.mark.parametrize(("where", "state"), [
+    ((40.0, 15.5), "on the border of the free space"),  # the image's right edge
+    ((14.0, 15.5), "on the border of the free space"),  # the L-wall's right edge (columns 12-13)
+    ((13.9, 15.5), "pixel (row 14, column 13 from the top left) is occupied"),
+])
+def test_a_robot_on_a_border_is_told_so(tmp_path: Path, where: tuple[float, float], state: str) -> None:
+    occ = _occupancy()
+    occ[:, -1] = False  # free pixels up to the image's right edge
+    path = tmp_path / "floor.png"
+    PIL.fromarray(np.where(occ, 0, 255).astype(np.uint8), "L").save(path)
+    with pytest.raises(ImportProblem) as e:
+        import_map(path, goal=where)
+    assert str(e.value).startswith(f"--goal {where[0]:g},{where[1]:g}: ") and state in str(e.value)
+
+
+def test_a_track_starting_in_an_obstacle_names_the_track_not_target(tmp_path: Path) -> None:
+    path = tmp_path / "floor.png"
+    PIL.fromarray(np.where(_occupancy(), 0, 255).astype(np.uint8), "L").save(path)
+    with pytest.raises(ImportProblem, match=r"^walk.csv line 2 \(the target's start\) 12.5,15.5: .*is occupied"):
+        import_map(path, track=[(12.5, 15.5), (11.5, 15.5)], track_start="walk.csv line 2")
