@@ -1,11 +1,13 @@
 """Readers of the two image formats occupancy maps come in: PGM (Netpbm P2 / P5) and PNG.
 
-Both return a 2-D ``numpy`` array of grey levels scaled to [0, 1] (0 black, 1 white), row 0 at
-the top of the picture. Only the standard library and numpy are used: a PGM is a header and a
-block of numbers; a PNG is zlib-compressed scanlines behind per-row filters (RFC 2083), whose
-non-interlaced forms are decoded here (every colour type, bit depths 1–16; colours are averaged
-to grey, alpha is ignored, as ROS ``map_server`` does in its ``trinary`` and ``scale`` modes).
-Every problem raises :class:`ImageError` naming the file and what is wrong.
+Both give a 2-D ``numpy`` array of grey levels scaled to [0, 1] (0 black, 1 white), row 0 at
+the top of the picture; :func:`read_image_alpha` gives the opacity beside it. Only the standard
+library and numpy are used: a PGM is a header and a block of numbers; a PNG is zlib-compressed
+scanlines behind per-row filters (RFC 2083), whose non-interlaced forms are decoded here (every
+colour type, bit depths 1–16; colours are averaged to grey, as ROS ``map_server`` does; the
+opacity comes from the alpha channel or a ``tRNS`` chunk). What the opacity means is the
+caller's (:mod:`planner_core.suites.importers`). Every problem raises :class:`ImageError`
+naming the file and what is wrong.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import zlib
 
 import numpy as np
 
-__all__ = ["ImageError", "read_image", "read_pgm", "read_png"]
+__all__ = ["ImageError", "read_image", "read_image_alpha", "read_pgm", "read_png", "read_png_alpha"]
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 _CHANNELS = {0: 1, 2: 3, 3: 1, 4: 2, 6: 4}  # PNG colour type -> samples per pixel
@@ -28,10 +30,16 @@ class ImageError(ValueError):
 
 def read_image(data: bytes, name: str) -> np.ndarray:
     """A PGM or PNG (told apart by their first bytes) as grey levels in [0, 1]."""
+    return read_image_alpha(data, name)[0]
+
+
+def read_image_alpha(data: bytes, name: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """(grey levels, opacity), both in [0, 1]; the opacity is None for an image without
+    transparency (every PGM; a PNG without an alpha channel or ``tRNS`` chunk)."""
     if data.startswith(_PNG_SIGNATURE):
-        return read_png(data, name)
+        return read_png_alpha(data, name)
     if data[:2] in (b"P2", b"P5"):
-        return read_pgm(data, name)
+        return read_pgm(data, name), None
     raise ImageError(f"{name}: not a PNG or PGM (P2 / P5) image")
 
 
@@ -90,9 +98,15 @@ def _check_size(width: int, height: int, name: str) -> None:
 
 def read_png(data: bytes, name: str) -> np.ndarray:
     """A non-interlaced PNG as grey levels in [0, 1] (the mean of the colour samples)."""
+    return read_png_alpha(data, name)[0]
+
+
+def read_png_alpha(data: bytes, name: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """A non-interlaced PNG as (grey levels, opacity) in [0, 1] (:func:`read_image_alpha`)."""
     pos = len(_PNG_SIGNATURE)
     header: tuple[int, ...] | None = None
     palette: np.ndarray | None = None
+    trns: bytes | None = None
     idat = bytearray()
     while pos + 8 <= len(data):
         (length,) = struct.unpack(">I", data[pos : pos + 4])
@@ -105,6 +119,8 @@ def read_png(data: bytes, name: str) -> np.ndarray:
             header = struct.unpack(">IIBBBBB", chunk[:13])
         elif kind == b"PLTE":
             palette = np.frombuffer(chunk, dtype=np.uint8).reshape(-1, 3).astype(float)
+        elif kind == b"tRNS":
+            trns = bytes(chunk)
         elif kind == b"IDAT":
             idat += chunk
         elif kind == b"IEND":
@@ -145,28 +161,41 @@ def read_png(data: bytes, name: str) -> np.ndarray:
             raise ImageError(f"{name}: PNG row {r} has an unknown filter type {f}")
         rows[r] = cur
         prev = cur
+    # the samples as stored (integers), one row of the picture per row, channels last
     if depth == 16:
-        samples = rows.view(">u2").reshape(height, width * channels).astype(float) / 65535.0
+        raw_samples = rows.view(">u2").reshape(height, width, channels).astype(np.int64)
     elif depth == 8:
-        samples = rows[:, : width * channels].astype(float)
+        raw_samples = rows[:, : width * channels].reshape(height, width, channels).astype(np.int64)
     else:
         bitsarr = np.unpackbits(rows, axis=1)[:, : width * depth].reshape(height, width, depth)
         weights = (1 << np.arange(depth - 1, -1, -1)).astype(np.int64)
-        samples = (bitsarr.astype(np.int64) @ weights).astype(float)
+        raw_samples = (bitsarr.astype(np.int64) @ weights).reshape(height, width, 1)
+    top = float((1 << depth) - 1)
     if colour == 3:
         assert palette is not None
-        idx = samples.astype(np.int64)
+        idx = raw_samples[:, :, 0]
         if idx.max() >= len(palette):
             raise ImageError(f"{name}: a palette index is beyond the palette's {len(palette)} colours")
         grey: np.ndarray = palette[idx].mean(axis=2) / 255.0
-        return grey
-    if depth < 8:
-        return samples / float((1 << depth) - 1)
-    scale = 1.0 if depth == 16 else 255.0
-    px = samples.reshape(height, width, channels) / scale
-    colour_samples = px[:, :, :3] if channels >= 3 else px[:, :, :1]
-    out: np.ndarray = colour_samples.mean(axis=2)
-    return out
+        if trns is None:
+            return grey, None
+        # one opacity per palette entry, from the first; entries past the chunk are opaque
+        table = np.full(len(palette), 1.0)
+        given = np.frombuffer(trns[: len(palette)], dtype=np.uint8) / 255.0
+        table[: len(given)] = given
+        return grey, table[idx]
+    colours = raw_samples[:, :, :3] if channels >= 3 else raw_samples[:, :, :1]
+    out: np.ndarray = colours.mean(axis=2) / top
+    if colour in (4, 6):  # an alpha channel, the last sample
+        alpha: np.ndarray = raw_samples[:, :, -1] / top
+        return out, alpha
+    if trns is not None:  # colour types 0 and 2: one grey level or colour is transparent
+        n = colours.shape[2]
+        if len(trns) < 2 * n:
+            raise ImageError(f"{name}: PNG tRNS chunk of {len(trns)} bytes, {2 * n} expected")
+        key = np.asarray(struct.unpack(f">{n}H", trns[: 2 * n]), dtype=np.int64)
+        return out, np.where((colours == key).all(axis=2), 0.0, 1.0)
+    return out, None
 
 
 def _unfilter_left(f: int, line: np.ndarray, prev: np.ndarray, bpp: int) -> np.ndarray:

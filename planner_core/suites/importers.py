@@ -10,8 +10,12 @@ Formats, told apart by the file's extension:
   0–100 itself), occupied above ``occupied_thresh``, free below ``free_thresh``, unknown in
   between. Unknown pixels are treated as occupied (a robot never plans through space nobody
   has seen);
+  The opacity of a PNG with transparency is read as nav2's map_server reads it: averaged in with
+  the three colour channels in ``trinary`` mode, a pixel not fully opaque is unknown in
+  ``scale`` mode, ignored in ``raw`` mode;
 * ``.png`` / ``.pgm``: an occupancy image on its own: dark pixels (grey below one half) are
-  occupied; ``resolution`` and ``origin`` come from the caller (default 1 and (0, 0));
+  occupied, the image laid over white (transparent pixels are free); ``resolution`` and
+  ``origin`` come from the caller (default 1 and (0, 0));
 * ``.map``: a Moving AI grid map (:func:`planner_core.suites.benchmarks.parse_map`): cell
   (column c, row r) is the unit square [c, c+1] × [r, r+1], as in the bench's suite, so the
   ``.scen`` files' coordinates apply unchanged;
@@ -52,7 +56,7 @@ import numpy as np
 import shapely
 
 from planner_core.suites import benchmarks as B
-from planner_core.suites.images import ImageError, read_image
+from planner_core.suites.images import ImageError, read_image_alpha
 
 __all__ = ["CLEARANCE", "FORMATS", "Grid", "ImportProblem", "import_map", "read_track_csv", "read_ros_yaml"]
 
@@ -166,16 +170,22 @@ def _ros_grid(path: Path) -> Grid:
     if not image.is_file():
         raise ImportProblem(f"{where('image')}: {meta['image']} not found beside the YAML")
     try:
-        grey = read_image(image.read_bytes(), image.name)
+        grey, alpha = read_image_alpha(image.read_bytes(), image.name)
     except ImageError as e:
         raise ImportProblem(str(e)) from None
+    known = np.ones_like(grey, dtype=bool)
+    # transparency as nav2's map_server reads it: averaged in with the three colour channels in
+    # trinary mode (so a transparent pixel is darker), unknown in scale mode, ignored in raw mode
+    if alpha is not None and mode == "trinary":
+        grey = (3.0 * grey + alpha) / 4.0
+    elif alpha is not None and mode == "scale":
+        known = alpha >= 1.0
     if mode == "raw":
         value = np.rint(grey * 255.0)
         occ = value / 100.0
         known = value <= 100.0
     else:
         occ = grey if numbers["negate"] else 1.0 - grey
-        known = np.ones_like(occ, dtype=bool)
     free = known & (occ < numbers["free_thresh"])
     # unknown (between the thresholds, or over 100 in raw mode) counts as occupied
     return Grid(~free[::-1], float(res), (float(origin[0]), float(origin[1])))
@@ -183,9 +193,11 @@ def _ros_grid(path: Path) -> Grid:
 
 def _image_grid(path: Path, resolution: float, origin: tuple[float, float]) -> Grid:
     try:
-        grey = read_image(path.read_bytes(), path.name)
+        grey, alpha = read_image_alpha(path.read_bytes(), path.name)
     except ImageError as e:
         raise ImportProblem(str(e)) from None
+    if alpha is not None:  # laid over white: what is not drawn is free
+        grey = alpha * grey + (1.0 - alpha)
     return Grid(grey[::-1] < 0.5, float(resolution), origin)
 
 

@@ -16,7 +16,7 @@ import pytest
 import shapely
 
 from planner_core import parse_scenario
-from planner_core.suites.images import ImageError, read_image, read_pgm, read_png
+from planner_core.suites.images import ImageError, read_image, read_pgm, read_png, read_png_alpha
 from planner_core.suites.importers import CLEARANCE, ImportProblem, import_map, read_ros_yaml, read_track_csv
 
 PIL = pytest.importorskip("PIL.Image")
@@ -382,3 +382,59 @@ def test_a_track_starting_in_an_obstacle_names_the_track_not_target(tmp_path: Pa
     PIL.fromarray(np.where(_occupancy(), 0, 255).astype(np.uint8), "L").save(path)
     with pytest.raises(ImportProblem, match=r"^walk.csv line 2 \(the target's start\) 12.5,15.5: .*is occupied"):
         import_map(path, track=[(12.5, 15.5), (11.5, 15.5)], track_start="walk.csv line 2")
+
+
+@pytest.mark.parametrize("mode", ["RGBA", "LA", "P", "L", "RGB"])
+def test_png_opacity_agrees_with_pillow(tmp_path: Path, mode: str) -> None:
+    rng = np.random.default_rng(5)
+    rgba = rng.integers(0, 256, size=(13, 19, 4)).astype(np.uint8)
+    rgba[:, :4, 3] = 0  # a transparent band
+    path = tmp_path / "t.png"
+    if mode in ("RGBA", "LA"):
+        PIL.fromarray(rgba, "RGBA").convert(mode).save(path)
+    elif mode == "P":
+        img = PIL.fromarray(rgba[:, :, :3], "RGB").quantize(16)
+        img.save(path, transparency=int(np.asarray(img)[0, 0]))  # a tRNS chunk: that entry transparent
+    else:
+        img = PIL.fromarray(rgba[:, :, :3], "RGB").convert(mode)
+        key = np.asarray(img)[0, 0]
+        img.save(path, transparency=int(key) if mode == "L" else tuple(int(v) for v in key))
+    grey, alpha = read_png_alpha(path.read_bytes(), path.name)
+    want = np.asarray(PIL.open(path).convert("RGBA"), dtype=float)[:, :, 3] / 255.0
+    assert alpha is not None and (want < 1.0).any()
+    np.testing.assert_allclose(alpha, want, atol=1e-9)
+    np.testing.assert_allclose(grey, read_png(path.read_bytes(), path.name))
+
+
+def test_a_bare_png_is_laid_over_white_so_a_transparent_background_is_free(tmp_path: Path) -> None:
+    occ = _occupancy()
+    rgba = np.zeros(occ.shape + (4,), dtype=np.uint8)  # transparent black, as drawing programs save it
+    rgba[occ] = (0, 0, 0, 255)
+    PIL.fromarray(rgba, "RGBA").save(tmp_path / "plan.png")
+    palette = PIL.fromarray(occ.astype(np.uint8), "P")
+    palette.putpalette([0, 0, 0, 0, 0, 0])  # both entries black; entry 0 transparent
+    palette.save(tmp_path / "plan_p.png", transparency=0)
+    pocket = occ.copy()
+    pocket[4:8, 29:33] = True
+    for name in ("plan.png", "plan_p.png"):
+        doc = import_map(tmp_path / name)
+        assert shapely.symmetric_difference(_pixel_boxes(pocket, 1.0, (0.0, 0.0)), _obstacles(doc)).area < 1e-9
+
+
+def test_ros_transparency_as_map_server_reads_it(tmp_path: Path) -> None:
+    # nav2's map_server: in trinary mode the opacity is a fourth channel of the mean,
+    # (R + G + B + A) / 4; in scale mode a pixel not fully opaque is unknown
+    rgba = np.zeros((6, 8, 4), dtype=np.uint8)
+    rgba[:, :] = (254, 254, 254, 255)  # free
+    rgba[1, 1] = (0, 0, 0, 255)  # occupied
+    rgba[3, 2] = (254, 254, 254, 230)  # trinary: occupancy 1 - (3 x 254 + 230) / 1020 = 0.027, free
+    rgba[4, 5] = (255, 255, 255, 0)  # trinary: occupancy 0.25, unknown (free_thresh 0.196)
+    PIL.fromarray(rgba, "RGBA").save(tmp_path / "map.png")
+    robots = {"target": (0.5, 0.5), "goal": (7.5, 0.5), "chaser": (7.5, 5.5)}
+
+    def occupied(mode: str) -> set[tuple[int, int]]:
+        doc = import_map(_write_ros(tmp_path, "map.png", res=1.0, origin=(0.0, 0.0), extra=f"mode: {mode}\n"), **robots)
+        return {(int(o["min"][0]), 5 - int(o["min"][1])) for o in doc["static_obstacles"]}  # (column, image row)
+
+    assert occupied("trinary") == {(1, 1), (5, 4)}
+    assert occupied("scale") == {(1, 1), (2, 3), (5, 4)}
