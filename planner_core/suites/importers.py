@@ -109,25 +109,31 @@ def _number(value: str, where: str) -> float:
 
 
 def read_ros_yaml(text: str, name: str) -> dict[str, Any]:
-    """The keys of a map_server YAML (flat ``key: value`` lines; numbers, ``[a, b, c]`` lists and
-    strings), each error naming its line."""
+    """The keys of a map_server YAML (flat ``key: value`` lines; numbers, ``true`` / ``false``,
+    ``[a, b, c]`` lists and strings; a ``---`` / ``...`` document marker and a UTF-8 byte order
+    mark are skipped), each error naming its line."""
     out: dict[str, Any] = {}
     lines: dict[str, int] = {}
-    for n, raw in enumerate(text.splitlines(), start=1):
+    for n, raw in enumerate(text.removeprefix("\ufeff").splitlines(), start=1):
         line = raw.split("#", 1)[0].rstrip()
-        if not line.strip():
+        if not line.strip() or line in ("---", "..."):
             continue
         key, sep, value = line.partition(":")
-        if not sep or not key.strip() or key != key.lstrip():
-            raise ImportProblem(f"{name} line {n}: expected 'key: value', got {raw.strip()!r}")
+        if not sep or not re.fullmatch(r"[A-Za-z_][\w.-]*", key.rstrip()):
+            raise ImportProblem(f"{name} line {n}: expected 'key: value' (one per line, a list in [ ] on the same "
+                                f"line), got {raw.strip()!r}")
         key, value = key.strip(), value.strip()
         where = f"{name} line {n} ({key})"
+        if key in lines:
+            raise ImportProblem(f"{where}: given twice (first on line {lines[key]})")
         if value.startswith("["):
             if not value.endswith("]"):
                 raise ImportProblem(f"{where}: a list must end with ']' on the same line")
             out[key] = [_number(v.strip(), where) for v in value[1:-1].split(",") if v.strip()]
         elif re.fullmatch(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?", value):
             out[key] = float(value)
+        elif value.lower() in ("true", "false"):  # nav2 reads negate as an integer or a boolean
+            out[key] = 1.0 if value.lower() == "true" else 0.0
         else:
             out[key] = value.strip("'\"")
         lines[key] = n
@@ -221,23 +227,32 @@ def _map_error_line(path: Path, message: str) -> str:
     return message
 
 
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
 def read_track_csv(text: str, name: str) -> tuple[list[tuple[float, float]], list[int]]:
-    """Rows ``x,y`` (a header line optional; columns named x and y picked from a wider header;
-    ``#`` comments and blank lines skipped), and the line number of each; each error names its
-    line."""
+    """Rows ``x,y`` (separated by commas, semicolons, tabs or else blanks; a header line optional;
+    columns named x and y picked from a wider header; ``#`` comments, blank lines and a UTF-8
+    byte order mark skipped), and the line number of each; each error names its line."""
     rows: list[tuple[float, float]] = []
     numbers: list[int] = []
     cols = (0, 1)
     first = True
-    for n, raw in enumerate(text.splitlines(), start=1):
+    for n, raw in enumerate(text.removeprefix("\ufeff").splitlines(), start=1):
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
-        cells = [c.strip() for c in re.split(r"[,;\t]", line)]
+        cells = [c.strip() for c in re.split(r"[,;\t]" if re.search(r"[,;\t]", line) else r"\s+", line)]
         if first:
             first = False
             lower = [c.lower().strip("'\"") for c in cells]
-            if not all(re.fullmatch(r"[-+0-9.eE]+", c) for c in cells[:2] if c):
+            # a header names columns: a line whose first two cells hold no number (nan is one)
+            if not any(_is_number(c) for c in cells[:2]):
                 if "x" in lower and "y" in lower:
                     cols = (lower.index("x"), lower.index("y"))
                     continue

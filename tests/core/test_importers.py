@@ -438,3 +438,33 @@ def test_ros_transparency_as_map_server_reads_it(tmp_path: Path) -> None:
 
     assert occupied("trinary") == {(1, 1), (5, 4)}
     assert occupied("scale") == {(1, 1), (2, 3), (5, 4)}
+
+
+def test_ros_yaml_as_editors_and_nav2_write_it(tmp_path: Path) -> None:
+    occ = _occupancy()
+    (tmp_path / "map.pgm").write_bytes(_pgm(occ))
+    want = _obstacles(import_map(_write_ros(tmp_path, "map.pgm")))
+    plain = (tmp_path / "map.yaml").read_text()
+    # a byte order mark (Windows editors), YAML's document markers: the same map
+    for text in ("\ufeff" + plain, "---\n" + plain + "...\n"):
+        (tmp_path / "map.yaml").write_text(text, encoding="utf-8")
+        assert shapely.symmetric_difference(want, _obstacles(import_map(tmp_path / "map.yaml"))).area < 1e-12
+    # nav2 reads negate as an integer or a boolean
+    for word, number in (("true", "1"), ("False", "0")):
+        as_bool = plain.replace("negate: 0", f"negate: {word}")
+        assert read_ros_yaml(as_bool, "m")["negate"] == read_ros_yaml(plain.replace("negate: 0", f"negate: {number}"),
+                                                                      "m")["negate"]
+    with pytest.raises(ImportProblem, match=r"^map.yaml line 7 \(resolution\): given twice \(first on line 2\)$"):
+        read_ros_yaml(plain + "resolution: 2\n", "map.yaml")
+    with pytest.raises(ImportProblem, match=r"^map.yaml line 1: expected 'key: value' \(one per line"):
+        read_ros_yaml("{image: map.pgm, resolution: 0.05}\n", "map.yaml")
+
+
+def test_track_csv_as_spreadsheets_and_loggers_write_it() -> None:
+    want = ([(1.0, 2.0), (1.5, 2.0)], [2, 3])
+    assert read_track_csv("\ufeffx,y\n1,2\n1.5,2\n", "t.csv") == want  # a spreadsheet's "CSV UTF-8"
+    assert read_track_csv("x y\n1 2\n1.5   2\n", "t.csv") == want  # blank-separated
+    with pytest.raises(ImportProblem, match="^t.csv line 1: 'nan' is not a finite number$"):
+        read_track_csv("nan,2\n1,2\n", "t.csv")  # a number, not a header
+    with pytest.raises(ImportProblem, match="^t.csv line 1: 'one' is not a number$"):
+        read_track_csv("one,2\n1,2\n", "t.csv")
