@@ -38,6 +38,8 @@ def json_type(value: Any) -> str:
         return "a string"
     if isinstance(value, (list, tuple)):
         return "an array"
+    if isinstance(value, Mapping):
+        return "an object"
     return type(value).__name__
 
 
@@ -92,6 +94,8 @@ def scenario_error_from_validation(exc: ValidationError) -> ScenarioError:
                 msg = "a point is [x, y]"
         elif err["type"] == "too_short" and ctx.get("min_length") == 2:
             msg = "a point is [x, y]"
+        elif err["type"] == "tuple_type":  # pydantic's word for what a document writes as a JSON array
+            msg = f"expected an array, got {json_type(err.get('input'))}"
         if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
             path = _join(path, "type")
             msg = f"unknown shape type (expected one of {', '.join(SHAPE_TYPES)})" if err["type"] == "union_tag_invalid" else "missing shape type"

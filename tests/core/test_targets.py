@@ -69,6 +69,19 @@ def test_bad_motion_names_the_field_and_index(target: dict, field: str, words: s
     assert any(f == field and words in m for f, m in errors), errors
 
 
+@pytest.mark.parametrize(("target", "field", "got"), [
+    ({"route": [[10, 90], [30, 30], "here"]}, "target.route[2]", "a string"),
+    ({"route": {"0": [10, 90]}}, "target.route", "an object"),
+    ({"route": None}, "target.route", "null"),
+    ({"goal": None, "track": [[10.5, 10]] * 17 + [17, [11, 10]]}, "target.track[17]", "a number"),
+])
+def test_a_route_or_track_that_is_not_an_array_says_so_in_json_words(target: dict, field: str, got: str) -> None:
+    doc = _doc(**target)
+    if doc["target"].get("goal", 0) is None:
+        del doc["target"]["goal"]
+    assert _errors(doc) == [(field, f"expected an array, got {got}")]
+
+
 @pytest.mark.parametrize("loop", ["yes", 1, "true", None])
 def test_loop_is_a_json_boolean(loop: object) -> None:
     assert _errors(_doc(route=[[10, 90]], loop=loop)) == [("target.loop", "Input should be a valid boolean")]

@@ -137,6 +137,13 @@ def test_list_newest_first_paginated_and_delete(server) -> None:
         ({"typo": 1}, "typo"),
         ({"room": {"xmin": 0, "ymin": 0, "xmax": 1e7, "ymax": 40}}, "room.xmax"),  # coordinate limit
         ({"chaser": {"start": [8, float("nan")], "step": 1.5}}, "chaser.start[1]"),
+        # the target's motion (spec 2): the field and the index of the first bad point
+        ({"target": {"start": [50, 20], "goal": [52, 30], "step": 1.0, "route": [[50, 35], [10, 35], [30, 20]]}},
+         "target.route[2]"),
+        ({"target": {"start": [50, 20], "step": 1.0, "track": [[50, 20 - 0.5 * i] for i in range(1, 18)] + [[50, 9]]}},
+         "target.track[17]"),
+        ({"target": {"start": [50, 20], "goal": [52, 30], "step": 1.0, "loop": True}}, "target.loop"),
+        ({"target": {"start": [50, 20], "step": 1.0, "track": [[50, 20]] * 17 + ["x", [50, 20]]}}, "target.track[17]"),
     ],
 )
 def test_bad_input_422_names_the_field(server, patch: dict[str, Any], field: str) -> None:
