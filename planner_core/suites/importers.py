@@ -55,6 +55,7 @@ from typing import Any
 import numpy as np
 import shapely
 
+from planner_core.documents.limits import LIMITS
 from planner_core.suites import benchmarks as B
 from planner_core.suites.images import ImageError, read_image_alpha
 
@@ -295,8 +296,8 @@ def _world_polygon(poly: shapely.Polygon, grid: Grid) -> dict[str, Any]:
 
 
 def _candidates(region: Any, points: np.ndarray, clearance: float) -> np.ndarray:
-    """The ``points`` inside ``region`` at least ``clearance`` from its boundary (fewer if there
-    are none that far: the farthest ones)."""
+    """The ``points`` inside ``region`` at least ``clearance`` from its boundary (if fewer than two
+    are that far: the hundredth farthest from it, at least two)."""
     inside = points[shapely.contains_xy(region, points[:, 0], points[:, 1])]
     if not len(inside):
         return inside
@@ -304,7 +305,9 @@ def _candidates(region: Any, points: np.ndarray, clearance: float) -> np.ndarray
         inside = inside[:: int(math.ceil(len(inside) / _MAX_CANDIDATES))]
     d = shapely.distance(shapely.points(inside), region.boundary)
     keep = inside[d >= clearance]
-    out: np.ndarray = keep if len(keep) else inside[d >= 0.999 * d.max()]
+    if len(keep) >= 2:
+        return keep
+    out: np.ndarray = inside[np.argsort(-d, kind="stable")[: max(2, len(inside) // 100)]]
     return out
 
 
@@ -401,6 +404,9 @@ def import_map(
             raise ImportProblem(f"{path.name}: {e}") from None
         region = shapely.transform(largest, grid.to_world)
         statics = [_world_polygon(p, grid) for p in polys]
+        if len(statics) > LIMITS.static_obstacles:  # told before the robots are placed on it
+            raise ImportProblem(f"{path.name}: the occupied cells merge into {len(statics)} obstacles, over the limit "
+                                f"of {LIMITS.static_obstacles} (static_obstacles): use a coarser map")
         cell = grid.resolution
         rr, cc = np.nonzero(~grid.blocked)
         lattice = grid.to_world(np.column_stack([cc + 0.5, rr + 0.5]))

@@ -468,3 +468,21 @@ def test_track_csv_as_spreadsheets_and_loggers_write_it() -> None:
         read_track_csv("nan,2\n1,2\n", "t.csv")  # a number, not a header
     with pytest.raises(ImportProblem, match="^t.csv line 1: 'one' is not a number$"):
         read_track_csv("one,2\n1,2\n", "t.csv")
+
+
+def test_too_many_obstacles_is_told_before_anything_else(tmp_path: Path) -> None:
+    occ = np.zeros((150, 150), dtype=bool)
+    occ[1::2, 1::2] = True  # 5625 single pixels, none touching another
+    PIL.fromarray(np.where(occ, 0, 255).astype(np.uint8), "L").save(tmp_path / "dots.png")
+    with pytest.raises(ImportProblem, match=r"^dots.png: the occupied cells merge into 5625 obstacles, over the limit "
+                                            r"of 5000 \(static_obstacles\): use a coarser map$"):
+        import_map(tmp_path / "dots.png")
+
+
+def test_with_no_point_clear_enough_the_robots_take_the_most_open_ones(tmp_path: Path) -> None:
+    # 11 x 11 free pixels, a chaser step of 4.5: no pixel centre is 9 from the border; the most
+    # open one is the middle (5.5 from it), then its eight neighbours (4.5)
+    PIL.fromarray(np.full((11, 11), 255, dtype=np.uint8), "L").save(tmp_path / "open.png")
+    sc = parse_scenario(import_map(tmp_path / "open.png", target_step=3.0))
+    assert (5.5, 5.5) in (sc.target.start, sc.chaser.start)
+    assert 1.0 <= math.dist(sc.target.start, sc.chaser.start) <= math.sqrt(2.0) + 1e-9
