@@ -10,8 +10,12 @@ Formats, told apart by the file's extension:
   0–100 itself), occupied above ``occupied_thresh``, free below ``free_thresh``, unknown in
   between. Unknown pixels are treated as occupied (a robot never plans through space nobody
   has seen);
+  The opacity of a PNG with transparency is read as nav2's map_server reads it: averaged in with
+  the three colour channels in ``trinary`` mode, a pixel not fully opaque is unknown in
+  ``scale`` mode, ignored in ``raw`` mode;
 * ``.png`` / ``.pgm``: an occupancy image on its own: dark pixels (grey below one half) are
-  occupied; ``resolution`` and ``origin`` come from the caller (default 1 and (0, 0));
+  occupied, the image laid over white (transparent pixels are free); ``resolution`` and
+  ``origin`` come from the caller (default 1 and (0, 0));
 * ``.map``: a Moving AI grid map (:func:`planner_core.suites.benchmarks.parse_map`): cell
   (column c, row r) is the unit square [c, c+1] × [r, r+1], as in the bench's suite, so the
   ``.scen`` files' coordinates apply unchanged;
@@ -27,8 +31,8 @@ reached from every other. The room is the map's extent.
 Robots: ``target``, ``goal`` and ``chaser`` (world coordinates) where given; otherwise, among
 the free points at least :data:`CLEARANCE` × the chaser's step from every obstacle (cell
 centres for grids; a lattice for BARN), the target starts at one end and the chaser at the
-other of the pair farthest apart (two farthest-point sweeps), and the goal is the point
-farthest from both. BARN worlds default to the challenge's start (chaser) and goal (target, a
+other of the pair farthest apart (two farthest-point sweeps); when one of them is given, the
+other starts at the point farthest from it; the goal is the point farthest from both. BARN worlds default to the challenge's start (chaser) and goal (target, a
 static one). A ``track`` (x, y rows) replaces the goal; without ``target`` the track's first
 row is the target's start and the rest its track. The steps: ``target_step`` (default the
 room's longer side / 300, at least a quarter cell; with a track, at least its longest step),
@@ -51,8 +55,9 @@ from typing import Any
 import numpy as np
 import shapely
 
+from planner_core.documents.limits import LIMITS
 from planner_core.suites import benchmarks as B
-from planner_core.suites.images import ImageError, read_image
+from planner_core.suites.images import ImageError, read_image_alpha
 
 __all__ = ["CLEARANCE", "FORMATS", "Grid", "ImportProblem", "import_map", "read_track_csv", "read_ros_yaml"]
 
@@ -105,25 +110,31 @@ def _number(value: str, where: str) -> float:
 
 
 def read_ros_yaml(text: str, name: str) -> dict[str, Any]:
-    """The keys of a map_server YAML (flat ``key: value`` lines; numbers, ``[a, b, c]`` lists and
-    strings), each error naming its line."""
+    """The keys of a map_server YAML (flat ``key: value`` lines; numbers, ``true`` / ``false``,
+    ``[a, b, c]`` lists and strings; a ``---`` / ``...`` document marker and a UTF-8 byte order
+    mark are skipped), each error naming its line."""
     out: dict[str, Any] = {}
     lines: dict[str, int] = {}
-    for n, raw in enumerate(text.splitlines(), start=1):
+    for n, raw in enumerate(text.removeprefix("\ufeff").splitlines(), start=1):
         line = raw.split("#", 1)[0].rstrip()
-        if not line.strip():
+        if not line.strip() or line in ("---", "..."):
             continue
         key, sep, value = line.partition(":")
-        if not sep or not key.strip() or key != key.lstrip():
-            raise ImportProblem(f"{name} line {n}: expected 'key: value', got {raw.strip()!r}")
+        if not sep or not re.fullmatch(r"[A-Za-z_][\w.-]*", key.rstrip()):
+            raise ImportProblem(f"{name} line {n}: expected 'key: value' (one per line, a list in [ ] on the same "
+                                f"line), got {raw.strip()!r}")
         key, value = key.strip(), value.strip()
         where = f"{name} line {n} ({key})"
+        if key in lines:
+            raise ImportProblem(f"{where}: given twice (first on line {lines[key]})")
         if value.startswith("["):
             if not value.endswith("]"):
                 raise ImportProblem(f"{where}: a list must end with ']' on the same line")
             out[key] = [_number(v.strip(), where) for v in value[1:-1].split(",") if v.strip()]
         elif re.fullmatch(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?", value):
             out[key] = float(value)
+        elif value.lower() in ("true", "false"):  # nav2 reads negate as an integer or a boolean
+            out[key] = 1.0 if value.lower() == "true" else 0.0
         else:
             out[key] = value.strip("'\"")
         lines[key] = n
@@ -166,16 +177,22 @@ def _ros_grid(path: Path) -> Grid:
     if not image.is_file():
         raise ImportProblem(f"{where('image')}: {meta['image']} not found beside the YAML")
     try:
-        grey = read_image(image.read_bytes(), image.name)
+        grey, alpha = read_image_alpha(image.read_bytes(), image.name)
     except ImageError as e:
         raise ImportProblem(str(e)) from None
+    known = np.ones_like(grey, dtype=bool)
+    # transparency as nav2's map_server reads it: averaged in with the three colour channels in
+    # trinary mode (so a transparent pixel is darker), unknown in scale mode, ignored in raw mode
+    if alpha is not None and mode == "trinary":
+        grey = (3.0 * grey + alpha) / 4.0
+    elif alpha is not None and mode == "scale":
+        known = alpha >= 1.0
     if mode == "raw":
         value = np.rint(grey * 255.0)
         occ = value / 100.0
         known = value <= 100.0
     else:
         occ = grey if numbers["negate"] else 1.0 - grey
-        known = np.ones_like(occ, dtype=bool)
     free = known & (occ < numbers["free_thresh"])
     # unknown (between the thresholds, or over 100 in raw mode) counts as occupied
     return Grid(~free[::-1], float(res), (float(origin[0]), float(origin[1])))
@@ -183,9 +200,11 @@ def _ros_grid(path: Path) -> Grid:
 
 def _image_grid(path: Path, resolution: float, origin: tuple[float, float]) -> Grid:
     try:
-        grey = read_image(path.read_bytes(), path.name)
+        grey, alpha = read_image_alpha(path.read_bytes(), path.name)
     except ImageError as e:
         raise ImportProblem(str(e)) from None
+    if alpha is not None:  # laid over white: what is not drawn is free
+        grey = alpha * grey + (1.0 - alpha)
     return Grid(grey[::-1] < 0.5, float(resolution), origin)
 
 
@@ -209,23 +228,32 @@ def _map_error_line(path: Path, message: str) -> str:
     return message
 
 
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
 def read_track_csv(text: str, name: str) -> tuple[list[tuple[float, float]], list[int]]:
-    """Rows ``x,y`` (a header line optional; columns named x and y picked from a wider header;
-    ``#`` comments and blank lines skipped), and the line number of each; each error names its
-    line."""
+    """Rows ``x,y`` (separated by commas, semicolons, tabs or else blanks; a header line optional;
+    columns named x and y picked from a wider header; ``#`` comments, blank lines and a UTF-8
+    byte order mark skipped), and the line number of each; each error names its line."""
     rows: list[tuple[float, float]] = []
     numbers: list[int] = []
     cols = (0, 1)
     first = True
-    for n, raw in enumerate(text.splitlines(), start=1):
+    for n, raw in enumerate(text.removeprefix("\ufeff").splitlines(), start=1):
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
-        cells = [c.strip() for c in re.split(r"[,;\t]", line)]
+        cells = [c.strip() for c in re.split(r"[,;\t]" if re.search(r"[,;\t]", line) else r"\s+", line)]
         if first:
             first = False
             lower = [c.lower().strip("'\"") for c in cells]
-            if not all(re.fullmatch(r"[-+0-9.eE]+", c) for c in cells[:2] if c):
+            # a header names columns: a line whose first two cells hold no number (nan is one)
+            if not any(_is_number(c) for c in cells[:2]):
                 if "x" in lower and "y" in lower:
                     cols = (lower.index("x"), lower.index("y"))
                     continue
@@ -268,8 +296,8 @@ def _world_polygon(poly: shapely.Polygon, grid: Grid) -> dict[str, Any]:
 
 
 def _candidates(region: Any, points: np.ndarray, clearance: float) -> np.ndarray:
-    """The ``points`` inside ``region`` at least ``clearance`` from its boundary (fewer if there
-    are none that far: the farthest ones)."""
+    """The ``points`` inside ``region`` at least ``clearance`` from its boundary (if fewer than two
+    are that far: the hundredth farthest from it, at least two)."""
     inside = points[shapely.contains_xy(region, points[:, 0], points[:, 1])]
     if not len(inside):
         return inside
@@ -277,18 +305,33 @@ def _candidates(region: Any, points: np.ndarray, clearance: float) -> np.ndarray
         inside = inside[:: int(math.ceil(len(inside) / _MAX_CANDIDATES))]
     d = shapely.distance(shapely.points(inside), region.boundary)
     keep = inside[d >= clearance]
-    out: np.ndarray = keep if len(keep) else inside[d >= 0.999 * d.max()]
+    if len(keep) >= 2:
+        return keep
+    out: np.ndarray = inside[np.argsort(-d, kind="stable")[: max(2, len(inside) // 100)]]
     return out
 
 
-def _spread(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _spread(points: np.ndarray, a_given: Sequence[float] | None = None,
+            b_given: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(a, b, c): a and b nearly the farthest pair (two farthest-point sweeps from the centroid),
-    c the point farthest from both."""
-    a = points[int(np.argmax(np.hypot(*(points - points.mean(axis=0)).T)))]
-    b = points[int(np.argmax(np.hypot(*(points - a).T)))]
-    a = points[int(np.argmax(np.hypot(*(points - b).T)))]
-    c = points[int(np.argmax(np.minimum(np.hypot(*(points - a).T), np.hypot(*(points - b).T))))]
-    return a, b, c
+    c the point farthest from both. A given a (or b) stays, and the other is the point farthest
+    from it: a robot placed by default is never put beside one placed by hand."""
+
+    def farthest(*fixed: np.ndarray) -> np.ndarray:
+        d = np.min([np.hypot(*(points - f).T) for f in fixed], axis=0)
+        out: np.ndarray = points[int(np.argmax(d))]
+        return out
+
+    if a_given is None and b_given is None:
+        b = farthest(farthest(points.mean(axis=0)))
+        a = farthest(b)
+    elif a_given is None:
+        b = np.asarray(b_given, dtype=float)
+        a = farthest(b)
+    else:
+        a = np.asarray(a_given, dtype=float)
+        b = farthest(a) if b_given is None else np.asarray(b_given, dtype=float)
+    return a, b, farthest(a, b)
 
 
 # ============================================================================ the document
@@ -305,10 +348,12 @@ def import_map(
     origin: Sequence[float] | None = None,
     target_step: float | None = None,
     name: str | None = None,
+    track_start: str = "the track's first point",
 ) -> dict[str, Any]:
     """The scenario document (``pathchase.scenario/1``) of the map at ``path`` (see the module
     docstring for the formats and defaults). ``resolution`` and ``origin`` apply to a bare
-    PNG / PGM image only (a ROS YAML gives its own)."""
+    PNG / PGM image only (a ROS YAML gives its own). ``track_start`` names the track's first
+    point in messages when it is the target's start (the CLI: its CSV line)."""
     path = Path(path)
     kind = FORMATS.get(path.suffix.lower())
     if kind is None:
@@ -323,8 +368,10 @@ def import_map(
     track_pts = [(float(p[0]), float(p[1])) for p in track] if track else []
     if track_pts and goal is not None:
         raise ImportProblem("--goal: a track replaces the goal (the target stays at the track's last point)")
+    target_label = "--target"
     if track_pts and target is None:
         target, track_pts = track_pts[0], track_pts[1:]
+        target_label = f"{track_start} (the target's start)"
         if not track_pts:
             raise ImportProblem("--track: one row is only a start; a track needs at least two rows")
 
@@ -357,6 +404,9 @@ def import_map(
             raise ImportProblem(f"{path.name}: {e}") from None
         region = shapely.transform(largest, grid.to_world)
         statics = [_world_polygon(p, grid) for p in polys]
+        if len(statics) > LIMITS.static_obstacles:  # told before the robots are placed on it
+            raise ImportProblem(f"{path.name}: the occupied cells merge into {len(statics)} obstacles, over the limit "
+                                f"of {LIMITS.static_obstacles} (static_obstacles): use a coarser map")
         cell = grid.resolution
         rr, cc = np.nonzero(~grid.blocked)
         lattice = grid.to_world(np.column_stack([cc + 0.5, rr + 0.5]))
@@ -368,7 +418,7 @@ def import_map(
         raise ImportProblem("--target-step: must be a positive number")
     c_step = 1.5 * t_step
 
-    for label, p in (("--target", target), ("--goal", goal), ("--chaser", chaser)):
+    for label, p in ((target_label, target), ("--goal", goal), ("--chaser", chaser)):
         if p is not None:
             _check_placed(label, p, room, region, grid)
     if target is None or chaser is None or (goal is None and not track_pts):
@@ -380,9 +430,9 @@ def import_map(
                     _check_placed(f"{label} (not given: the BARN default)", p, room, region, grid)
         else:
             cand = _candidates(region, lattice, CLEARANCE * c_step)
-            if len(cand) < 2:
+            if len(cand) < (1 if target is not None and chaser is not None else 2):
                 raise ImportProblem("the free space is too small to place the robots: give --target and --chaser")
-            defaults = _spread(cand)
+            defaults = _spread(cand, target, chaser)
         target = target if target is not None else defaults[0].tolist()
         chaser = chaser if chaser is not None else defaults[1].tolist()
         if goal is None and not track_pts:
@@ -456,6 +506,9 @@ def _check_placed(label: str, p: Sequence[float], room: dict[str, float], region
         raise ImportProblem(f"{label} {x:g},{y:g}: outside the map ({room['xmin']:g}..{room['xmax']:g} x "
                             f"{room['ymin']:g}..{room['ymax']:g})")
     if not shapely.contains_xy(region, x, y):
+        if shapely.intersects_xy(region, x, y):  # on the border: a collision (docs/scenario.md#words)
+            raise ImportProblem(f"{label} {x:g},{y:g}: on the border of the free space (an obstacle's edge or the "
+                                f"map's): move it inside")
         if grid is None:
             raise ImportProblem(f"{label} {x:g},{y:g}: not in the free space kept (inside a cylinder or a pocket cut off)")
         h, w = grid.blocked.shape

@@ -16,7 +16,7 @@ import pytest
 import shapely
 
 from planner_core import parse_scenario
-from planner_core.suites.images import ImageError, read_image, read_pgm, read_png
+from planner_core.suites.images import ImageError, read_image, read_pgm, read_png, read_png_alpha
 from planner_core.suites.importers import CLEARANCE, ImportProblem, import_map, read_ros_yaml, read_track_csv
 
 PIL = pytest.importorskip("PIL.Image")
@@ -268,3 +268,221 @@ def test_a_movingai_map_cut_short_names_the_line(tmp_path: Path, rows: str, word
     with pytest.raises(ImportProblem) as e:
         import_map(path)
     assert str(e.value).startswith("cut.map: map: expected 3 rows of 8 characters") and words in str(e.value)
+
+
+def test_every_movingai_terrain_letter_passable_or_blocked_as_the_format_says(tmp_path: Path) -> None:
+    # the format: . G S passable (S is swamp), @ O out of bounds, T trees, W water: blocked
+    rows = ["........", ".G.@.O..", "........", ".T.S.W..", "........"]
+    path = tmp_path / "letters.map"
+    path.write_text("type octile\nheight 5\nwidth 8\nmap\n" + "\n".join(rows) + "\n")
+    doc = import_map(path, target=(0.5, 0.5), goal=(7.5, 4.5), chaser=(7.5, 0.5))
+    want = shapely.union_all([shapely.box(c, r, c + 1, r + 1) for r, c in [(1, 3), (1, 5), (3, 1), (3, 5)]])
+    assert shapely.symmetric_difference(want, _obstacles(doc)).area < 1e-9
+
+
+@pytest.mark.parametrize(("header", "rows", "words"), [
+    ("height 0\nwidth 8", "", "height and width must be at least 1, got height 0, width 8"),
+    ("height -2\nwidth 8", "........\n", "line 2: 'height' needs a whole number, got '-2'"),
+    ("height 2\nwidth 8", "........\n.........\n", "expected 2 rows of 8 characters after the 'map' line, but line 6 has 9"),
+    ("height 2\nwidth 8", "........\n........\n........\n", "but line 7 holds one more (does the header's height match?)"),
+    ("height 2\nwidth 8", "........\n...X....\n", "line 6, column 4: 'X' is not a terrain letter (. G S @ O T W)"),
+])
+def test_a_movingai_map_that_disagrees_with_its_header_names_the_line(tmp_path: Path, header: str, rows: str,
+                                                                       words: str) -> None:
+    path = tmp_path / "bad.map"
+    path.write_text(f"type octile\n{header}\nmap\n{rows}")
+    with pytest.raises(ImportProblem) as e:
+        import_map(path)
+    assert str(e.value).startswith("bad.map: ") and words in str(e.value)
+
+
+def test_a_movingai_row_may_end_in_blanks_and_the_file_in_blank_lines(tmp_path: Path) -> None:
+    path = tmp_path / "blanks.map"
+    path.write_text("type octile\nheight 2\nwidth 4\nmap\n.@..  \n....\t\n\n\n")
+    doc = import_map(path, target=(0.5, 0.5), goal=(3.5, 0.5), chaser=(3.5, 1.5))
+    assert doc["static_obstacles"] == [{"type": "rectangle", "min": [1.0, 0.0], "max": [2.0, 1.0]}]
+
+
+@pytest.mark.parametrize(("pose", "radius", "words"), [
+    ("-1 7 0 0 0 0", "-0.5", "model 'unit_cylinder_0': <radius> '-0.5' must be a positive number"),
+    ("-1 7 0 0 0 0", "0", "<radius> '0' must be a positive number"),
+    ("-1 7 0 0 0 0", "big", "<radius> 'big' is not a number"),
+    ("nan 7 0 0 0 0", "0.075", "<pose> 'nan 7 0 0 0 0' is not finite"),
+    ("abc 7 0 0 0 0", "0.075", "<pose> 'abc 7 0 0 0 0' does not start with two numbers x y"),
+    ("-1", "0.075", "<pose> '-1' does not start with two numbers x y"),
+])
+def test_a_barn_cylinder_with_a_bad_pose_or_radius_is_named(tmp_path: Path, pose: str, radius: str, words: str) -> None:
+    model = (f"<model name='unit_cylinder_0'><pose>{pose}</pose><link name='link'><collision name='c'><geometry>"
+             f"<cylinder><radius>{radius}</radius><length>1</length></cylinder></geometry></collision></link></model>")
+    path = tmp_path / "bad.world"
+    path.write_text(f"<?xml version='1.0'?><sdf version='1.6'><world name='default'>{model}</world></sdf>")
+    with pytest.raises(ImportProblem) as e:
+        import_map(path)
+    assert str(e.value).startswith("bad.world: ") and words in str(e.value)
+
+
+def _clear_cell_centres(occ: np.ndarray, clearance: float) -> np.ndarray:
+    """Centres of the free pixels (1 length each, origin 0) at least ``clearance`` from every
+    occupied pixel and from the image's border: where a default robot may stand."""
+    h, w = occ.shape
+    walls = shapely.union_all([_pixel_boxes(occ, 1.0, (0.0, 0.0)), shapely.box(0, 0, w, h).exterior])
+    rr, cc = np.nonzero(~occ)
+    pts = np.column_stack([cc + 0.5, h - rr - 0.5])
+    return pts[shapely.distance(shapely.points(pts), walls) >= clearance - 1e-9]
+
+
+def test_a_robot_placed_by_default_is_the_farthest_from_those_placed_by_hand(tmp_path: Path) -> None:
+    occ = _occupancy()
+    occ[3:9, 28:34] = occ[4:8, 29:33] = True  # no pocket: every free pixel is reachable
+    path = tmp_path / "floor.png"
+    PIL.fromarray(np.where(occ, 0, 255).astype(np.uint8), "L").save(path)
+    alone = parse_scenario(import_map(path))
+
+    def farthest(*fixed: tuple[float, float], step: float = alone.chaser.step) -> float:
+        clear = _clear_cell_centres(occ, CLEARANCE * step)
+        return float(np.max(np.min([np.hypot(*(clear - np.asarray(f)).T) for f in fixed], axis=0)))
+
+    # the target where the chaser stands by default: the chaser goes to the other end of the room
+    near = alone.chaser.start
+    sc = parse_scenario(import_map(path, target=near))
+    assert sc.target.start == near
+    assert math.dist(sc.chaser.start, near) == pytest.approx(farthest(near))
+    assert math.dist(sc.chaser.start, near) > 0.6 * math.hypot(40.0, 30.0)
+    sc = parse_scenario(import_map(path, chaser=alone.target.start))
+    assert math.dist(sc.target.start, alone.target.start) == pytest.approx(farthest(alone.target.start))
+    # both given: the goal is the clear point farthest from the two
+    t, c = (3.5, 3.5), (5.5, 26.5)
+    sc = parse_scenario(import_map(path, target=t, chaser=c))
+    assert min(math.dist(sc.target.goal, t), math.dist(sc.target.goal, c)) == pytest.approx(farthest(t, c))
+    # a track's first point is the target's start: the chaser starts far from it
+    inward = np.subtract((20.0, 15.0), near) / math.dist((20.0, 15.0), near)  # toward the middle of the room
+    track = [(near[0] + 0.45 * i * inward[0], near[1] + 0.45 * i * inward[1]) for i in range(6)]
+    sc = parse_scenario(import_map(path, track=track))
+    assert sc.target.start == near
+    assert math.dist(sc.chaser.start, near) == pytest.approx(farthest(near, step=sc.chaser.step))
+
+
+@pytest.mark.parametrize(("where", "state"), [
+    ((40.0, 15.5), "on the border of the free space"),  # the image's right edge
+    ((14.0, 15.5), "on the border of the free space"),  # the L-wall's right edge (columns 12-13)
+    ((13.9, 15.5), "pixel (row 14, column 13 from the top left) is occupied"),
+])
+def test_a_robot_on_a_border_is_told_so(tmp_path: Path, where: tuple[float, float], state: str) -> None:
+    occ = _occupancy()
+    occ[:, -1] = False  # free pixels up to the image's right edge
+    path = tmp_path / "floor.png"
+    PIL.fromarray(np.where(occ, 0, 255).astype(np.uint8), "L").save(path)
+    with pytest.raises(ImportProblem) as e:
+        import_map(path, goal=where)
+    assert str(e.value).startswith(f"--goal {where[0]:g},{where[1]:g}: ") and state in str(e.value)
+
+
+def test_a_track_starting_in_an_obstacle_names_the_track_not_target(tmp_path: Path) -> None:
+    path = tmp_path / "floor.png"
+    PIL.fromarray(np.where(_occupancy(), 0, 255).astype(np.uint8), "L").save(path)
+    with pytest.raises(ImportProblem, match=r"^walk.csv line 2 \(the target's start\) 12.5,15.5: .*is occupied"):
+        import_map(path, track=[(12.5, 15.5), (11.5, 15.5)], track_start="walk.csv line 2")
+
+
+@pytest.mark.parametrize("mode", ["RGBA", "LA", "P", "L", "RGB"])
+def test_png_opacity_agrees_with_pillow(tmp_path: Path, mode: str) -> None:
+    rng = np.random.default_rng(5)
+    rgba = rng.integers(0, 256, size=(13, 19, 4)).astype(np.uint8)
+    rgba[:, :4, 3] = 0  # a transparent band
+    path = tmp_path / "t.png"
+    if mode in ("RGBA", "LA"):
+        PIL.fromarray(rgba, "RGBA").convert(mode).save(path)
+    elif mode == "P":
+        img = PIL.fromarray(rgba[:, :, :3], "RGB").quantize(16)
+        img.save(path, transparency=int(np.asarray(img)[0, 0]))  # a tRNS chunk: that entry transparent
+    else:
+        img = PIL.fromarray(rgba[:, :, :3], "RGB").convert(mode)
+        key = np.asarray(img)[0, 0]
+        img.save(path, transparency=int(key) if mode == "L" else tuple(int(v) for v in key))
+    grey, alpha = read_png_alpha(path.read_bytes(), path.name)
+    want = np.asarray(PIL.open(path).convert("RGBA"), dtype=float)[:, :, 3] / 255.0
+    assert alpha is not None and (want < 1.0).any()
+    np.testing.assert_allclose(alpha, want, atol=1e-9)
+    np.testing.assert_allclose(grey, read_png(path.read_bytes(), path.name))
+
+
+def test_a_bare_png_is_laid_over_white_so_a_transparent_background_is_free(tmp_path: Path) -> None:
+    occ = _occupancy()
+    rgba = np.zeros(occ.shape + (4,), dtype=np.uint8)  # transparent black, as drawing programs save it
+    rgba[occ] = (0, 0, 0, 255)
+    PIL.fromarray(rgba, "RGBA").save(tmp_path / "plan.png")
+    palette = PIL.fromarray(occ.astype(np.uint8), "P")
+    palette.putpalette([0, 0, 0, 0, 0, 0])  # both entries black; entry 0 transparent
+    palette.save(tmp_path / "plan_p.png", transparency=0)
+    pocket = occ.copy()
+    pocket[4:8, 29:33] = True
+    for name in ("plan.png", "plan_p.png"):
+        doc = import_map(tmp_path / name)
+        assert shapely.symmetric_difference(_pixel_boxes(pocket, 1.0, (0.0, 0.0)), _obstacles(doc)).area < 1e-9
+
+
+def test_ros_transparency_as_map_server_reads_it(tmp_path: Path) -> None:
+    # nav2's map_server: in trinary mode the opacity is a fourth channel of the mean,
+    # (R + G + B + A) / 4; in scale mode a pixel not fully opaque is unknown
+    rgba = np.zeros((6, 8, 4), dtype=np.uint8)
+    rgba[:, :] = (254, 254, 254, 255)  # free
+    rgba[1, 1] = (0, 0, 0, 255)  # occupied
+    rgba[3, 2] = (254, 254, 254, 230)  # trinary: occupancy 1 - (3 x 254 + 230) / 1020 = 0.027, free
+    rgba[4, 5] = (255, 255, 255, 0)  # trinary: occupancy 0.25, unknown (free_thresh 0.196)
+    PIL.fromarray(rgba, "RGBA").save(tmp_path / "map.png")
+    robots = {"target": (0.5, 0.5), "goal": (7.5, 0.5), "chaser": (7.5, 5.5)}
+
+    def occupied(mode: str) -> set[tuple[int, int]]:
+        doc = import_map(_write_ros(tmp_path, "map.png", res=1.0, origin=(0.0, 0.0), extra=f"mode: {mode}\n"), **robots)
+        return {(int(o["min"][0]), 5 - int(o["min"][1])) for o in doc["static_obstacles"]}  # (column, image row)
+
+    assert occupied("trinary") == {(1, 1), (5, 4)}
+    assert occupied("scale") == {(1, 1), (2, 3), (5, 4)}
+
+
+def test_ros_yaml_as_editors_and_nav2_write_it(tmp_path: Path) -> None:
+    occ = _occupancy()
+    (tmp_path / "map.pgm").write_bytes(_pgm(occ))
+    want = _obstacles(import_map(_write_ros(tmp_path, "map.pgm")))
+    plain = (tmp_path / "map.yaml").read_text()
+    # a byte order mark (Windows editors), YAML's document markers: the same map
+    for text in ("\ufeff" + plain, "---\n" + plain + "...\n"):
+        (tmp_path / "map.yaml").write_text(text, encoding="utf-8")
+        assert shapely.symmetric_difference(want, _obstacles(import_map(tmp_path / "map.yaml"))).area < 1e-12
+    # nav2 reads negate as an integer or a boolean
+    for word, number in (("true", "1"), ("False", "0")):
+        as_bool = plain.replace("negate: 0", f"negate: {word}")
+        assert read_ros_yaml(as_bool, "m")["negate"] == read_ros_yaml(plain.replace("negate: 0", f"negate: {number}"),
+                                                                      "m")["negate"]
+    with pytest.raises(ImportProblem, match=r"^map.yaml line 7 \(resolution\): given twice \(first on line 2\)$"):
+        read_ros_yaml(plain + "resolution: 2\n", "map.yaml")
+    with pytest.raises(ImportProblem, match=r"^map.yaml line 1: expected 'key: value' \(one per line"):
+        read_ros_yaml("{image: map.pgm, resolution: 0.05}\n", "map.yaml")
+
+
+def test_track_csv_as_spreadsheets_and_loggers_write_it() -> None:
+    want = ([(1.0, 2.0), (1.5, 2.0)], [2, 3])
+    assert read_track_csv("\ufeffx,y\n1,2\n1.5,2\n", "t.csv") == want  # a spreadsheet's "CSV UTF-8"
+    assert read_track_csv("x y\n1 2\n1.5   2\n", "t.csv") == want  # blank-separated
+    with pytest.raises(ImportProblem, match="^t.csv line 1: 'nan' is not a finite number$"):
+        read_track_csv("nan,2\n1,2\n", "t.csv")  # a number, not a header
+    with pytest.raises(ImportProblem, match="^t.csv line 1: 'one' is not a number$"):
+        read_track_csv("one,2\n1,2\n", "t.csv")
+
+
+def test_too_many_obstacles_is_told_before_anything_else(tmp_path: Path) -> None:
+    occ = np.zeros((150, 150), dtype=bool)
+    occ[1::2, 1::2] = True  # 5625 single pixels, none touching another
+    PIL.fromarray(np.where(occ, 0, 255).astype(np.uint8), "L").save(tmp_path / "dots.png")
+    with pytest.raises(ImportProblem, match=r"^dots.png: the occupied cells merge into 5625 obstacles, over the limit "
+                                            r"of 5000 \(static_obstacles\): use a coarser map$"):
+        import_map(tmp_path / "dots.png")
+
+
+def test_with_no_point_clear_enough_the_robots_take_the_most_open_ones(tmp_path: Path) -> None:
+    # 11 x 11 free pixels, a chaser step of 4.5: no pixel centre is 9 from the border; the most
+    # open one is the middle (5.5 from it), then its eight neighbours (4.5)
+    PIL.fromarray(np.full((11, 11), 255, dtype=np.uint8), "L").save(tmp_path / "open.png")
+    sc = parse_scenario(import_map(tmp_path / "open.png", target_step=3.0))
+    assert (5.5, 5.5) in (sc.target.start, sc.chaser.start)
+    assert 1.0 <= math.dist(sc.target.start, sc.chaser.start) <= math.sqrt(2.0) + 1e-9
