@@ -104,16 +104,6 @@ def _run_batch(conn: Any, settings: Settings, sweep_id: str, batch: int) -> str:
     # planner calling os._exit, a crash in native code); each row is written as its run ends and
     # the run in flight is marked, so that a run that kills the process again is the one to fail
     careful = int(attempt or 0) > 1
-    if died is not None and int(died) in todo:
-        gone = int(died)
-        plan0 = sq.load_plan(conn, sweep_id, bases=[])
-        if plan0 is None:
-            return "deleted"
-        from service.sweeps.rows import failed_row as _failed_row
-
-        sq.write_rows(conn, sweep_id, [(gone, _failed_row(plan0, gone, DIED), True)])
-        log.warning("sweep run %d killed its work-horse on two attempts: marked failed", gone, extra=extra)
-        todo.remove(gone)
     if not todo:
         sq.mark_finished_if_complete(conn, sweep_id)
         return "nothing left"
@@ -128,6 +118,14 @@ def _run_batch(conn: Any, settings: Settings, sweep_id: str, batch: int) -> str:
     plan = sq.load_plan(conn, sweep_id, bases=[])
     if plan is None:
         return "deleted"
+    if died is not None and int(died) in todo:
+        gone = int(died)
+        sq.write_rows(conn, sweep_id, [(gone, failed_row(plan, gone, DIED), True)])
+        log.warning("sweep run %d killed its work-horse on two attempts: marked failed", gone, extra=extra)
+        todo.remove(gone)
+        if not todo:
+            sq.mark_finished_if_complete(conn, sweep_id)
+            return "nothing left"
     sq.fill_bases(conn, sweep_id, plan, [plan.decode(i)[0] for i in todo])
     slow = settings.fault_injection
     cache = GeodesicCache()
