@@ -278,6 +278,38 @@ def _search(V: np.ndarray, A: np.ndarray, B: np.ndarray, a: np.ndarray, b: np.nd
 
 
 @njit(cache=True)
+def _arrival_kernel(row: np.ndarray, V: np.ndarray, A: np.ndarray, B: np.ndarray, bx: float, by: float,
+                    boxes: np.ndarray, starts: np.ndarray, edges: np.ndarray, tol: float,
+                    room: np.ndarray) -> tuple[int, np.ndarray]:
+    """:meth:`Geodesic._arrival`: the vertex v that (bx, by) sees, tangent at v, with the least
+    row[v] + |v − b| (−1: none; ties: the lowest v), and those sums for every vertex. The
+    candidates are tested in ascending order of the sum (stable): the first one b sees is the
+    answer, so most queries test a handful of segments."""
+    n = V.shape[0]
+    total = np.empty(n)
+    cand = np.empty(n, dtype=np.int64)
+    m = 0
+    for v in range(n):
+        total[v] = row[v] + math.hypot(V[v, 0] - bx, V[v, 1] - by)
+        if math.isfinite(total[v]) and _tangent_to(V, A, B, v, bx, by):
+            cand[m] = v
+            m += 1
+    cand = cand[:m]
+    order = np.argsort(total[cand], kind="mergesort")
+    has_room = room.shape[0] > 0
+    if has_room and not (room[0] <= bx <= room[2] and room[1] <= by <= room[3]):
+        return -1, total
+    for o in range(m):
+        v = cand[order[o]]
+        vx, vy = V[v, 0], V[v, 1]
+        if has_room and not (room[0] <= vx <= room[2] and room[1] <= vy <= room[3]):
+            continue
+        if not segment_visibility.enters(bx, by, vx, vy, boxes, starts, edges, tol):
+            return v, total
+    return -1, total
+
+
+@njit(cache=True)
 def _floyd_warshall(w: np.ndarray) -> None:
     """All shortest distances over the edge lengths ``w`` (n, n; inf: no edge), in place. Row and
     column k do not change in pass k (w[k, k] is 0), so updating in place adds the same sums
@@ -486,29 +518,17 @@ class Geodesic:
         v = int(np.argmin(first))
         return self.V[v].copy() if math.isfinite(first[v]) else None
 
-    def _last_vertex(self, row: np.ndarray, b: np.ndarray, batch: int = 8) -> int:
+    def _last_vertex(self, row: np.ndarray, b: np.ndarray) -> int:
         """The vertex :meth:`_last_leg` arrives at b from (−1: none)."""
-        return self._arrival(row, b, batch)[0]
+        return self._arrival(row, b)[0]
 
-    def _arrival(self, row: np.ndarray, b: np.ndarray, batch: int) -> tuple[int, np.ndarray]:
+    def _arrival(self, row: np.ndarray, b: np.ndarray) -> tuple[int, np.ndarray]:
         """The vertex v that b sees (tangent at v) with the least row[v] + |v − b| (−1: none),
-        and those sums for every vertex.
-
-        The candidates are tried in ascending order of that sum, a few visibility tests at a
-        time: the first one b sees is the minimum, so most queries test a handful of segments.
-        """
-        n = len(self.V)
-        all_v = np.arange(n)
-        total = row + np.hypot(*(self.V - b).T)
-        ok = np.isfinite(total) & self._tangent(b, all_v)
-        cand = all_v[ok]
-        cand = cand[np.argsort(total[cand], kind="stable")]
-        for i in range(0, len(cand), batch):
-            part = cand[i:i + batch]
-            vis = self.visible(b, self.V[part])
-            if vis.any():
-                return int(part[int(np.argmax(vis))]), total
-        return -1, total
+        and those sums for every vertex (:func:`_arrival_kernel`)."""
+        boxes, starts, edges = self._packed
+        u, total = _arrival_kernel(row, self.V, self._A, self._B, float(b[0]), float(b[1]), boxes, starts, edges,
+                                   self._tol, segment_visibility.NO_ROOM if self._room is None else self._room)
+        return int(u), total
 
     def _vertex_table(self) -> np.ndarray:
         """All shortest vertex-to-vertex distances over the tangent visibility edges."""
@@ -552,9 +572,9 @@ class Geodesic:
         row = self._from[1]
         return self._last_leg(row, b)
 
-    def _last_leg(self, row: np.ndarray, b: np.ndarray, batch: int = 8) -> float:
+    def _last_leg(self, row: np.ndarray, b: np.ndarray) -> float:
         """The minimum over the vertices v that b sees (tangent at v) of row[v] + |v − b|."""
-        u, total = self._arrival(row, b, batch)
+        u, total = self._arrival(row, b)
         return float(total[u]) if u >= 0 else math.inf
 
 
