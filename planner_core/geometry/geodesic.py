@@ -278,6 +278,24 @@ def _search(V: np.ndarray, A: np.ndarray, B: np.ndarray, a: np.ndarray, b: np.nd
 
 
 @njit(cache=True)
+def _in_room_and_boxes(pts: np.ndarray, room: np.ndarray, boxes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each point: whether it is in ``room`` (walls included; every point without one), and
+    whether it is in some box of ``boxes`` (x0, y0, x1, y1; edges included)."""
+    n = pts.shape[0]
+    ok = np.ones(n, dtype=np.bool_)
+    boxed = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        x, y = pts[i, 0], pts[i, 1]
+        if room.shape[0]:
+            ok[i] = room[0] <= x <= room[2] and room[1] <= y <= room[3]
+        for j in range(boxes.shape[0]):
+            if boxes[j, 0] <= x <= boxes[j, 2] and boxes[j, 1] <= y <= boxes[j, 3]:
+                boxed[i] = True
+                break
+    return ok, boxed
+
+
+@njit(cache=True)
 def _arrival_kernel(row: np.ndarray, V: np.ndarray, A: np.ndarray, B: np.ndarray, bx: float, by: float,
                     boxes: np.ndarray, starts: np.ndarray, edges: np.ndarray, tol: float,
                     room: np.ndarray) -> tuple[int, np.ndarray]:
@@ -430,14 +448,17 @@ class Geodesic:
         hold (a robot kept at exactly the inflation from an obstacle is a rounding error
         inside it or outside; inside, no line from it is tangent to that obstacle).
         """
-        pts = np.asarray(pts, dtype=float).reshape(-1, 2)
-        ok = self.in_room(pts)
-        if self._tree is not None and len(pts):
-            geoms = cast("NDArray[np.object_]", shapely.points(pts))  # (n, 2) points: an array
+        pts = np.ascontiguousarray(pts, dtype=np.float64).reshape(-1, 2)
+        ok, boxed = _in_room_and_boxes(pts, segment_visibility.NO_ROOM if self._room is None else self._room,
+                                       self._packed[0])
+        if self._tree is not None and boxed.any():
+            # only a point in some obstacle's bounding box (closed) can intersect it
+            idx = np.nonzero(boxed)[0]
+            geoms = cast("NDArray[np.object_]", shapely.points(pts[idx]))  # (n, 2) points: an array
             qi, oi = self._tree.query(geoms, predicate="intersects")
             if qi.size:
                 inside = ~shapely.touches(geoms[qi], self._test[oi])  # intersects, not on the boundary
-                ok[qi[inside]] = False
+                ok[idx[qi[inside]]] = False
         return ok
 
     def visible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
