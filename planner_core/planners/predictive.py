@@ -224,8 +224,15 @@ def hedge_candidates(t: int, n: int = HEDGE_CANDIDATES) -> np.ndarray:
     """Indices 1 … t of the predicted track, at most ``n`` of them evenly spread, t last."""
     if t < 1:
         return np.zeros(0, dtype=int)
-    j = np.unique(np.round(np.linspace(0.0, float(t), n + 1)).astype(int))
-    return j[j > 0]
+    # np.linspace(0, t, n + 1) rounded half to even (as np.round), in Python floats: the same
+    # values in a fraction of the calls' cost (rising, so repeats are neighbours)
+    share = float(t) / n
+    out: list[int] = []
+    for i in range(1, n + 1):
+        j = round(i * share) if i < n else int(t)
+        if j > 0 and (not out or j != out[-1]):
+            out.append(j)
+    return np.array(out, dtype=int)
 
 
 def stop_mass(s: np.ndarray, candidates: np.ndarray, d0: float) -> np.ndarray:
@@ -753,9 +760,7 @@ class PredictivePlanner:
         if not view.n_dynamic:
             return False
         reach = self.step + self.want
-        pt = p[None, :]
-        return any(float(view.dynamic_point_clearance(pt, kk, reach)[0]) < reach
-                   for kk in range(k + 1, k + 1 + DYNAMIC_HORIZON))
+        return not bool(view.dynamic_clear(p[None, :], k + 1, k + DYNAMIC_HORIZON, reach)[0])
 
     def _move(self, view: View, p: np.ndarray, path: np.ndarray, k: int, obj: Objective) -> np.ndarray | None:
         if self.optimiser or self.near_moving(view, p, k):

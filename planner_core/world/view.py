@@ -205,10 +205,10 @@ class View(Obstacles):
             self._set_dynamic([self._tracks[i].shape for i in visible])
         tracks = [self._tracks[i] for i in visible]
         n = len(tracks)
-        self._now = np.asarray([t.seen[-1][1] for t in tracks], dtype=float).reshape(n, 2)
-        self._vel = np.asarray([t.velocity for t in tracks], dtype=float).reshape(n, 2)
-        self._lo = np.asarray([t.bounds[:2] for t in tracks], dtype=float).reshape(n, 2)
-        self._hi = np.asarray([t.bounds[2:] for t in tracks], dtype=float).reshape(n, 2)
+        # one array for the four (n, 2) blocks (each block C-contiguous, as the kernels read them)
+        rows = [(*t.seen[-1][1], *t.velocity, *t.bounds) for t in tracks]
+        blocks = np.array(rows, dtype=float).reshape(n, 4, 2).transpose(1, 0, 2).copy()
+        self._now, self._vel, self._lo, self._hi = blocks[0], blocks[1], blocks[2], blocks[3]
         self._pred = self._now[:, None, :].copy()
         self._pred_vel = self._vel.copy()
 
