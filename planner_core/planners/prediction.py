@@ -48,7 +48,7 @@ from numba import njit
 from planner_core.geometry.obstacles import Room
 from planner_core.geometry.segment_visibility import pack, seg_dist2
 
-__all__ = ["Motion", "branches", "estimate_motion", "first_aim", "fork", "free_heading", "predict", "room_exit", "static_edges",
+__all__ = ["Motion", "branches", "estimate_motion", "first_aim", "fork", "free_heading", "predict", "prior_meetings", "room_exit", "static_edges",
            "warm_up"]
 
 WINDOW = 5  # observed displacements the motion is estimated over
@@ -157,6 +157,27 @@ def first_aim(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius
     unchanged at 1.012); an assumed speed of 0.5 or 0.7 gave the same median and count and a
     mean within 0.0005 (not tuned further).
     """
+    m, w = prior_meetings(p, target, room, step, radius, speed, n)
+    p = np.asarray(p, dtype=float)
+    if not len(w):
+        return np.asarray(target, dtype=float).copy()
+    dm = m - p
+    dist = np.hypot(*dm.T)
+    ok = dist > 1e-12
+    if not ok.any():
+        return np.asarray(target, dtype=float).copy()
+    mean = (w[ok, None] * dm[ok] / dist[ok, None]).sum(axis=0)
+    norm = float(np.hypot(*mean))
+    if norm < 1e-12:
+        return np.asarray(target, dtype=float).copy()
+    q = p + mean / norm * float((w * dist).sum() / w.sum())
+    return np.array([min(max(q[0], room.xmin), room.xmax), min(max(q[1], room.ymin), room.ymax)])
+
+
+def prior_meetings(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius: float,
+                   speed: float = PRIOR_SPEED, n: int = PRIOR_HEADINGS) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`first_aim`'s straight-line meeting points M(θ) for ``n`` headings of the target,
+    (k, 2), and their weights R(θ)² (k,), the headings with no room ahead left out."""
     if not 0.0 < speed < 1.0:
         raise ValueError(f"speed: {speed} is not in (0, 1) (a fraction of the chaser's step)")
     p = np.asarray(p, dtype=float)
@@ -166,7 +187,7 @@ def first_aim(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius
     reach = room_exit(room, t0, u)
     w = reach * reach
     if not np.any(w > 0.0) or step <= 0.0:
-        return t0.copy()
+        return np.zeros((0, 2)), np.zeros(0)
     v = speed * step
     # |t0 + u v t − p| = step · t + radius: a quadratic in t with a < 0 (the target is slower),
     # so exactly one root is ≥ 0 when the target is not yet captured
@@ -176,18 +197,7 @@ def first_aim(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius
     c = float(d @ d) - radius * radius
     t = (-b - np.sqrt(np.maximum(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
     t = np.clip(t, 0.0, reach / v)
-    m = t0 + u * (v * t)[:, None]
-    dm = m - p
-    dist = np.hypot(*dm.T)
-    ok = dist > 1e-12
-    if not ok.any():
-        return t0.copy()
-    mean = (w[ok, None] * dm[ok] / dist[ok, None]).sum(axis=0)
-    norm = float(np.hypot(*mean))
-    if norm < 1e-12:
-        return t0.copy()
-    q = p + mean / norm * float((w * dist).sum() / w.sum())
-    return np.array([min(max(q[0], room.xmin), room.xmax), min(max(q[1], room.ymin), room.ymax)])
+    return t0 + u * (v * t)[:, None], w
 
 
 def room_exit(room: Room, a: np.ndarray, u: np.ndarray) -> np.ndarray:

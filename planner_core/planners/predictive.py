@@ -16,6 +16,14 @@ Every iteration, from the chaser's :class:`~planner_core.world.view.View` only:
    along the known obstacles (in a corridor it follows the corridor). Before the target's
    first move can be seen (the chaser's first move), the chaser heads where a prior over the
    target's unknown goal points (:func:`~planner_core.planners.prediction.first_aim`).
+   Under ``"map"`` that first step goes round the known obstacles: it takes the weighted mean
+   of the directions in which the routes to the prior's meeting points leave the chaser, each
+   meeting point cut short where the target's straight drive to it meets an obstacle (in a
+   maze, the straight-line mean can point into a wall, and the way round it can set off the
+   other way). Measured on the random suite, ``map``, 60 chases × 6 seeds, against the
+   straight-line prior: 24 chases sooner, 5 later (16 iterations fewer; the median ≤ 1.01 on
+   5 seeds instead of 3); ``patrol`` 1 sooner, 0 later; ``track`` 1 sooner, 2 later;
+   ``movingai``, ``barn`` and ``paper`` unchanged.
    Under ``"map"`` (``resume_heading``), a target sliding along an obstacle is predicted to
    take again, past its end, the heading of its last straight run in the open
    (:func:`~planner_core.planners.prediction.free_heading`): a target driving to a goal goes
@@ -150,6 +158,9 @@ W_TURN = 0.1  # smoothness: reversing costs a tenth of a lost step
 #: under ``"map"`` the route is planned round the obstacles inflated by this share of
 #: ``visibility_margin`` (module doc, item 3)
 MAP_ROUTE_SHARE = 0.6
+#: points sampled along the target's straight drive to a prior meeting point, to cut it
+#: short at the first obstacle (:meth:`PredictivePlanner._first_aim_around`)
+FIRST_RAY_SAMPLES = 33
 DYNAMIC_HORIZON = 5  # iterations of the moving obstacles' predicted positions the fitness sees
 LATTICE = 13  # clearance samples per side of the step disc's square
 PREDICTION_MARGIN = 0.5  # distance (× its speed) the predicted target keeps from known obstacles
@@ -441,6 +452,9 @@ class PredictivePlanner:
         margin = max(float(settings.visibility_margin), 2.0 * hm)
         self.want = 2.0 * margin  # the clearance the security objective asks for
         whole_map = knowledge == "map"
+        #: every static obstacle known from the start: the first move's prior is reached round them
+        #: (module doc, item 1)
+        self.whole_map = whole_map
         if whole_map:
             # the whole obstacle is known: plan closer (module doc, item 3)
             margin = max(MAP_ROUTE_SHARE * margin, 2.0 * hm)
@@ -583,7 +597,11 @@ class PredictivePlanner:
             if len(view.target_track) <= 2:
                 # the first move: the target has had no iteration to move yet, so its heading
                 # is not observed; a prior over where it goes, not a bet that it stays (unless
-                # that point is inside a known obstacle: then the target itself)
+                # that point is inside a known obstacle: then the target itself); under "map",
+                # the prior's meeting points reached round the known obstacles (module doc, item 1)
+                around = self._first_aim_around(view, p, pts[0]) if self.whole_map and view.has_static() else None
+                if around is not None:
+                    return around
                 q = prediction.first_aim(p, pts[0], view.room, self.step, self.capture_radius)
                 if not view.has_static() or self.graph(view, 0.0).free(q[None, :])[0]:
                     return q
@@ -598,6 +616,37 @@ class PredictivePlanner:
         if self.hypotheses != "off":
             q = self._hypotheses(view, p, pts, speed, t, q, horizon)
         return q
+
+    def _first_aim_around(self, view: View, p: np.ndarray, t0: np.ndarray) -> np.ndarray | None:
+        """The first move's aim under ``"map"`` (module doc, item 1): one step from p along the
+        weighted mean of the directions in which the routes round the known obstacles leave p
+        for the prior's meeting points (:func:`~planner_core.planners.prediction.prior_meetings`,
+        with their weights), each cut short where the target's straight drive from ``t0`` meets
+        an obstacle. ``None`` when no such route leaves p or that step is not clear."""
+        g = self.graph(view, self.margins[0])
+        m, w = prediction.prior_meetings(p, t0, view.room, self.step, self.capture_radius)
+        along = np.linspace(0.0, 1.0, FIRST_RAY_SAMPLES)
+        mean = np.zeros(2)
+        for mi, wi in zip(m, w, strict=True):
+            if wi <= 0.0:
+                continue
+            ray = t0 + along[:, None] * (mi - t0)
+            free = g.free(ray)
+            if not free[0]:
+                continue  # the target is within the route's inflation: no drive to follow
+            end = ray[-1] if free.all() else ray[int(np.argmin(free)) - 1]
+            first = g.first_point(p, end)
+            if first is None:
+                continue
+            d = first - p
+            n = float(np.hypot(*d))
+            if n > 1e-12:
+                mean += wi * d / n
+        norm = float(np.hypot(*mean))
+        if norm < 1e-12:
+            return None
+        q = p + mean / norm * self.step
+        return q if g.free(q[None, :])[0] and g.visible(p, q)[0] else None
 
     def _hypotheses(self, view: View, p: np.ndarray, pts: np.ndarray, speed: float, t: int, q: np.ndarray,
                     horizon: int) -> np.ndarray:

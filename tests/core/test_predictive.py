@@ -139,6 +139,33 @@ def test_first_aim_leans_where_a_goal_anywhere_in_the_room_sends_the_target() ->
     assert _direction(q - p) == pytest.approx(_direction(total), abs=1.5)
 
 
+def test_first_move_under_map_goes_round_the_wall_to_where_the_target_can_be_met() -> None:
+    # a wall from the room's west side to x = 30 between chaser (below) and target (above):
+    # the straight-line prior points north into the wall, but every way to the target's side
+    # leaves round the wall's east end, so the first step heads for that corner
+    wall = shapely.box(-50.0, -2.0, 30.0, 2.0)
+    p, t0 = np.array([-30.0, -20.0]), np.array([-30.0, 20.0])
+    pl = _planner(1.5, knowledge="map")
+    pl.capture_radius = 0.5
+    q = pl.aim(_view([wall], [tuple(t0)] * 2, tuple(p)), p, t0)
+    corner = math.degrees(math.atan2(-2.0 - p[1], 30.0 - p[0]))  # the wall's end, seen from p
+    assert _direction(q - p) == pytest.approx(corner, abs=2.0)
+    assert np.hypot(*(q - p)) == pytest.approx(1.5)
+    assert not shapely.intersects(shapely.LineString([p, q]), wall)
+    # the straight-line prior alone would have headed into the wall
+    assert abs(_direction(P.first_aim(p, t0, ROOM, 1.5, 0.5) - p) - corner) > 45.0
+
+
+def test_first_move_under_map_with_nothing_in_the_way_is_the_straight_line_prior() -> None:
+    # an obstacle out of every way (a box in the far corner): the same heading as the prior's
+    box = shapely.box(40.0, -50.0, 50.0, -40.0)
+    p, t0 = np.array([-40.0, 45.0]), np.array([0.0, 45.0])
+    pl = _planner(1.5, knowledge="map")
+    pl.capture_radius = 0.5
+    q = pl.aim(_view([box], [tuple(t0)] * 2, tuple(p)), p, t0)
+    assert _direction(q - p) == pytest.approx(_direction(P.first_aim(p, t0, ROOM, 1.5, 0.5) - p), abs=1e-6)
+
+
 def test_first_move_uses_the_prior_and_a_target_seen_staying_is_headed_for() -> None:
     pl = _planner(1.5)
     pl.capture_radius = 0.5
