@@ -539,6 +539,49 @@ class Geodesic:
         v = int(np.argmin(first))
         return self.V[v].copy() if math.isfinite(first[v]) else None
 
+    @property
+    def tabled(self) -> bool:
+        """Whether routes are read from the all-pairs vertex table (at most ``_TABLE_VERTICES``
+        vertices): then many queries from one point cost one pass each, not a search each."""
+        return 0 < len(self.V) <= _TABLE_VERTICES
+
+    def first_points(self, a: Sequence[float] | np.ndarray, bs: np.ndarray) -> np.ndarray:
+        """:meth:`first_point` from ``a`` to each of ``bs`` (n, 2), as (n, 2) with NaN rows where
+        there is none: the same points, with the checks batched and, on a :attr:`tabled` graph,
+        the source's visibility and table row computed once."""
+        a = np.asarray(a, dtype=float).reshape(2)
+        bs = np.asarray(bs, dtype=float).reshape(-1, 2)
+        out = np.full((len(bs), 2), math.nan)
+        if not len(bs) or not self.free(a[None, :])[0]:
+            return out
+        ok = self.free(bs)
+        seen = np.zeros(len(bs), dtype=bool)
+        seen[ok] = self.visible(a, bs[ok])
+        out[seen] = bs[seen]
+        rest = np.flatnonzero(ok & ~seen)
+        if not len(rest):
+            return out
+        if not self.tabled:
+            for i in rest:
+                path = self.shortest_path(a, bs[i])
+                if path is not None:
+                    out[i] = path[1]
+            return out
+        ends = self._ends(a)
+        key = (float(a[0]), float(a[1]))
+        if self._from is None or self._from[0] != key:
+            self._from = (key, np.min(ends[:, None] + self._vertex_table(), axis=0))
+        table = self._vertex_table()
+        for i in rest:
+            u = self._last_vertex(self._from[1], bs[i])
+            if u < 0:
+                continue
+            first = ends + table[:, u]
+            v = int(np.argmin(first))
+            if math.isfinite(first[v]):
+                out[i] = self.V[v]
+        return out
+
     def _last_vertex(self, row: np.ndarray, b: np.ndarray) -> int:
         """The vertex :meth:`_last_leg` arrives at b from (−1: none)."""
         return self._arrival(row, b)[0]

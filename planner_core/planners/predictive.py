@@ -622,26 +622,28 @@ class PredictivePlanner:
         weighted mean of the directions in which the routes round the known obstacles leave p
         for the prior's meeting points (:func:`~planner_core.planners.prediction.prior_meetings`,
         with their weights), each cut short where the target's straight drive from ``t0`` meets
-        an obstacle. ``None`` when no such route leaves p or that step is not clear."""
+        an obstacle. ``None`` when no such route leaves p or that step is not clear, and on a
+        graph too large for its vertex table, where each route would be a search of its own."""
         g = self.graph(view, self.margins[0])
+        if not g.tabled:
+            return None
         m, w = prediction.prior_meetings(p, t0, view.room, self.step, self.capture_radius)
+        m, w = m[w > 0.0], w[w > 0.0]
+        if not len(w):
+            return None
         along = np.linspace(0.0, 1.0, FIRST_RAY_SAMPLES)
+        rays = t0 + along[None, :, None] * (m - t0)[:, None, :]  # (heading, sample, 2)
+        free = g.free(rays.reshape(-1, 2)).reshape(len(w), len(along))
+        drive = free[:, 0]  # a target within the route's inflation has no drive to follow
+        stop = np.where(free.all(axis=1), len(along), np.argmin(free, axis=1)) - 1
+        ends = rays[np.arange(len(w)), np.maximum(stop, 0)]
+        first = g.first_points(p, ends[drive])
+        d = first - p
+        n = np.hypot(d[:, 0], d[:, 1])
+        use = np.isfinite(n) & (n > 1e-12)
         mean = np.zeros(2)
-        for mi, wi in zip(m, w, strict=True):
-            if wi <= 0.0:
-                continue
-            ray = t0 + along[:, None] * (mi - t0)
-            free = g.free(ray)
-            if not free[0]:
-                continue  # the target is within the route's inflation: no drive to follow
-            end = ray[-1] if free.all() else ray[int(np.argmin(free)) - 1]
-            first = g.first_point(p, end)
-            if first is None:
-                continue
-            d = first - p
-            n = float(np.hypot(*d))
-            if n > 1e-12:
-                mean += wi * d / n
+        for wi, di, ni in zip(w[drive][use], d[use], n[use], strict=True):
+            mean += wi * di / ni
         norm = float(np.hypot(*mean))
         if norm < 1e-12:
             return None

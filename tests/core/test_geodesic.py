@@ -142,6 +142,39 @@ def test_distance_table_equals_the_search(family: str) -> None:
     assert blocked > 0  # the table was used, not only straight lines
 
 
+@pytest.mark.parametrize("tabled", [True, False])
+def test_first_points_are_first_point_one_by_one(tabled: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    # the batched query answers what first_point answers for each point (NaN where it has
+    # none), from the table and from the search; each answer starts a shortest path: from a
+    # to it and on by the search's own path is as long as the search's a -> b
+    from planner_core.suites.generators import generate
+
+    if not tabled:
+        monkeypatch.setattr(G, "_TABLE_VERTICES", 0)
+    rng = np.random.default_rng(3)
+    doc = generate("maze", 1, 2)[0]
+    sc = parse_scenario(doc)
+    r = sc.room
+    g = Geodesic([s.polygon() for s in sc.static_obstacles], (r.xmin, r.ymin, r.xmax, r.ymax), inflate=0.3)
+    assert g.tabled is tabled
+    pts = np.column_stack([rng.uniform(r.xmin, r.xmax, 60), rng.uniform(r.ymin, r.ymax, 60)])
+    a = next(p for p in pts if g.free(p[None, :])[0])
+    got = g.first_points(a, pts)
+    routed = 0
+    for b, f in zip(pts, got, strict=True):
+        one = g.first_point(a, b)
+        if one is None:
+            assert np.isnan(f).all()
+            continue
+        assert f.tolist() == one.tolist()
+        path = g.shortest_path(a, b)
+        assert path is not None
+        rest = g.shortest_path(f, b)
+        assert math.hypot(*(f - a)) + G.path_length(rest) == pytest.approx(G.path_length(path), rel=1e-9)
+        routed += len(path) > 2
+    assert routed > 5  # most answers are a vertex round an obstacle, not b itself
+
+
 # ----------------------------------------------------------------- the lower bound (docs/knowledge.md)
 
 
