@@ -508,7 +508,7 @@ class Geodesic:
         """
         a = np.asarray(a, dtype=float).reshape(2)
         b = np.asarray(b, dtype=float).reshape(2)
-        if 0 < len(self.V) <= _TABLE_VERTICES:
+        if self.tabled:
             d = self._table_distance(a, b)
             return d if d <= bound * (1.0 + 1e-12) + 1e-12 else math.inf
         path = self.shortest_path(a, b, bound=bound)
@@ -516,28 +516,9 @@ class Geodesic:
 
     def first_point(self, a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -> np.ndarray | None:
         """The point after a on a shortest path a → b (b itself when a sees it), or ``None``
-        when there is none. On graphs of at most ``_TABLE_VERTICES`` vertices it is read from
-        the all-pairs table (the first vertex v minimising |a − v| + table[v, u] + |u − b|, u
-        the last vertex :meth:`distance` finds), else from :meth:`shortest_path`."""
-        a = np.asarray(a, dtype=float).reshape(2)
-        b = np.asarray(b, dtype=float).reshape(2)
-        if not self.free(np.stack([a, b])).all():
-            return None
-        if self.visible(a, b)[0]:
-            return b.copy()
-        if not 0 < len(self.V) <= _TABLE_VERTICES:
-            path = self.shortest_path(a, b)
-            return None if path is None else path[1].copy()
-        ends = self._ends(a)
-        key = (float(a[0]), float(a[1]))
-        if self._from is None or self._from[0] != key:
-            self._from = (key, np.min(ends[:, None] + self._vertex_table(), axis=0))
-        u = self._last_vertex(self._from[1], b)
-        if u < 0:
-            return None
-        first = ends + self._vertex_table()[:, u]
-        v = int(np.argmin(first))
-        return self.V[v].copy() if math.isfinite(first[v]) else None
+        when there is none (:meth:`first_points` for one point)."""
+        first = self.first_points(a, np.asarray(b, dtype=float).reshape(1, 2))[0]
+        return None if math.isnan(first[0]) else first
 
     @property
     def tabled(self) -> bool:
@@ -546,15 +527,19 @@ class Geodesic:
         return 0 < len(self.V) <= _TABLE_VERTICES
 
     def first_points(self, a: Sequence[float] | np.ndarray, bs: np.ndarray) -> np.ndarray:
-        """:meth:`first_point` from ``a`` to each of ``bs`` (n, 2), as (n, 2) with NaN rows where
-        there is none: the same points, with the checks batched and, on a :attr:`tabled` graph,
-        the source's visibility and table row computed once."""
+        """The point after ``a`` on a shortest path from a to each of ``bs`` (n, 2) (b itself
+        when a sees it), as (n, 2) with NaN rows where there is none. On a :attr:`tabled`
+        graph it is read from the table (the first vertex v minimising |a − v| + table[v, u] +
+        |u − b|, u the last vertex :meth:`distance` finds), with a's visibility and table row
+        computed once for all of ``bs``; else from :meth:`shortest_path`, one search each."""
         a = np.asarray(a, dtype=float).reshape(2)
         bs = np.asarray(bs, dtype=float).reshape(-1, 2)
         out = np.full((len(bs), 2), math.nan)
         if not len(bs) or not self.free(a[None, :])[0]:
             return out
         ok = self.free(bs)
+        if not ok.any():
+            return out
         seen = np.zeros(len(bs), dtype=bool)
         seen[ok] = self.visible(a, bs[ok])
         out[seen] = bs[seen]
@@ -568,12 +553,10 @@ class Geodesic:
                     out[i] = path[1]
             return out
         ends = self._ends(a)
-        key = (float(a[0]), float(a[1]))
-        if self._from is None or self._from[0] != key:
-            self._from = (key, np.min(ends[:, None] + self._vertex_table(), axis=0))
+        row = self._source_row(a, ends)
         table = self._vertex_table()
         for i in rest:
-            u = self._last_vertex(self._from[1], bs[i])
+            u = self._last_vertex(row, bs[i])
             if u < 0:
                 continue
             first = ends + table[:, u]
@@ -581,6 +564,15 @@ class Geodesic:
             if math.isfinite(first[v]):
                 out[i] = self.V[v]
         return out
+
+    def _source_row(self, a: np.ndarray, ends: np.ndarray | None = None) -> np.ndarray:
+        """The least distance from a to every vertex, over a first vertex it sees (``ends``, from
+        :meth:`_ends`, when known) and the table: kept for the last source, since many queries
+        in a row share it (a meeting-point search)."""
+        key = (float(a[0]), float(a[1]))
+        if self._from is None or self._from[0] != key:
+            self._from = (key, np.min((self._ends(a) if ends is None else ends)[:, None] + self._vertex_table(), axis=0))
+        return self._from[1]
 
     def _last_vertex(self, row: np.ndarray, b: np.ndarray) -> int:
         """The vertex :meth:`_last_leg` arrives at b from (−1: none)."""
@@ -629,12 +621,7 @@ class Geodesic:
             return math.inf
         if self.visible(a, b)[0]:
             return float(np.hypot(*(b - a)))
-        key = (float(a[0]), float(a[1]))
-        if self._from is None or self._from[0] != key:
-            # from a to every vertex: the best first vertex, then the table
-            self._from = (key, np.min(self._ends(a)[:, None] + self._vertex_table(), axis=0))
-        row = self._from[1]
-        return self._last_leg(row, b)
+        return self._last_leg(self._source_row(a), b)
 
     def _last_leg(self, row: np.ndarray, b: np.ndarray) -> float:
         """The minimum over the vertices v that b sees (tangent at v) of row[v] + |v − b|."""

@@ -41,6 +41,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numba import njit
@@ -49,7 +50,7 @@ from planner_core.geometry.obstacles import Room
 from planner_core.geometry.segment_visibility import pack, seg_dist2
 
 __all__ = ["Motion", "branches", "estimate_motion", "first_aim", "fork", "free_heading", "predict", "prior_meetings", "room_exit", "static_edges",
-           "warm_up"]
+           "warm_up", "weighted_heading"]
 
 WINDOW = 5  # observed displacements the motion is estimated over
 MAX_TURN = math.radians(20.0)  # the largest turn rate believed, per iteration
@@ -162,22 +163,33 @@ def first_aim(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius
     if not len(w):
         return np.asarray(target, dtype=float).copy()
     dm = m - p
-    dist = np.hypot(*dm.T)
+    u = weighted_heading(dm, w)
+    if u is None:
+        return np.asarray(target, dtype=float).copy()
+    q = p + u * float((w * np.hypot(*dm.T)).sum() / w.sum())
+    return np.array([min(max(q[0], room.xmin), room.xmax), min(max(q[1], room.ymin), room.ymax)])
+
+
+def weighted_heading(d: np.ndarray, w: np.ndarray) -> np.ndarray | None:
+    """The unit vector along Σ wᵢ dᵢ / |dᵢ| over the rows of ``d`` (n, 2) longer than 1e-12:
+    the first step that loses least progress in expectation towards points that far and that
+    way with weights ``w`` (:func:`first_aim`). ``None`` when no row is that long or they cancel."""
+    dist = np.hypot(*d.T)
     ok = dist > 1e-12
     if not ok.any():
-        return np.asarray(target, dtype=float).copy()
-    mean = (w[ok, None] * dm[ok] / dist[ok, None]).sum(axis=0)
+        return None
+    mean = (w[ok, None] * d[ok] / dist[ok, None]).sum(axis=0)
     norm = float(np.hypot(*mean))
     if norm < 1e-12:
-        return np.asarray(target, dtype=float).copy()
-    q = p + mean / norm * float((w * dist).sum() / w.sum())
-    return np.array([min(max(q[0], room.xmin), room.xmax), min(max(q[1], room.ymin), room.ymax)])
+        return None
+    return cast("np.ndarray", mean / norm)
 
 
 def prior_meetings(p: np.ndarray, target: np.ndarray, room: Room, step: float, radius: float,
                    speed: float = PRIOR_SPEED, n: int = PRIOR_HEADINGS) -> tuple[np.ndarray, np.ndarray]:
     """:func:`first_aim`'s straight-line meeting points M(θ) for ``n`` headings of the target,
-    (k, 2), and their weights R(θ)² (k,), the headings with no room ahead left out."""
+    (n, 2), and their weights R(θ)² (n,), 0 for a heading with no room ahead; both empty when
+    no heading has room (or ``step`` is not positive)."""
     if not 0.0 < speed < 1.0:
         raise ValueError(f"speed: {speed} is not in (0, 1) (a fraction of the chaser's step)")
     p = np.asarray(p, dtype=float)

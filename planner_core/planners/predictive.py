@@ -21,9 +21,10 @@ Every iteration, from the chaser's :class:`~planner_core.world.view.View` only:
    meeting point cut short where the target's straight drive to it meets an obstacle (in a
    maze, the straight-line mean can point into a wall, and the way round it can set off the
    other way). Measured on the random suite, ``map``, 60 chases × 6 seeds, against the
-   straight-line prior: 24 chases sooner, 5 later (16 iterations fewer; the median ≤ 1.01 on
+   straight-line prior: 23 chases sooner, 6 later (14 iterations fewer; the median ≤ 1.01 on
    5 seeds instead of 3); ``patrol`` 1 sooner, 0 later; ``track`` 1 sooner, 2 later;
-   ``movingai``, ``barn`` and ``paper`` unchanged.
+   ``movingai`` the same captures but one (an iteration later), ``barn`` and ``paper`` unchanged. It asks a route per
+   heading, so only on graphs with a vertex table (elsewhere the straight-line prior).
    Under ``"map"`` (``resume_heading``), a target sliding along an obstacle is predicted to
    take again, past its end, the heading of its last straight run in the open
    (:func:`~planner_core.planners.prediction.free_heading`): a target driving to a goal goes
@@ -621,33 +622,36 @@ class PredictivePlanner:
         """The first move's aim under ``"map"`` (module doc, item 1): one step from p along the
         weighted mean of the directions in which the routes round the known obstacles leave p
         for the prior's meeting points (:func:`~planner_core.planners.prediction.prior_meetings`,
-        with their weights), each cut short where the target's straight drive from ``t0`` meets
-        an obstacle. ``None`` when no such route leaves p or that step is not clear, and on a
-        graph too large for its vertex table, where each route would be a search of its own."""
-        g = self.graph(view, self.margins[0])
+        with their weights), each cut short where the target's straight drive from ``t0`` to it
+        leaves the free space. The graph is the route's (the first inflation that leaves both
+        robots outside it, as for the route). ``None`` when no route leaves p, when that step is
+        not clear, and on a graph with no vertex table (none, or too large for one: each route
+        would then be a search of its own)."""
+        for margin in self.margins:
+            g = self.graph(view, margin)
+            if g.free(np.stack([p, t0])).all():
+                break
+        else:
+            return None
         if not g.tabled:
             return None
         m, w = prediction.prior_meetings(p, t0, view.room, self.step, self.capture_radius)
         m, w = m[w > 0.0], w[w > 0.0]
         if not len(w):
             return None
+        r = view.room
         along = np.linspace(0.0, 1.0, FIRST_RAY_SAMPLES)
         rays = t0 + along[None, :, None] * (m - t0)[:, None, :]  # (heading, sample, 2)
-        free = g.free(rays.reshape(-1, 2)).reshape(len(w), len(along))
-        drive = free[:, 0]  # a target within the route's inflation has no drive to follow
-        stop = np.where(free.all(axis=1), len(along), np.argmin(free, axis=1)) - 1
-        ends = rays[np.arange(len(w)), np.maximum(stop, 0)]
-        first = g.first_points(p, ends[drive])
-        d = first - p
-        n = np.hypot(d[:, 0], d[:, 1])
-        use = np.isfinite(n) & (n > 1e-12)
-        mean = np.zeros(2)
-        for wi, di, ni in zip(w[drive][use], d[use], n[use], strict=True):
-            mean += wi * di / ni
-        norm = float(np.hypot(*mean))
-        if norm < 1e-12:
+        # a meeting point capped at the room's edge can lie an ulp outside it
+        rays = np.clip(rays, (r.xmin, r.ymin), (r.xmax, r.ymax))
+        seen = g.visible(t0, rays[:, 1:].reshape(-1, 2)).reshape(len(w), len(along) - 1)
+        last = np.where(seen.all(axis=1), len(along) - 1, np.argmin(seen, axis=1))  # the last sample seen
+        first = g.first_points(p, rays[np.arange(len(w)), last])
+        found = ~np.isnan(first[:, 0])
+        u = prediction.weighted_heading(first[found] - p, w[found])
+        if u is None:
             return None
-        q = p + mean / norm * self.step
+        q = p + u * self.step
         return q if g.free(q[None, :])[0] and g.visible(p, q)[0] else None
 
     def _hypotheses(self, view: View, p: np.ndarray, pts: np.ndarray, speed: float, t: int, q: np.ndarray,

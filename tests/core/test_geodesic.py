@@ -162,17 +162,25 @@ def test_first_points_are_first_point_one_by_one(tabled: bool, monkeypatch: pyte
     got = g.first_points(a, pts)
     routed = 0
     for b, f in zip(pts, got, strict=True):
+        g._from = None  # each point on its own, from a fresh source row
         one = g.first_point(a, b)
         if one is None:
             assert np.isnan(f).all()
+            assert g.shortest_path(a, b) is None
             continue
         assert f.tolist() == one.tolist()
         path = g.shortest_path(a, b)
         assert path is not None
         rest = g.shortest_path(f, b)
+        assert rest is not None
         assert math.hypot(*(f - a)) + G.path_length(rest) == pytest.approx(G.path_length(path), rel=1e-9)
         routed += len(path) > 2
     assert routed > 5  # most answers are a vertex round an obstacle, not b itself
+    # none, none free, and from a point inside an obstacle: NaN rows of the asked shape
+    inside = np.array([[p.x, p.y] for p in (sc.static_obstacles[0].polygon().representative_point(),)])
+    assert g.first_points(a, np.zeros((0, 2))).shape == (0, 2)
+    assert np.isnan(g.first_points(a, np.repeat(inside, 3, axis=0))).all()
+    assert np.isnan(g.first_points(inside[0], pts)).all()
 
 
 # ----------------------------------------------------------------- the lower bound (docs/knowledge.md)

@@ -163,6 +163,7 @@ def test_first_move_under_map_with_nothing_in_the_way_is_the_straight_line_prior
     pl = _planner(1.5, knowledge="map")
     pl.capture_radius = 0.5
     q = pl.aim(_view([box], [tuple(t0)] * 2, tuple(p)), p, t0)
+    assert np.hypot(*(q - p)) == pytest.approx(1.5)  # a step, not the prior's far point: the routes were asked
     assert _direction(q - p) == pytest.approx(_direction(P.first_aim(p, t0, ROOM, 1.5, 0.5) - p), abs=1e-6)
 
 
