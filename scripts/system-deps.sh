@@ -3,7 +3,9 @@
 # service's distributed-mode tests), Chromium (tests/browser drives /usr/bin/chromium with
 # Playwright; `playwright install` is never run), and for tests/container rootless podman with
 # runc (uidmap: newuidmap; catatonit: compose's `init: true`; netavark and aardvark-dns: the
-# compose network and its names; slirp4netns: the containers' network) and debootstrap (a base
+# compose network and its names; iptables: netavark's firewall driver, which Debian's netavark
+# does not pull in, and without which every container on a compose network fails to start with
+# "netavark: Permission denied"; slirp4netns: the containers' network) and debootstrap (a base
 # image where no registry answers). As root, or through passwordless sudo; otherwise it says
 # what is missing and the tests that need it fail (CI) or skip (elsewhere).
 set -euo pipefail
@@ -18,6 +20,7 @@ command -v debootstrap >/dev/null 2>&1 || missing+=(debootstrap)
 [ -x /usr/libexec/podman/catatonit ] || [ -x /usr/bin/catatonit ] || missing+=(catatonit)
 [ -x /usr/lib/podman/netavark ] || missing+=(netavark)
 [ -x /usr/lib/podman/aardvark-dns ] || missing+=(aardvark-dns)
+[ -x /usr/sbin/iptables ] || command -v iptables >/dev/null 2>&1 || missing+=(iptables)
 [ ${#missing[@]} -eq 0 ] && exit 0
 if [ "$(id -u)" -eq 0 ]; then
     sudo=()

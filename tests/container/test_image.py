@@ -22,7 +22,7 @@ from typing import Any
 
 import httpx
 import pytest
-from podman_helpers import MEASURED, PATHCHASE, REPO, ROOTLESS, free_port, local_result, local_run, podman, wait_healthy, wait_status, wait_until
+from podman_helpers import MEASURED, PATHCHASE, REPO, ROOTLESS, free_port, local_result, local_run, podman, unavailable, wait_healthy, wait_status, wait_until
 
 pytestmark = pytest.mark.container
 
@@ -160,9 +160,21 @@ def compose(images: tuple[str, str], tmp_path_factory: pytest.TempPathFactory) -
     env = dict(os.environ, PATHCHASE_IMAGE=images[0], PATHCHASE_REDIS_IMAGE=images[1], PATHCHASE_PORT=str(port))
     run = lambda *a, t=600: subprocess.run([*cmd, *a], capture_output=True, text=True, timeout=t, env=env,  # noqa: E731
                                            stdin=subprocess.DEVNULL)
-    start = time.monotonic()
-    up = run("up", "-d", "--no-build")
+    # A container on a network of its own, as compose's are, before compose: where it cannot
+    # start, compose's up waits on the dependencies until its timeout instead of saying why.
+    probe_net = f"{project}-probe"
+    podman("network", "create", probe_net)
     try:
+        probe = podman("run", "--rm", "--network", probe_net, images[1], "redis-server", "--version",
+                       timeout=120, check=False)
+    finally:
+        podman("network", "rm", "-f", probe_net, check=False)
+    if probe.returncode != 0:
+        unavailable("a container on a podman network does not start here (netavark's firewall driver needs "
+                    f"iptables: scripts/system-deps.sh installs it): {probe.stderr.strip()[-800:]}")
+    start = time.monotonic()
+    try:
+        up = run("up", "-d", "--no-build")
         assert up.returncode == 0, up.stdout[-3000:] + up.stderr[-3000:]
         url = f"http://127.0.0.1:{port}"
 
