@@ -23,8 +23,9 @@ Every iteration, from the chaser's :class:`~planner_core.world.view.View` only:
    other way). Measured on the random suite, ``map``, 60 chases × 6 seeds, against the
    straight-line prior: 23 chases sooner, 6 later (14 iterations fewer; the median ≤ 1.01 on
    5 seeds instead of 3); ``patrol`` 1 sooner, 0 later; ``track`` 1 sooner, 2 later;
-   ``movingai`` the same captures but one (an iteration later), ``barn`` and ``paper`` unchanged. It asks a route per
-   heading, so only on graphs with a vertex table (elsewhere the straight-line prior).
+   ``movingai`` the same captures but one (an iteration later); ``barn`` and ``paper``
+   unchanged. It asks a route per heading, so only on graphs with a vertex table (elsewhere
+   the straight-line prior).
    Under ``"map"`` (``resume_heading``), a target sliding along an obstacle is predicted to
    take again, past its end, the heading of its last straight run in the open
    (:func:`~planner_core.planners.prediction.free_heading`): a target driving to a goal goes
@@ -636,7 +637,8 @@ class PredictivePlanner:
         if not g.tabled:
             return None
         m, w = prediction.prior_meetings(p, t0, view.room, self.step, self.capture_radius)
-        m, w = m[w > 0.0], w[w > 0.0]
+        room_ahead = w > 0.0
+        m, w = m[room_ahead], w[room_ahead]
         if not len(w):
             return None
         r = view.room
