@@ -27,6 +27,14 @@ obstacles does (the paper's target follows walls, §5.2).
   variant): worst capture ratio 1.36 with this rule; 1.74 when the prediction instead tried
   its old bearing again after each slide and stopped only where both sides needed about the
   same turn (it bets on a branch); 1.58 with no fork rule at all;
+* a wall met head-on is a fork too (``predict``'s ``head_on_fork``): a step blocked straight
+  ahead whose smallest clearing turn clears mirrored too, by a target not turning
+  (``HEAD_ON_TURN``), is predicted to stop there. Without it the 15° turns creep up to the wall
+  and slide off along it the side the sign of a negligible turn picks, and that side can flip
+  from one iteration to the next. ``predictive`` uses it under ``sensors`` only: under ``map``
+  it measured no better (the paper scenario's ``predictive-pso-ba`` one iteration later on 9
+  of 10 seeds), nor did sliding off towards the target's preferred heading (no capture
+  changed);
 * with fewer than two observations, or a target that has not moved, the target is predicted
   still; but before its first move could be seen (the chaser's first move) the chaser heads
   where a prior over the target's unknown heading points (:func:`first_aim`), not at the
@@ -59,6 +67,9 @@ TURN_DECAY = 0.9  # a predicted turn rate shrinks by this factor per iteration
 #: corridor's end, a junction): which way the target goes is not in its past, so it is
 #: predicted to stop there, where its future branches
 MAX_DEFLECTION = math.radians(50.0)
+#: a predicted step blocked straight ahead, turning by at most this per iteration, whose
+#: smallest clearing turn clears mirrored too, has met a wall head-on: a fork
+HEAD_ON_TURN = math.radians(1.0)
 #: the way the target wants to go (:func:`free_heading`): a step is in the open when both its
 #: ends are FREE_CLEARANCE target steps from everything known, and the heading counts when
 #: FREE_RUN such steps in a row turn by at most FREE_STRAIGHT each (a target weaving round
@@ -260,7 +271,7 @@ def _clear(x: float, y: float, nx: float, ny: float, edges: np.ndarray, margin: 
 def _rollout(x: float, y: float, speed: float, heading: float, turn: float, horizon: int,
              edges: np.ndarray, margin: float, x0: float, y0: float, x1: float, y1: float,
              deflections: np.ndarray, decay: float, max_deflection: float, prefer: float,
-             prefer_off: float, prefer_ahead: int) -> np.ndarray:
+             prefer_off: float, prefer_ahead: int, head_on_turn: float, head_on_fork: bool) -> np.ndarray:
     out = np.empty((horizon + 1, 2))
     out[0, 0], out[0, 1] = x, y
     m2 = margin * margin
@@ -289,7 +300,14 @@ def _rollout(x: float, y: float, speed: float, heading: float, turn: float, hori
             nx = x + speed * math.cos(h)
             ny = y + speed * math.sin(h)
             if _clear(x, y, nx, ny, edges, margin, m2, x0, y0, x1, y1):
-                if abs(dj) <= max_deflection + 1e-9:
+                head_on = False
+                if head_on_fork and dj != 0.0 and abs(turn) <= head_on_turn:
+                    # blocked straight ahead with no turn to tell the side: when the mirrored
+                    # turn clears as well, the wall is met head-on, a fork (module doc)
+                    mx = x + speed * math.cos(heading - dj)
+                    my = y + speed * math.sin(heading - dj)
+                    head_on = _clear(x, y, mx, my, edges, margin, m2, x0, y0, x1, y1)
+                if abs(dj) <= max_deflection + 1e-9 and not head_on:
                     x, y, heading = nx, ny, h
                     moved = True
                 break  # a bigger turn is a fork (module doc): stop here
@@ -301,11 +319,14 @@ def _rollout(x: float, y: float, speed: float, heading: float, turn: float, hori
     return out
 
 
-def predict(motion: Motion, horizon: int, room: Room, edges: np.ndarray, margin: float) -> np.ndarray:
+def predict(motion: Motion, horizon: int, room: Room, edges: np.ndarray, margin: float, *,
+            head_on_fork: bool = True) -> np.ndarray:
     """The target's predicted positions 0..horizon iterations ahead, (horizon + 1, 2).
 
     Each predicted step keeps ``margin`` from the known obstacles' ``edges`` and the room's
     walls, turning along them when the motion model would run into them (module doc).
+    ``head_on_fork``: a wall met head-on is a fork (false: the prediction slides off it the
+    side the turn's sign picks).
     """
     p = motion.position
     if motion.speed <= 0.0 or horizon <= 0:
@@ -315,7 +336,7 @@ def predict(motion: Motion, horizon: int, room: Room, edges: np.ndarray, margin:
     return _rollout(float(p[0]), float(p[1]), float(motion.speed), float(motion.heading), float(motion.turn),
                     int(horizon), np.ascontiguousarray(edges, dtype=np.float64), float(margin),
                     room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, float(motion.decay), MAX_DEFLECTION,
-                    float(motion.prefer), PREFER_OFF, PREFER_AHEAD)
+                    float(motion.prefer), PREFER_OFF, PREFER_AHEAD, HEAD_ON_TURN, bool(head_on_fork))
 
 
 @njit(cache=True)

@@ -585,7 +585,8 @@ class PredictivePlanner:
                 prefer = prediction.free_heading(track, self._edges, view.room, clear)
                 if not math.isnan(prefer):
                     motion = dataclasses.replace(motion, prefer=prefer)
-        return prediction.predict(motion, horizon, view.room, self._edges, margin), motion.speed
+        pts = prediction.predict(motion, horizon, view.room, self._edges, margin, head_on_fork=not self.whole_map)
+        return pts, motion.speed
 
     def aim(self, view: View, p: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """The meeting point (the chaser), or the goal (no target track: the target's planner)."""

@@ -5,6 +5,7 @@ determinism, both ``aim`` values)."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 
 import independent_geometry as ig
@@ -202,6 +203,51 @@ def test_prediction_follows_a_corridor_and_stops_at_its_end() -> None:
     # with nothing known, the same motion is a straight line through where the walls are
     free = P.predict(m, 200, ROOM, np.zeros((0, 4)), 0.5)
     assert free[10, 1] > 4.0
+
+
+@pytest.mark.parametrize("where", ["obstacle", "room wall"])
+def test_a_wall_met_head_on_is_a_fork_whatever_the_sign_of_a_negligible_turn(where: str) -> None:
+    # heading straight at a long wall (an obstacle's face, or the room's own wall): which way
+    # the target goes along it is not in its past, so the prediction stops before the wall,
+    # the same for a turn of +1e-9 and -1e-9 per iteration (a 15-degree ladder of small
+    # deflections used to creep up to the wall and slide off the side the sign picked)
+    walls = [shapely.box(20, -45, 21, 45)] if where == "obstacle" else []
+    edges = P.static_edges(walls) if walls else np.zeros((0, 4))
+    face = 20.0 if where == "obstacle" else ROOM.xmax
+    for margin in (0.5, 2.0):
+        for x0 in np.arange(0.0, 1.0, 0.1):  # where the steps end short of the wall
+            for turn in (0.0, 1e-9, -1e-9):
+                pts = P.predict(P.Motion(np.array([x0, 0.0]), 1.0, 0.0, turn), 100, ROOM, edges, margin)
+                assert face - margin - 1.0 <= pts[-1, 0] <= face - margin, (margin, x0, turn)
+                assert abs(pts[-1, 1]) < 1.0, f"slid along the wall from x0={x0:.1f} (margin {margin}, turn {turn})"
+                assert np.all(pts[-20:] == pts[-1]), "a wall met head-on is a fork: the prediction stops"
+    # without the rule, the side of the slide is the sign of the negligible turn
+    m0 = P.Motion(np.array([0.7, 0.0]), 1.0, 0.0, 1e-9)
+    up = P.predict(m0, 100, ROOM, edges, 0.5, head_on_fork=False)[-1, 1]
+    down = P.predict(dataclasses.replace(m0, turn=-1e-9), 100, ROOM, edges, 0.5, head_on_fork=False)[-1, 1]
+    assert up > 20.0 and down < -20.0
+    # met obliquely (30 degrees off its normal) the side is plain: it slides along the wall
+    m = P.Motion(np.array([0.0, 0.0]), 1.0, math.radians(30.0), 0.0)
+    pts = P.predict(m, 100, ROOM, edges, 0.5)
+    assert pts[-1, 1] > 20.0 and face - 1.5 < pts[-1, 0] < face
+
+
+@pytest.mark.parametrize("knowledge", ["sensors", "map"])
+def test_the_planner_takes_a_head_on_wall_for_a_fork_under_sensors_only(knowledge: str) -> None:
+    # a target driving straight at a long wall, its steps ending where the small turns would
+    # creep up to the wall: under "sensors" the chaser's prediction stops before the wall,
+    # under "map" it slides off along it (measured no better there: prediction module doc)
+    wall = shapely.box(20, -45, 21, 45)
+    track = [(0.7 + i, 0.0) for i in range(6)]
+    v = _view([wall], track, (-30.0, 0.0), knowledge=knowledge)
+    planner = _planner(1.5, knowledge=knowledge)
+    planner._sync(v)
+    pts, speed = planner.predicted_track(v, 100)
+    assert speed == pytest.approx(1.0)
+    if knowledge == "sensors":
+        assert 18.0 < pts[-1, 0] < 20.0 and abs(pts[-1, 1]) < 1.0
+    else:
+        assert abs(pts[-1, 1]) > 20.0
 
 
 def test_free_heading_is_the_last_step_taken_in_the_open() -> None:
