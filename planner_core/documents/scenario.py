@@ -3,6 +3,7 @@ their planners."""
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal
 
 from pydantic import ConfigDict, Field, ModelWrapValidatorHandler, Strict, model_validator
@@ -60,8 +61,18 @@ class Target(FrozenModel):
         if isinstance(data, dict):
             track = data.get("track")
             if isinstance(track, (list, tuple)) and track:
-                return {**data, "goal": track[-1]}
+                last = track[-1]
+                if _finite_point(last):
+                    return {**data, "goal": last}
+                # a bad last point is the track's error alone, not the goal's as well
+                return {**data, "goal": data.get("start")}
         return data
+
+
+def _finite_point(p: Any) -> bool:
+    """Whether ``p`` is a point [x, y] of finite numbers (as a document holds it, before validation)."""
+    return (isinstance(p, (list, tuple)) and len(p) == 2
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in p))
 
 
 class Chaser(FrozenModel):

@@ -168,8 +168,16 @@ def _ros_grid(path: Path) -> Grid:
         if not isinstance(v, float):
             raise ImportProblem(f"{where(key)}: must be a number")
         numbers[key] = v
-    if not 0.0 <= numbers["free_thresh"] <= numbers["occupied_thresh"] <= 1.0:
-        raise ImportProblem(f"{where('free_thresh')}: need 0 <= free_thresh <= occupied_thresh <= 1")
+    if numbers["negate"] not in (0.0, 1.0):
+        raise ImportProblem(f"{where('negate')}: must be 0 or 1 (false or true), got {numbers['negate']:g}")
+    for key in ("occupied_thresh", "free_thresh"):
+        if not 0.0 <= numbers[key] <= 1.0:
+            raise ImportProblem(f"{where(key)}: must be between 0 and 1, got {numbers[key]:g}")
+    if numbers["free_thresh"] > numbers["occupied_thresh"]:
+        # name the line the user wrote (either key may be left at its default)
+        key = "occupied_thresh" if "occupied_thresh" in lines else "free_thresh"
+        raise ImportProblem(f"{where(key)}: free_thresh {numbers['free_thresh']:g} is over occupied_thresh "
+                            f"{numbers['occupied_thresh']:g}; need free_thresh <= occupied_thresh")
     mode = meta.get("mode", "trinary")
     if mode not in ("trinary", "scale", "raw"):
         raise ImportProblem(f"{where('mode')}: {mode!r}: expected trinary, scale or raw")
@@ -243,6 +251,7 @@ def read_track_csv(text: str, name: str) -> tuple[list[tuple[float, float]], lis
     rows: list[tuple[float, float]] = []
     numbers: list[int] = []
     cols = (0, 1)
+    width, header = 2, ""  # the cells of every row: two without a header, else as many as it names
     first = True
     for n, raw in enumerate(text.removeprefix("\ufeff").splitlines(), start=1):
         line = raw.split("#", 1)[0].strip()
@@ -256,10 +265,14 @@ def read_track_csv(text: str, name: str) -> tuple[list[tuple[float, float]], lis
             if not any(_is_number(c) for c in cells[:2]):
                 if "x" in lower and "y" in lower:
                     cols = (lower.index("x"), lower.index("y"))
+                    width, header = len(cells), f" (the header, line {n}, names {len(cells)})"
                     continue
                 raise ImportProblem(f"{name} line {n}: a header must name columns x and y, got {line!r}")
-        if len(cells) <= max(cols):
-            raise ImportProblem(f"{name} line {n}: expected x,y, got {line!r}")
+        if len(cells) != width:
+            # a row with a column too many is not read as x,y: a t,x,y file without a header
+            # would have its t read as x
+            raise ImportProblem(f"{name} line {n}: expected {width} columns{header or ' (x,y)'}, "
+                                f"got {len(cells)}: {line!r}")
         rows.append((_number(cells[cols[0]], f"{name} line {n}"), _number(cells[cols[1]], f"{name} line {n}")))
         numbers.append(n)
     if not rows:

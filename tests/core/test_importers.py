@@ -119,6 +119,16 @@ def test_ros_yaml_errors_name_the_line(tmp_path: Path) -> None:
     with pytest.raises(ImportProblem, match="line 1 .*not found"):
         import_map(yaml)
     assert read_ros_yaml("mode: trinary\norigin: [1, 2, 0]\n", "m")["origin"] == [1.0, 2.0, 0.0]
+    head = "image: map.pgm\nresolution: 0.1\norigin: [0, 0, 0]\n"
+    for extra, match in (("negate: 2\n", r"line 4 \(negate\): must be 0 or 1 .*got 2"),
+                         ("negate: 0.5\n", r"line 4 \(negate\): must be 0 or 1"),
+                         ("occupied_thresh: 1.5\n", r"line 4 \(occupied_thresh\): must be between 0 and 1, got 1.5"),
+                         ("free_thresh: -0.1\n", r"line 4 \(free_thresh\): must be between 0 and 1"),
+                         ("occupied_thresh: 0.1\n", r"line 4 \(occupied_thresh\): free_thresh 0.196 is over occupied_thresh 0.1"),
+                         ("free_thresh: 0.9\n", r"line 4 \(free_thresh\): free_thresh 0.9 is over occupied_thresh 0.65")):
+        yaml.write_text(head + extra)
+        with pytest.raises(ImportProblem, match=match):
+            import_map(yaml)
 
 
 def test_pgm_cut_short_names_the_missing_rows() -> None:
@@ -230,8 +240,16 @@ def test_track_csv_header_optional_and_errors_name_the_line(tmp_path: Path) -> N
     assert read_track_csv("1;2\n", "t.csv")[0] == [(1.0, 2.0)]
     with pytest.raises(ImportProblem, match="t.csv line 3: 'abc' is not a number"):
         read_track_csv("x,y\n1,2\n1,abc\n", "t.csv")
-    with pytest.raises(ImportProblem, match="t.csv line 2: expected x,y"):
+    with pytest.raises(ImportProblem, match=r"t.csv line 2: expected 2 columns \(x,y\), got 1: '3'"):
         read_track_csv("1,2\n3\n", "t.csv")
+    # a column too many is refused, not dropped: a t,x,y file without its header would
+    # otherwise have t read as x
+    with pytest.raises(ImportProblem, match=r"t.csv line 1: expected 2 columns \(x,y\), got 3: '0,1,3'"):
+        read_track_csv("0,1,3\n1,2,3\n", "t.csv")
+    with pytest.raises(ImportProblem, match=r"t.csv line 3: expected 2 columns \(x,y\), got 3"):
+        read_track_csv("1,3\n1.1,3\n-1.7,3,5\n", "t.csv")
+    with pytest.raises(ImportProblem, match=r"t.csv line 3: expected 3 columns \(the header, line 1, names 3\), got 2"):
+        read_track_csv("t,x,y\n0,1,2\n1,2\n", "t.csv")
     with pytest.raises(ImportProblem, match="line 1: a header must name columns x and y"):
         read_track_csv("a,b\n1,2\n", "t.csv")
 
