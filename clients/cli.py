@@ -65,6 +65,7 @@ def _run_with_progress(scenario: Scenario) -> Result:
 
 def _summary(result: Result) -> None:
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     console = Console()
@@ -72,7 +73,8 @@ def _summary(result: Result) -> None:
     head = f"[bold {colour}]{result.outcome}[/] after {result.iterations} iterations"
     if result.capture_iteration is not None:
         head += f" (capture at iteration {result.capture_iteration})"
-    console.print(f"{result.scenario.name}: {head} in {result.elapsed_s:.3f} s")
+    # the scenario's name and the error are the user's and a planner's words: never markup
+    console.print(f"{escape(result.scenario.name)}: {head} in {result.elapsed_s:.3f} s")
     table = Table(box=None, pad_edge=False)
     for col in ("robot", "path length", "smoothness (deg)", "min clearance", "collisions"):
         table.add_column(col, justify="left" if col == "robot" else "right")
@@ -82,7 +84,7 @@ def _summary(result: Result) -> None:
         table.add_row(robot, f"{m.path_length:.2f}", f"{m.smoothness_deg:.1f}", clearance, str(m.collisions))
     console.print(table)
     if result.error:
-        console.print(f"[red]reason:[/] {result.error}")
+        console.print(f"[red]reason:[/] {escape(result.error)}")
 
 
 @app.command()

@@ -132,6 +132,7 @@ def _wait(pc: PathchaseClient, job: Job, label: str) -> dict[str, Any]:
 def _summary(doc: dict[str, Any], job_id: str) -> None:
     """``pathchase run``'s summary, from the result document (no planner_core here)."""
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     console = Console()
@@ -143,7 +144,8 @@ def _summary(doc: dict[str, Any], job_id: str) -> None:
         head += f" (capture at iteration {doc['capture_iteration']})"
     elapsed = doc.get("elapsed_s")
     took = f" in {elapsed:.3f} s" if isinstance(elapsed, (int, float)) else ""
-    console.print(f"{name}: {head}{took} (job {job_id})", highlight=False, soft_wrap=True)
+    # the scenario's name and the error are the user's and a planner's words: never markup
+    console.print(f"{escape(str(name))}: {head}{took} (job {job_id})", highlight=False, soft_wrap=True)
     metrics = doc.get("metrics") or {}
     table = Table(box=None, pad_edge=False)
     for col in ("robot", "path length", "smoothness (deg)", "min clearance", "collisions"):
@@ -158,7 +160,7 @@ def _summary(doc: dict[str, Any], job_id: str) -> None:
                       num(m.get("min_clearance"), ".3f"), str(m.get("collisions", "-")))
     console.print(table)
     if doc.get("error"):
-        console.print(f"[red]reason:[/] {doc['error']}", highlight=False)
+        console.print(f"[red]reason:[/] {escape(str(doc['error']))}", highlight=False)
 
 
 def _when(value: Optional[datetime]) -> str:

@@ -45,7 +45,7 @@ from rq.worker_registration import REDIS_WORKER_KEYS, WORKERS_BY_QUEUE_KEY
 
 from service import store
 from service.models import JobProgress, JobRecord, utcnow
-from service.rq_failures import last_failure
+from service.rq_failures import failure_reason
 from service.settings import Settings
 
 log = logging.getLogger("pathchase.queue")
@@ -234,7 +234,7 @@ def reconcile(conn: redis.Redis, queue: Queue, settings: Settings, job_id: str, 
     status = job.get_status(refresh=True)
     seen = rec.attempts
     if status == JobStatus.FAILED:
-        why = reason or last_failure(job)
+        why = failure_reason(job, reason)
 
         def fail(r: JobRecord) -> JobRecord | None:
             if r.terminal:

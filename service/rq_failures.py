@@ -37,3 +37,13 @@ def last_failure(job: Job) -> str:
         text = getattr(job, "exc_info", None) or ""
     lines = [ln.strip() for ln in str(text).strip().splitlines() if ln.strip()]
     return _how_it_ended(lines[-1].rstrip(";")) if lines else "unknown reason"
+
+
+def failure_reason(job: Job, reason: str | None = None) -> str:
+    """Why the job failed, as one line: ``reason`` (the text a worker handed over as the job
+    failed) or else :func:`last_failure`, a work-horse's death said in words either way."""
+    if reason:
+        lines = [ln.strip() for ln in reason.strip().splitlines() if ln.strip()]
+        if lines:
+            return _how_it_ended(lines[-1].rstrip(";"))
+    return last_failure(job)

@@ -223,10 +223,8 @@ def entry(name: str, field: str = "algorithm") -> PlannerEntry:
         raise ScenarioError(field, f'unknown algorithm "{name}" (expected one of {usable})')
     if e.error is not None or e.cls is None:
         raise ScenarioError(field, f'planner "{name}" cannot be used: {e.error}')
-    why = getattr(e.cls, "unavailable", None)
-    reason = why() if callable(why) else None
-    if reason:
-        raise ScenarioError(field, str(reason))
+    if e.unavailable is not None:  # its unavailable() said why, or raised
+        raise ScenarioError(field, f'planner "{name}" cannot be used: {e.unavailable}')
     return e
 
 
@@ -262,7 +260,7 @@ def _validate_params(e: PlannerEntry, settings: PlannerSettings, who: str) -> Ba
     if unknown:
         raise ScenarioError(unknown)
     # The document's numbers are finite (docs/scenario.md), whatever a plugin's Params would accept.
-    infinite = [(f"{who}.{k}", "NaN or infinite numbers are not allowed") for k, v in given.items() if not _finite(v)]
+    infinite = [(f, "NaN or infinite numbers are not allowed") for k, v in given.items() for f in _not_finite(v, f"{who}.{k}")]
     if infinite:
         raise ScenarioError(infinite)
     if model is None:
@@ -275,20 +273,22 @@ def _validate_params(e: PlannerEntry, settings: PlannerSettings, who: str) -> Ba
                              for x in inner.errors]) from None
     # and so are the values they became: pydantic reads the strings "NaN" and "inf" as floats
     dumped = params.model_dump(include=set(given))
-    infinite = [(f"{who}.{k}", "NaN or infinite numbers are not allowed") for k in given if not _finite(dumped.get(k))]
+    infinite = [(f, "NaN or infinite numbers are not allowed") for k in given for f in _not_finite(dumped.get(k), f"{who}.{k}")]
     if infinite:
         raise ScenarioError(infinite)
     return params
 
 
-def _finite(value: Any) -> bool:
+def _not_finite(value: Any, path: str) -> list[str]:
+    """The paths of the NaN or infinite numbers in ``value`` (a setting: a number, or lists and
+    objects of them), named as the document's fields are (``planner.weights[1]``, ``planner.inner.goal``)."""
     if isinstance(value, (float, np.floating)):
-        return math.isfinite(value)
+        return [] if math.isfinite(value) else [path]
     if isinstance(value, (list, tuple)):
-        return all(_finite(v) for v in value)
+        return [f for i, v in enumerate(value) for f in _not_finite(v, f"{path}[{i}]")]
     if isinstance(value, dict):
-        return all(_finite(v) for v in value.values())
-    return True
+        return [f for k, v in value.items() for f in _not_finite(v, f"{path}.{k}")]
+    return []
 
 
 def check_scenario(sc: Scenario) -> tuple[BaseModel | None, BaseModel | None]:

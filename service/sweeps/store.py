@@ -70,7 +70,7 @@ from rq.serializers import JSONSerializer
 
 from service import store
 from service.models import utcnow
-from service.rq_failures import last_failure
+from service.rq_failures import failure_reason
 from service.settings import Settings
 from service.sweeps.models import SweepProgress, SweepRecord
 from service.sweeps.plan import Plan
@@ -551,7 +551,7 @@ def reconcile_batch(conn: redis.Redis, job_id: str, reason: str | None = None, q
     have = conn.hmget(k_rows(sid), [str(i) for i in indices])
     missing = [i for i, h in zip(indices, have) if h is None]
     if missing:
-        why = reason or last_failure(job)
+        why = failure_reason(job, reason)
         why = " ".join(str(why).split()).strip().rstrip(";")
         plan = load_plan(conn, sid, bases=[])
         if plan is None:

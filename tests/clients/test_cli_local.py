@@ -200,3 +200,17 @@ def test_run_timeout_exit_1(tmp_path: Path) -> None:
     proc = pathchase("run", str(write(tmp_path, short)), "--json")
     assert proc.returncode == 1, proc.stderr
     assert json.loads(proc.stdout)["outcome"] == "timeout"
+
+
+def test_the_summary_prints_names_and_errors_as_written(capsys: pytest.CaptureFixture[str]) -> None:
+    # a scenario's name and a planner's error are shown verbatim: "[nan, 1.0]" or "[red]" in
+    # them is text, not terminal markup (rich read such brackets as style tags and dropped them)
+    from clients.cli import _summary
+    from planner_core import run as simulate
+
+    result = simulate(dict(GOOD, name="[red]lab[/] run", max_iterations=2))
+    error = 'chaser planner "mine" at iteration 3: the move [nan, 1.0] is not finite'
+    _summary(result.model_copy(update={"outcome": "failed", "error": error}))
+    out = capsys.readouterr().out
+    assert "[red]lab[/] run: " in out
+    assert f"reason: {error}" in " ".join(out.split())

@@ -87,17 +87,20 @@ class _Listed(BaseModel):
     nested: _Weights = Field(default_factory=lambda: _Weights(), description="The cost's weights.")
 
 
-@pytest.mark.parametrize("setting, value", [
-    ("gains", [1.0, "NaN"]),  # pydantic reads these strings as floats
-    ("gains", ["-inf"]),
-    ("nested", {"goal": "Infinity"}),
+@pytest.mark.parametrize("setting, value, where", [
+    ("gains", [1.0, "NaN"], "gains[1]"),  # pydantic reads these strings as floats
+    ("gains", ["-inf"], "gains[0]"),
+    ("nested", {"goal": "Infinity"}, "nested.goal"),
+    ("gains", [1.0, math.nan], "gains[1]"),  # a literal NaN, refused before pydantic sees it
+    ("nested", {"goal": math.inf}, "nested.goal"),
 ])
-def test_a_plugin_setting_given_as_a_non_finite_string_is_refused(setting: str, value: Any) -> None:
+def test_a_plugin_setting_given_as_a_non_finite_string_is_refused(setting: str, value: Any, where: str) -> None:
+    # named by its path inside the setting, as pydantic's own errors are
     cls = type("ListedStill", (_Good,), {"Params": _Listed})
     with temporary_planner("listed", cls):
         with pytest.raises(ScenarioError) as info:
             parse_scenario(_paper({"algorithm": "listed", setting: value}))
-        assert str(info.value) == f"planner.{setting}: NaN or infinite numbers are not allowed"
+        assert str(info.value) == f"planner.{where}: NaN or infinite numbers are not allowed"
         fine = parse_scenario(_paper({"algorithm": "listed", "gains": ["1.5"], "nested": {"goal": 0.5}}))
         assert fine.planner.planner_fields == {"gains": ["1.5"], "nested": {"goal": 0.5}}
 
@@ -236,6 +239,10 @@ def test_a_planner_that_cannot_run_here_is_listed_with_the_reason() -> None:
         with pytest.raises(ScenarioError) as info:
             parse_scenario(_paper({"algorithm": "dijkstra"}))
         assert "pso-ba" in str(info.value) and "lacking" not in str(info.value)  # not offered as a choice
+        with pytest.raises(ScenarioError) as info:  # named, as a broken planner is
+            parse_scenario(_paper({"algorithm": "lacking"}))
+        assert str(info.value) == ('planner.algorithm: planner "lacking" cannot be used: '
+                                   "unavailable here: needs the frobnicate library")
 
 
 def test_the_built_ins_are_found_through_the_entry_point_group() -> None:

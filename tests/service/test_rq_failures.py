@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from service.rq_failures import last_failure
+from service.rq_failures import failure_reason, last_failure
 
 
 class _Result:
@@ -42,3 +42,13 @@ def test_a_signal_and_other_failures_are_left_as_rq_says_them() -> None:
         "Work-horse terminated unexpectedly; waitpid returned 9 (signal 9)")
     assert last_failure(_Job("Traceback ...\nRuntimeError: no")) == "RuntimeError: no"
     assert last_failure(_Job("")) == "unknown reason"
+
+
+def test_the_reason_a_worker_hands_over_is_said_in_words_too() -> None:
+    # the worker passes RQ's text as the job fails (the reason the job record and a sweep's
+    # rows get): a work-horse that exited by itself is explained there as well
+    assert failure_reason(_Job("ignored"), reason=_died(9 << 8)) == (
+        f"Work-horse terminated unexpectedly; waitpid returned {9 << 8} "
+        "(the process running it exited with status 9: os._exit or a crash)")
+    assert failure_reason(_Job("Traceback ...\nRuntimeError: no")) == "RuntimeError: no"
+    assert failure_reason(_Job("RuntimeError: no"), reason="  ") == "RuntimeError: no"
