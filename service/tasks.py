@@ -19,8 +19,9 @@ not the job's, so it goes to RQ as it is.
 
 Fault injection (tests only, when ``PATHCHASE_FAULT_INJECTION=1`` is set for the workers): a
 scenario named ``__crash__`` kills its work-horse with SIGKILL at every attempt, ``__crash_once__``
-at the first attempt only, ``__slow__`` sleeps 20 ms after every iteration and ``__hang__`` sleeps
-until the attempt's time limit (``PATHCHASE_JOB_TIMEOUT_S``) stops it.
+at the first attempt only, ``__exit__`` ends it with ``os._exit(9)`` at every attempt (as a planner
+calling it would), ``__slow__`` sleeps 20 ms after every iteration and ``__hang__`` sleeps until the
+attempt's time limit (``PATHCHASE_JOB_TIMEOUT_S``) stops it.
 """
 
 from __future__ import annotations
@@ -114,6 +115,9 @@ def run_job(job_id: str) -> str:
         if fault and (scenario.name == "__crash__" or (scenario.name == "__crash_once__" and rec.attempts == 1)):
             log.warning("fault injection: killing this work-horse", extra=extra)
             os.kill(os.getpid(), signal.SIGKILL)
+        if fault and scenario.name == "__exit__":
+            log.warning("fault injection: this work-horse exits with status 9", extra=extra)
+            os._exit(9)
         slow = fault and scenario.name == "__slow__"
         if fault and scenario.name == "__hang__":
             time.sleep(10 * settings.job_timeout_s)

@@ -1,7 +1,8 @@
 """Reliability with real processes and real ``kill -9`` (issue 3, point 3).
 
 Fault injection (``PATHCHASE_FAULT_INJECTION=1``, set by the fixtures): a scenario named
-``__slow__`` sleeps 20 ms per iteration, ``__crash__`` kills its work-horse at every attempt.
+``__slow__`` sleeps 20 ms per iteration, ``__crash__`` kills its work-horse at every attempt,
+``__exit__`` ends it with ``os._exit(9)`` at every attempt.
 """
 
 from __future__ import annotations
@@ -48,6 +49,19 @@ def test_job_crashing_its_worker_every_time_ends_failed(serve, tmp_path) -> None
         ok = c.post("/v1/jobs", json=TINY).json()
         assert wait_status(c, ok["id"], {"succeeded", "failed"})["status"] == "succeeded"
         assert 'pathchase_jobs{status="failed"} 1.0' in c.get("/metrics").text
+
+
+def test_a_work_horse_that_exits_by_itself_is_said_in_words(serve, tmp_path) -> None:
+    # as a plugin planner calling os._exit(9) ends it (docs/plugins.md): retried, then failed
+    # with the exit status said in words, and the worker serves the next job
+    srv = serve("--workers", "1", "--data-dir", str(tmp_path / "data"))
+    with srv.client() as c:
+        job = c.post("/v1/jobs", json=dict(TINY, name="__exit__")).json()
+        rec = wait_status(c, job["id"], {"succeeded", "failed", "cancelled"}, timeout=60)
+        assert rec["status"] == "failed" and rec["attempts"] == 3, rec
+        assert rec["error"].endswith("(the process running it exited with status 9: os._exit or a crash)"), rec["error"]
+        ok = c.post("/v1/jobs", json=TINY).json()
+        assert wait_status(c, ok["id"], {"succeeded", "failed"})["status"] == "succeeded"
 
 
 def test_cancel_stops_a_running_job_within_2s(serve, tmp_path) -> None:
