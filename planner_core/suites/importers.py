@@ -79,6 +79,8 @@ class Grid:
     resolution: float = 1.0
     origin: tuple[float, float] = (0.0, 0.0)
     image: bool = True  # an image (its first row is the top one) or a Moving AI map (row = y)
+    #: where the resolution and the origin were given, for messages (a ROS YAML's lines)
+    names: tuple[str, str] = ("resolution", "origin")
 
     def pixel(self, r: int, c: int) -> str:
         """Cell (r, c) as the file numbers it."""
@@ -203,7 +205,8 @@ def _ros_grid(path: Path) -> Grid:
         occ = grey if numbers["negate"] else 1.0 - grey
     free = known & (occ < numbers["free_thresh"])
     # unknown (between the thresholds, or over 100 in raw mode) counts as occupied
-    return Grid(~free[::-1], float(res), (float(origin[0]), float(origin[1])))
+    return Grid(~free[::-1], float(res), (float(origin[0]), float(origin[1])),
+                names=(where("resolution"), where("origin")))
 
 
 def _image_grid(path: Path, resolution: float, origin: tuple[float, float]) -> Grid:
@@ -350,6 +353,27 @@ def _spread(points: np.ndarray, a_given: Sequence[float] | None = None,
 # ============================================================================ the document
 
 
+#: the smallest cell a map may have, as a share of the largest coordinate a document may hold:
+#: below it, cells' corners are no longer distinct in floating point
+_MIN_CELL_SHARE = 1e-9
+
+
+def _check_scale(room: dict[str, float], cell: float, resolution: str, origin: str) -> None:
+    """That a map's resolution and origin (named ``resolution`` and ``origin`` in messages) give a
+    room a scenario document can hold (every coordinate within the documents' limit), with cells
+    its geometry can tell apart."""
+    corner = max(abs(room["xmin"]), abs(room["ymin"]))
+    far = max(abs(v) for v in room.values())
+    if not math.isfinite(far) or far > LIMITS.coordinate:
+        who = origin if not corner <= LIMITS.coordinate else resolution
+        raise ImportProblem(f"{who}: the map's corners would be {far:.3g} from 0, over the limit of "
+                            f"{LIMITS.coordinate:g} for a coordinate")
+    least = _MIN_CELL_SHARE * max(far, 1.0)
+    if cell < least:
+        raise ImportProblem(f"{resolution}: {cell:.3g} per cell is too fine to tell the cells apart at coordinates "
+                            f"up to {max(far, 1.0):.3g} (at least {least:.3g})")
+
+
 def import_map(
     path: str | Path,
     *,
@@ -411,6 +435,10 @@ def import_map(
         h, w = grid.blocked.shape
         x0, y0 = grid.origin
         room = {"xmin": x0, "ymin": y0, "xmax": x0 + w * grid.resolution, "ymax": y0 + h * grid.resolution}
+        if kind == "ros":
+            _check_scale(room, grid.resolution, *grid.names)
+        elif kind == "image":
+            _check_scale(room, grid.resolution, "--resolution", "--origin")
         try:
             largest, polys = _free_region(grid)
         except ImportProblem as e:

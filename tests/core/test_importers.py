@@ -131,6 +131,23 @@ def test_ros_yaml_errors_name_the_line(tmp_path: Path) -> None:
             import_map(yaml)
 
 
+def test_a_resolution_or_origin_out_of_a_documents_range_names_its_key(tmp_path: Path) -> None:
+    (tmp_path / "map.pgm").write_bytes(_pgm(_occupancy()))  # 40 x 30 pixels
+    yaml = tmp_path / "map.yaml"
+    for res, origin, match in (
+            ("1e300", "0, 0, 0", r"line 2 \(resolution\): the map's corners would be 4e\+301 from 0, over the limit"),
+            ("1e10", "0, 0, 0", r"line 2 \(resolution\): the map's corners would be 4e\+11 from 0"),
+            ("1e-300", "0, 0, 0", r"line 2 \(resolution\): 1e-300 per cell is too fine"),
+            ("0.05", "1e308, 0, 0", r"line 3 \(origin\): the map's corners would be 1e\+308 from 0")):
+        yaml.write_text(f"image: map.pgm\nresolution: {res}\norigin: [{origin}]\n")
+        with pytest.raises(ImportProblem, match=match):
+            import_map(yaml)
+    with pytest.raises(ImportProblem, match=r"^--resolution: the map's corners would be 4e\+11"):
+        import_map(tmp_path / "map.pgm", resolution=1e10)
+    with pytest.raises(ImportProblem, match=r"^--origin: the map's corners would be 2e\+07"):
+        import_map(tmp_path / "map.pgm", origin=(-2e7, 0.0))
+
+
 def test_pgm_cut_short_names_the_missing_rows() -> None:
     data = b"P5\n4 3\n255\n" + bytes(6)
     with pytest.raises(ImageError, match="row 1 of 3"):
