@@ -96,6 +96,9 @@ def _check_size(width: int, height: int, name: str) -> None:
         raise ImageError(f"{name}: {width} x {height} pixels, over the limit of {_MAX_PIXELS}")
 
 
+_CRITICAL = (b"IHDR", b"PLTE", b"IDAT", b"IEND")
+
+
 def read_png(data: bytes, name: str) -> np.ndarray:
     """A non-interlaced PNG as grey levels in [0, 1] (the mean of the colour samples)."""
     return read_png_alpha(data, name)[0]
@@ -108,12 +111,19 @@ def read_png_alpha(data: bytes, name: str) -> tuple[np.ndarray, np.ndarray | Non
     palette: np.ndarray | None = None
     trns: bytes | None = None
     idat = bytearray()
+    ended = False
     while pos + 8 <= len(data):
         (length,) = struct.unpack(">I", data[pos : pos + 4])
         kind = data[pos + 4 : pos + 8]
         chunk = data[pos + 8 : pos + 8 + length]
-        if len(chunk) < length:
+        if len(chunk) < length or pos + 12 + length > len(data):
             raise ImageError(f"{name}: PNG chunk {kind.decode(errors='replace')} is cut short")
+        if kind in _CRITICAL:
+            # a critical chunk's checksum, as libpng checks it: a damaged header or palette
+            # would otherwise be read as some other image
+            (crc,) = struct.unpack(">I", data[pos + 8 + length : pos + 12 + length])
+            if zlib.crc32(kind + chunk) != crc:
+                raise ImageError(f"{name}: PNG chunk {kind.decode(errors='replace')} is damaged (its CRC does not match)")
         pos += 12 + length
         if kind == b"IHDR":
             header = struct.unpack(">IIBBBBB", chunk[:13])
@@ -124,9 +134,12 @@ def read_png_alpha(data: bytes, name: str) -> tuple[np.ndarray, np.ndarray | Non
         elif kind == b"IDAT":
             idat += chunk
         elif kind == b"IEND":
+            ended = True
             break
     if header is None:
         raise ImageError(f"{name}: PNG without an IHDR header")
+    if not ended:
+        raise ImageError(f"{name}: PNG without its IEND chunk (the file is cut short)")
     width, height, depth, colour, _, _, interlace = header
     if colour not in _CHANNELS or depth not in (1, 2, 4, 8, 16) or (colour in (2, 4, 6) and depth < 8):
         raise ImageError(f"{name}: PNG colour type {colour} with bit depth {depth} is not a valid combination")

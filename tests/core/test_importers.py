@@ -175,6 +175,25 @@ def test_png_decoder_agrees_with_pillow(tmp_path: Path, mode: str) -> None:
     np.testing.assert_allclose(got, want, atol=1.0 / 255.0 + 1e-9)
 
 
+def test_a_damaged_or_cut_png_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "a.png"
+    PIL.fromarray(np.full((6, 8), 200, dtype=np.uint8), "L").save(path)
+    data = path.read_bytes()
+    read_png(data, "a.png")  # as saved: fine
+    # a bit flipped in IHDR's checksum (8 signature bytes, 4 length, 4 type, 13 data, then the CRC)
+    bad = bytearray(data)
+    bad[8 + 8 + 13] ^= 0x01
+    with pytest.raises(ImageError, match="a.png: PNG chunk IHDR is damaged"):
+        read_png(bytes(bad), "a.png")
+    # a flipped bit in the header's width, its CRC left as it was: a different image, refused
+    wide = bytearray(data)
+    wide[8 + 8 + 3] ^= 0x02
+    with pytest.raises(ImageError, match="IHDR is damaged"):
+        read_png(bytes(wide), "a.png")
+    with pytest.raises(ImageError, match="without its IEND chunk"):
+        read_png(data[:-12], "a.png")
+
+
 def test_bare_png_dark_is_occupied_with_resolution_and_origin(tmp_path: Path) -> None:
     occ = _occupancy()
     path = tmp_path / "floor.png"
