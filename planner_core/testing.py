@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from planner_core.documents import Result
+from planner_core.errors import ScenarioError
 from planner_core.planners import registry
 from planner_core.simulation.loop import STEP_ROUNDING, run
 from planner_core.suites import scenarios
@@ -110,6 +111,13 @@ def check_planner(name: str, *, settings: dict[str, Any] | None = None, suite: S
     false: then read the returned report). Bad ``settings`` or an unknown name raise
     :class:`~planner_core.errors.ScenarioError`.
     """
+    # the check sets these itself: the planner checked, and "sensors" (the far-obstacle rule is
+    # about what sensors see)
+    why = {"algorithm": "it is the name checked", "knowledge": 'every rule runs under "sensors"'}
+    fixed = [(f"settings.{k}", f"set by check_planner ({why[k]}), not a setting to pass")
+             for k in sorted(why) if settings and k in settings]
+    if fixed:
+        raise ScenarioError(fixed)
     report = CheckReport(name)
     fail = report.failures
     for scenario in suite:

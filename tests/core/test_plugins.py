@@ -555,6 +555,15 @@ def test_a_straight_chaser_passes_the_contract_on_open_ground() -> None:
     assert not report.failures["determinism"] and not report.failures["step"] and not report.failures["far-obstacle"]
 
 
+@pytest.mark.parametrize("given", [{"knowledge": "map"}, {"algorithm": "pso"}])
+def test_check_planner_refuses_the_settings_it_sets_itself(given: dict) -> None:
+    # not silently overridden: the check runs the named planner under "sensors"
+    with pytest.raises(ScenarioError) as info:
+        check_planner("pso-ba", settings=given, suite=SUITE)
+    assert info.value.field == f"settings.{next(iter(given))}"
+    assert "set by check_planner" in str(info.value)
+
+
 @pytest.mark.parametrize("cls, rule", [
     (_Unseeded, "determinism"),
     (_TooLong, "step"),
