@@ -12,6 +12,8 @@ import os
 import signal
 import time
 
+import pytest
+
 from svc_helpers import LONG, TINY, local_result, pid_alive, wait_status, wait_until
 
 
@@ -38,30 +40,22 @@ def test_worker_killed_mid_job_reruns_same_result(serve, tmp_path) -> None:
     assert [e["iteration"] for e in events[:-1]] == list(range(1, result["iterations"] + 1))  # no duplicates
 
 
-def test_job_crashing_its_worker_every_time_ends_failed(serve, tmp_path) -> None:
+@pytest.mark.parametrize("fault, said", [
+    ("__crash__", "(signal 9)"),  # killed: RQ names the signal
+    # ended by itself, as a plugin planner calling os._exit(9) ends it (docs/plugins.md)
+    ("__exit__", "(the process running it exited with status 9: os._exit or a crash)"),
+])
+def test_job_crashing_its_worker_every_time_ends_failed(serve, tmp_path, fault: str, said: str) -> None:
     srv = serve("--workers", "1", "--data-dir", str(tmp_path / "data"))
     with srv.client() as c:
-        job = c.post("/v1/jobs", json=dict(TINY, name="__crash__")).json()
+        job = c.post("/v1/jobs", json=dict(TINY, name=fault)).json()
         rec = wait_status(c, job["id"], {"succeeded", "failed", "cancelled"}, timeout=60)
         assert rec["status"] == "failed" and rec["attempts"] == 3, rec
-        assert "3 attempt" in rec["error"] and "signal 9" in rec["error"], rec["error"]
+        assert "3 attempt" in rec["error"] and rec["error"].endswith(said), rec["error"]
         # the worker survived its work-horses and still runs other jobs
         ok = c.post("/v1/jobs", json=TINY).json()
         assert wait_status(c, ok["id"], {"succeeded", "failed"})["status"] == "succeeded"
         assert 'pathchase_jobs{status="failed"} 1.0' in c.get("/metrics").text
-
-
-def test_a_work_horse_that_exits_by_itself_is_said_in_words(serve, tmp_path) -> None:
-    # as a plugin planner calling os._exit(9) ends it (docs/plugins.md): retried, then failed
-    # with the exit status said in words, and the worker serves the next job
-    srv = serve("--workers", "1", "--data-dir", str(tmp_path / "data"))
-    with srv.client() as c:
-        job = c.post("/v1/jobs", json=dict(TINY, name="__exit__")).json()
-        rec = wait_status(c, job["id"], {"succeeded", "failed", "cancelled"}, timeout=60)
-        assert rec["status"] == "failed" and rec["attempts"] == 3, rec
-        assert rec["error"].endswith("(the process running it exited with status 9: os._exit or a crash)"), rec["error"]
-        ok = c.post("/v1/jobs", json=TINY).json()
-        assert wait_status(c, ok["id"], {"succeeded", "failed"})["status"] == "succeeded"
 
 
 def test_cancel_stops_a_running_job_within_2s(serve, tmp_path) -> None:
