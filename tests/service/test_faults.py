@@ -13,7 +13,6 @@ import signal
 import time
 
 import pytest
-
 from svc_helpers import LONG, TINY, local_result, pid_alive, wait_status, wait_until
 
 
