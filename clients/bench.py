@@ -402,10 +402,19 @@ def score(case: Case, planner: str, result: dict[str, Any]) -> dict[str, Any]:
 # ============================================================================ running
 
 
-def _init_worker() -> None:
+def _init_worker(algorithms: frozenset[str] | None = None) -> None:
     from planner_core.planners.registry import warm_up
 
-    warm_up()  # every planner's kernels and the geodesics', before any run is timed
+    # the kernels of the planners run (every one: None) and the geodesics', before any run is
+    # timed; one whose warm-up raises is logged, and its runs fail naming it
+    warm_up(None if algorithms is None else set(algorithms), lenient=True)
+
+
+def _algorithms(cases: Sequence[Case], planners: Sequence[str]) -> frozenset[str]:
+    """The algorithms a bench runs: the chasers' of its planner labels, the targets' of its cases."""
+    chasers = {parse_variant(p)[0] for p in planners}
+    targets = {str((c.doc.get("target_planner") or {}).get("algorithm", "pso-ba")) for c in cases}
+    return frozenset(chasers | targets)
 
 
 def _run_one(case: Case, planner: str, repeat: int = 1) -> dict[str, Any]:
@@ -459,8 +468,9 @@ def run_local(cases: Sequence[Case], planners: Sequence[str], jobs: int = 1,
     time each run that many times and keep the fastest (for timing on a busy machine)."""
     tasks = tasks_of(cases, planners)
     records: list[dict[str, Any] | None] = [None] * len(tasks)
+    algorithms = _algorithms(cases, planners)
     if jobs <= 1:
-        _init_worker()
+        _init_worker(algorithms)
         for t, (i, p) in enumerate(tasks):
             records[t] = _run_one(cases[i], p, repeat)
             if on_done:
@@ -470,7 +480,8 @@ def run_local(cases: Sequence[Case], planners: Sequence[str], jobs: int = 1,
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     ctx = mp.get_context("forkserver" if sys.platform != "win32" else "spawn")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
+                             initargs=(algorithms,)) as pool:
         futs = {pool.submit(_run_one, cases[i], p, repeat): t for t, (i, p) in enumerate(tasks)}
         for fut in as_completed(futs):
             t = futs[fut]

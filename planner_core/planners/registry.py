@@ -331,15 +331,16 @@ def _settings_as_run(settings: PlannerSettings, params: BaseModel | None) -> Pla
 _WARM: set[type[Any]] = set()  # the planner classes whose kernels this process has compiled or loaded
 
 
-def warm_up(algorithms: set[str] | None = None) -> None:
+def warm_up(algorithms: set[str] | None = None, *, lenient: bool = False) -> None:
     """Compile (or load from numba's on-disk cache) the kernels of these planners (all usable
     ones: None), and the geodesics' and the packed queries' (several planners use them, and every
     run's hindsight bound, docs/knowledge.md#the-hindsight-lower-bound). A planner's kernels are
     its class's static ``warm_up()``, if any; once per planner per process (every run calls this).
 
     A planner's own ``warm_up`` that raises propagates when ``algorithms`` names it (a run then
-    ends failed naming the planner); warming every planner (None: a worker's or the bench's
-    start) logs it and goes on, so one plugin's broken kernels leave the other planners working."""
+    ends failed naming the planner); warming every planner (None: a worker's start) or
+    ``lenient`` (the bench's start, for the planners it runs) logs it and goes on, so one
+    plugin's broken kernels leave the other planners working."""
     segment_visibility.warm_up()
     geodesic.warm_up()
     obstacles.warm_up()
@@ -351,7 +352,7 @@ def warm_up(algorithms: set[str] | None = None) -> None:
             continue
         kernel = getattr(e.cls, "warm_up", None)
         if callable(kernel):
-            if algorithms is not None:
+            if algorithms is not None and not lenient:
                 kernel()
             else:
                 try:

@@ -335,6 +335,29 @@ def test_cli_a_broken_planner_is_bad_usage_saying_why(monkeypatch: pytest.Monkey
                         "ImportError: no\n")
 
 
+class _BrokenKernels:
+    """A planner whose kernels do not compile here (its warm_up raises)."""
+
+    def __init__(self, params: object, **more: object) -> None:
+        raise AssertionError("never built: its warm-up fails first")
+
+    @staticmethod
+    def warm_up() -> None:
+        raise RuntimeError("no compiler for this kernel")
+
+
+def test_the_bench_warms_only_the_planners_it_runs(caplog: pytest.LogCaptureFixture) -> None:
+    from planner_core.testing import temporary_planner
+
+    cases = B.build_suite("paper", 1, 0)
+    with temporary_planner("broken-kernels", _BrokenKernels), caplog.at_level("WARNING"):
+        B.run_local(cases, ["pure-pursuit"])  # a broken plugin it does not run: not a word of it
+        assert "broken-kernels" not in caplog.text
+        recs = B.run_local(cases, ["broken-kernels"])  # one it runs: logged, and its runs fail naming it
+        assert 'planner "broken-kernels": warm_up raised RuntimeError' in caplog.text
+        assert recs[0]["outcome"] == "failed" and "broken-kernels" in recs[0]["error"]
+
+
 def test_cli_unreachable_server_exits_3() -> None:
     p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pso-ba", "--server", "http://127.0.0.1:9")
     assert p.returncode == 3 and p.stderr.startswith("error:")
