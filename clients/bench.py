@@ -709,6 +709,7 @@ def information_note(rows: Sequence[dict[str, Any]], scope: str = "Every row") -
 
 def print_table(rows: Sequence[dict[str, Any]], console: Any = None) -> None:
     from rich.console import Console
+    from rich.markup import escape
     from rich.table import Table
 
     console = console or Console(width=None if sys.stdout.isatty() else 140)
@@ -720,7 +721,8 @@ def print_table(rows: Sequence[dict[str, Any]], console: Any = None) -> None:
         for head, _, _ in cols:
             table.add_column(head, justify="left" if head in ("planner", "axis") else "right")
         for r in sub:
-            table.add_row(*[_fmt(r.get(k), d) if d is not None else _fmt(r.get(k)) for _, k, d in cols])
+            # a planner's name, an axis value: the user's words, never terminal markup
+            table.add_row(*[escape(_fmt(r.get(k), d) if d is not None else _fmt(r.get(k))) for _, k, d in cols])
         console.print(table)
 
 

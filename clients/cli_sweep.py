@@ -22,11 +22,13 @@ app = typer.Typer()  # merged into the pathchase app by clients.cli
 
 
 def _cell(v: Any, digits: int = 3) -> str:
+    from rich.markup import escape
+
     if v is None:
         return "-"
     if isinstance(v, float):
         return f"{v:.{digits}f}"
-    return str(v)
+    return escape(str(v))  # a group's value is the user's: text, never terminal markup
 
 
 def _ci(row: Any, name: str) -> str:

@@ -248,7 +248,7 @@ def reconcile(conn: redis.Redis, queue: Queue, settings: Settings, job_id: str, 
     elif status in (JobStatus.STOPPED, JobStatus.CANCELED):
         rec = store.update_sync(conn, job_id, _cancel_mutation("cancelled by request"))
     elif status in (JobStatus.QUEUED, JobStatus.SCHEDULED) and rec.status == "running":
-        why = reason or "the worker running it was lost"
+        why = failure_reason(job, reason) if reason else "the worker running it was lost"
 
         def requeued(r: JobRecord) -> JobRecord | None:
             if r.status != "running" or r.attempts != seen:

@@ -3,10 +3,9 @@ their planners."""
 
 from __future__ import annotations
 
-import math
 from typing import Annotated, Any, Literal
 
-from pydantic import ConfigDict, Field, ModelWrapValidatorHandler, Strict, model_validator
+from pydantic import ConfigDict, Field, ModelWrapValidatorHandler, Strict, TypeAdapter, ValidationError, model_validator
 
 from planner_core.documents.checks import cached_geometry_errors, motion_errors
 from planner_core.documents.fields import FrozenModel, Point, PositiveLength
@@ -24,6 +23,9 @@ def _goal_optional(schema: dict[str, Any]) -> None:
     required = schema.get("required")
     if isinstance(required, list) and "goal" in required:
         required.remove("goal")
+
+
+_POINT: TypeAdapter[Point] = TypeAdapter(Point)  # a track's last point, checked as the goal it becomes
 
 
 class Target(FrozenModel):
@@ -62,17 +64,14 @@ class Target(FrozenModel):
             track = data.get("track")
             if isinstance(track, (list, tuple)) and track:
                 last = track[-1]
-                if _finite_point(last):
-                    return {**data, "goal": last}
-                # a bad last point is the track's error alone, not the goal's as well
-                return {**data, "goal": data.get("start")}
+                try:
+                    _POINT.validate_python(last)
+                except ValidationError:
+                    # a bad last point is the track's error alone, not the goal's as well: a
+                    # stand-in goal (never used, the track failing validation)
+                    return {**data, "goal": (0.0, 0.0)}
+                return {**data, "goal": last}
         return data
-
-
-def _finite_point(p: Any) -> bool:
-    """Whether ``p`` is a point [x, y] of finite numbers (as a document holds it, before validation)."""
-    return (isinstance(p, (list, tuple)) and len(p) == 2
-            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in p))
 
 
 class Chaser(FrozenModel):

@@ -28,7 +28,7 @@ obstacles does (the paper's target follows walls, §5.2).
   its old bearing again after each slide and stopped only where both sides needed about the
   same turn (it bets on a branch); 1.58 with no fork rule at all;
 * a wall met head-on is a fork too (``predict``'s ``head_on_fork``): a step blocked straight
-  ahead whose smallest clearing turn clears mirrored too, by a target not turning
+  ahead whose smallest clearing turn clears mirrored too, of a target observed not turning
   (``HEAD_ON_TURN``), is predicted to stop there. Without it the 15° turns creep up to the wall
   and slide off along it the side the sign of a negligible turn picks, and that side can flip
   from one iteration to the next. ``predictive`` uses it under ``sensors`` only: under ``map``
@@ -67,8 +67,8 @@ TURN_DECAY = 0.9  # a predicted turn rate shrinks by this factor per iteration
 #: corridor's end, a junction): which way the target goes is not in its past, so it is
 #: predicted to stop there, where its future branches
 MAX_DEFLECTION = math.radians(50.0)
-#: a predicted step blocked straight ahead, turning by at most this per iteration, whose
-#: smallest clearing turn clears mirrored too, has met a wall head-on: a fork
+#: a predicted step blocked straight ahead, of a target observed turning by at most this per
+#: iteration, whose smallest clearing turn clears mirrored too, has met a wall head-on: a fork
 HEAD_ON_TURN = math.radians(1.0)
 #: the way the target wants to go (:func:`free_heading`): a step is in the open when both its
 #: ends are FREE_CLEARANCE target steps from everything known, and the heading counts when
@@ -271,7 +271,7 @@ def _clear(x: float, y: float, nx: float, ny: float, edges: np.ndarray, margin: 
 def _rollout(x: float, y: float, speed: float, heading: float, turn: float, horizon: int,
              edges: np.ndarray, margin: float, x0: float, y0: float, x1: float, y1: float,
              deflections: np.ndarray, decay: float, max_deflection: float, prefer: float,
-             prefer_off: float, prefer_ahead: int, head_on_turn: float, head_on_fork: bool) -> np.ndarray:
+             prefer_off: float, prefer_ahead: int, head_on: bool) -> np.ndarray:
     out = np.empty((horizon + 1, 2))
     out[0, 0], out[0, 1] = x, y
     m2 = margin * margin
@@ -300,14 +300,14 @@ def _rollout(x: float, y: float, speed: float, heading: float, turn: float, hori
             nx = x + speed * math.cos(h)
             ny = y + speed * math.sin(h)
             if _clear(x, y, nx, ny, edges, margin, m2, x0, y0, x1, y1):
-                head_on = False
-                if head_on_fork and dj != 0.0 and abs(turn) <= head_on_turn:
-                    # blocked straight ahead with no turn to tell the side: when the mirrored
+                fork_here = abs(dj) > max_deflection + 1e-9
+                if head_on and dj != 0.0 and not fork_here:
+                    # blocked straight ahead, by a target seen not turning: when the mirrored
                     # turn clears as well, the wall is met head-on, a fork (module doc)
                     mx = x + speed * math.cos(heading - dj)
                     my = y + speed * math.sin(heading - dj)
-                    head_on = _clear(x, y, mx, my, edges, margin, m2, x0, y0, x1, y1)
-                if abs(dj) <= max_deflection + 1e-9 and not head_on:
+                    fork_here = _clear(x, y, mx, my, edges, margin, m2, x0, y0, x1, y1)
+                if not fork_here:
                     x, y, heading = nx, ny, h
                     moved = True
                 break  # a bigger turn is a fork (module doc): stop here
@@ -320,13 +320,14 @@ def _rollout(x: float, y: float, speed: float, heading: float, turn: float, hori
 
 
 def predict(motion: Motion, horizon: int, room: Room, edges: np.ndarray, margin: float, *,
-            head_on_fork: bool = True) -> np.ndarray:
+            head_on_fork: bool = False) -> np.ndarray:
     """The target's predicted positions 0..horizon iterations ahead, (horizon + 1, 2).
 
     Each predicted step keeps ``margin`` from the known obstacles' ``edges`` and the room's
     walls, turning along them when the motion model would run into them (module doc).
-    ``head_on_fork``: a wall met head-on is a fork (false: the prediction slides off it the
-    side the turn's sign picks).
+    ``head_on_fork``: a wall met head-on by a target observed turning by at most
+    ``HEAD_ON_TURN`` per iteration is a fork (false: the prediction slides off it the side the
+    turn's sign picks).
     """
     p = motion.position
     if motion.speed <= 0.0 or horizon <= 0:
@@ -336,7 +337,8 @@ def predict(motion: Motion, horizon: int, room: Room, edges: np.ndarray, margin:
     return _rollout(float(p[0]), float(p[1]), float(motion.speed), float(motion.heading), float(motion.turn),
                     int(horizon), np.ascontiguousarray(edges, dtype=np.float64), float(margin),
                     room.xmin, room.ymin, room.xmax, room.ymax, _DEFLECTIONS, float(motion.decay), MAX_DEFLECTION,
-                    float(motion.prefer), PREFER_OFF, PREFER_AHEAD, HEAD_ON_TURN, bool(head_on_fork))
+                    float(motion.prefer), PREFER_OFF, PREFER_AHEAD,
+                    bool(head_on_fork) and abs(float(motion.turn)) <= HEAD_ON_TURN)
 
 
 @njit(cache=True)
@@ -405,7 +407,7 @@ def fork(pts: np.ndarray) -> int | None:
 
 
 def branches(pts: np.ndarray, speed: float, room: Room, edges: np.ndarray, margin: float,
-             turns: Sequence[float] = (math.pi / 2.0, -math.pi / 2.0)) -> list[np.ndarray]:
+             turns: Sequence[float] = (math.pi / 2.0, -math.pi / 2.0), *, head_on_fork: bool = False) -> list[np.ndarray]:
     """The ways on from where the prediction ``pts`` stopped at a fork: for each of ``turns``
     off the heading it arrived with, the same rollout from the fork that way (it takes the
     smallest further turn, up to ``MAX_DEFLECTION``, that clears), appended to ``pts`` up to
@@ -422,7 +424,8 @@ def branches(pts: np.ndarray, speed: float, room: Room, edges: np.ndarray, margi
     out: list[np.ndarray] = []
     rest = len(pts) - 1 - k
     for turn in turns:
-        way = predict(Motion(f.copy(), speed, heading + float(turn), 0.0), rest, room, edges, margin)
+        way = predict(Motion(f.copy(), speed, heading + float(turn), 0.0), rest, room, edges, margin,
+                      head_on_fork=head_on_fork)
         # a way on goes somewhere: a sidestep that stops at once (a dead end's width) is not one
         if rest < 1 or float(np.max(np.hypot(*(way - f).T))) < WAY_MIN_STEPS * speed:
             continue

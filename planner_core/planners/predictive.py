@@ -677,7 +677,8 @@ class PredictivePlanner:
         rate = hypotheses.reversal_rate(track)
         dw = hypotheses.decision_weights(w, t, rate, hypotheses.DRIFT)
         aims = [np.asarray(q, dtype=float), m_back, np.asarray(pts[0], dtype=float)]
-        ways = prediction.branches(pts, speed, view.room, self._edges, self._prediction_margin)
+        ways = prediction.branches(pts, speed, view.room, self._edges, self._prediction_margin,
+                                   head_on_fork=not self.whole_map)
         aims.extend(meeting(way) for way in ways)
         dw = hypotheses.fork_weights(dw, len(ways))
         dirs = np.stack([self._first_direction(view, p, a) for a in aims])

@@ -223,8 +223,9 @@ def entry(name: str, field: str = "algorithm") -> PlannerEntry:
         raise ScenarioError(field, f'unknown algorithm "{name}" (expected one of {usable})')
     if e.error is not None or e.cls is None:
         raise ScenarioError(field, f'planner "{name}" cannot be used: {e.error}')
-    if e.unavailable is not None:  # its unavailable() said why, or raised
-        raise ScenarioError(field, f'planner "{name}" cannot be used: {e.unavailable}')
+    why = e.unavailable  # asked once: a plugin's unavailable() may answer differently each time
+    if why is not None:  # it said why, or raised
+        raise ScenarioError(field, f'planner "{name}" cannot be used: {why}')
     return e
 
 

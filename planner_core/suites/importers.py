@@ -176,9 +176,9 @@ def _ros_grid(path: Path) -> Grid:
         if not 0.0 <= numbers[key] <= 1.0:
             raise ImportProblem(f"{where(key)}: must be between 0 and 1, got {numbers[key]:g}")
     if numbers["free_thresh"] > numbers["occupied_thresh"]:
-        # name the line the user wrote (either key may be left at its default)
-        key = "occupied_thresh" if "occupied_thresh" in lines else "free_thresh"
-        raise ImportProblem(f"{where(key)}: free_thresh {numbers['free_thresh']:g} is over occupied_thresh "
+        # name the lines the user wrote (either key may be left at its default)
+        given = [where(k) for k in ("free_thresh", "occupied_thresh") if k in lines] or [where("free_thresh")]
+        raise ImportProblem(f"{' and '.join(given)}: free_thresh {numbers['free_thresh']:g} is over occupied_thresh "
                             f"{numbers['occupied_thresh']:g}; need free_thresh <= occupied_thresh")
     mode = meta.get("mode", "trinary")
     if mode not in ("trinary", "scale", "raw"):
@@ -261,6 +261,8 @@ def read_track_csv(text: str, name: str) -> tuple[list[tuple[float, float]], lis
         if not line:
             continue
         cells = [c.strip() for c in re.split(r"[,;\t]" if re.search(r"[,;\t]", line) else r"\s+", line)]
+        while len(cells) > 1 and not cells[-1]:
+            cells.pop()  # a spreadsheet's trailing separators are not columns
         if first:
             first = False
             lower = [c.lower().strip("'\"") for c in cells]
@@ -271,9 +273,9 @@ def read_track_csv(text: str, name: str) -> tuple[list[tuple[float, float]], lis
                     width, header = len(cells), f" (the header, line {n}, names {len(cells)})"
                     continue
                 raise ImportProblem(f"{name} line {n}: a header must name columns x and y, got {line!r}")
-        if len(cells) != width:
+        if len(cells) > width or len(cells) <= max(cols) or (not header and len(cells) != 2):
             # a row with a column too many is not read as x,y: a t,x,y file without a header
-            # would have its t read as x
+            # would have its t read as x (with a header, trailing columns it names may be empty)
             raise ImportProblem(f"{name} line {n}: expected {width} columns{header or ' (x,y)'}, "
                                 f"got {len(cells)}: {line!r}")
         rows.append((_number(cells[cols[0]], f"{name} line {n}"), _number(cells[cols[1]], f"{name} line {n}")))
@@ -362,11 +364,15 @@ def _check_scale(room: dict[str, float], cell: float, resolution: str, origin: s
     """That a map's resolution and origin (named ``resolution`` and ``origin`` in messages) give a
     room a scenario document can hold (every coordinate within the documents' limit), with cells
     its geometry can tell apart."""
-    corner = max(abs(room["xmin"]), abs(room["ymin"]))
+    if not all(math.isfinite(room[k]) for k in ("xmin", "ymin")):
+        raise ImportProblem(f"{origin}: must be finite numbers")
+    corner = max(abs(room["xmin"]), abs(room["ymin"]))  # where the origin puts the map
     far = max(abs(v) for v in room.values())
     if not math.isfinite(far) or far > LIMITS.coordinate:
-        who = origin if not corner <= LIMITS.coordinate else resolution
-        raise ImportProblem(f"{who}: the map's corners would be {far:.3g} from 0, over the limit of "
+        # the origin alone, the resolution alone, or both together put it there
+        who = (origin if corner > LIMITS.coordinate else f"{resolution} and {origin}" if corner > 0.5 * LIMITS.coordinate
+               else resolution)
+        raise ImportProblem(f"{who}: the map's corners would be {far:.7g} from 0, over the limit of "
                             f"{LIMITS.coordinate:g} for a coordinate")
     least = _MIN_CELL_SHARE * max(far, 1.0)
     if cell < least:

@@ -335,6 +335,23 @@ def test_cli_a_broken_planner_is_bad_usage_saying_why(monkeypatch: pytest.Monkey
                         "ImportError: no\n")
 
 
+def test_the_terminal_table_prints_names_as_written() -> None:
+    # a planner's or a scenario's name is text: "[red]" in it is not terminal markup
+    import io
+
+    from rich.console import Console
+
+    from clients.cli_sweep import _cell
+
+    rows = [{"suite": "paper", "planner": "[red]mine[/]", "knowledge": "sensors", "aim": "target", "runs": 1}]
+    out = io.StringIO()
+    B.print_table(rows, console=Console(file=out, width=300))
+    assert "[red]mine[/]" in out.getvalue()
+    shown = io.StringIO()
+    Console(file=shown).print(_cell("[bold]group[/]"))
+    assert shown.getvalue().strip() == "[bold]group[/]"
+
+
 class _BrokenKernels:
     """A planner whose kernels do not compile here (its warm_up raises)."""
 

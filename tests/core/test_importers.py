@@ -125,6 +125,8 @@ def test_ros_yaml_errors_name_the_line(tmp_path: Path) -> None:
                          ("occupied_thresh: 1.5\n", r"line 4 \(occupied_thresh\): must be between 0 and 1, got 1.5"),
                          ("free_thresh: -0.1\n", r"line 4 \(free_thresh\): must be between 0 and 1"),
                          ("occupied_thresh: 0.1\n", r"line 4 \(occupied_thresh\): free_thresh 0.196 is over occupied_thresh 0.1"),
+                         ("free_thresh: 0.5\noccupied_thresh: 0.4\n",
+                          r"line 4 \(free_thresh\) and map.yaml line 5 \(occupied_thresh\): free_thresh 0.5 is over"),
                          ("free_thresh: 0.9\n", r"line 4 \(free_thresh\): free_thresh 0.9 is over occupied_thresh 0.65")):
         yaml.write_text(head + extra)
         with pytest.raises(ImportProblem, match=match):
@@ -146,6 +148,11 @@ def test_a_resolution_or_origin_out_of_a_documents_range_names_its_key(tmp_path:
         import_map(tmp_path / "map.pgm", resolution=1e10)
     with pytest.raises(ImportProblem, match=r"^--origin: the map's corners would be 2e\+07"):
         import_map(tmp_path / "map.pgm", origin=(-2e7, 0.0))
+    with pytest.raises(ImportProblem, match=r"^--origin: must be finite numbers"):
+        import_map(tmp_path / "map.pgm", origin=(0.0, math.nan))
+    # a corner pushed over the limit by both: both named, to seven digits
+    with pytest.raises(ImportProblem, match=r"^--resolution and --origin: the map's corners would be 1000003 from 0"):
+        import_map(tmp_path / "map.pgm", resolution=0.1, origin=(999999.0, 0.0))
 
 
 def test_pgm_cut_short_names_the_missing_rows() -> None:
@@ -286,6 +293,10 @@ def test_track_csv_header_optional_and_errors_name_the_line(tmp_path: Path) -> N
         read_track_csv("1,3\n1.1,3\n-1.7,3,5\n", "t.csv")
     with pytest.raises(ImportProblem, match=r"t.csv line 3: expected 3 columns \(the header, line 1, names 3\), got 2"):
         read_track_csv("t,x,y\n0,1,2\n1,2\n", "t.csv")
+    # a spreadsheet's trailing separators are not columns; a header's trailing column may be empty
+    assert read_track_csv("1,2,\n1.5,2;\n", "t.csv")[0] == [(1.0, 2.0), (1.5, 2.0)]
+    assert read_track_csv("x,y,\n1,2\n1.5,2,\n", "t.csv")[0] == [(1.0, 2.0), (1.5, 2.0)]
+    assert read_track_csv("x,y,note\n1,2,start\n1.5,2,\n", "t.csv")[0] == [(1.0, 2.0), (1.5, 2.0)]
     with pytest.raises(ImportProblem, match="line 1: a header must name columns x and y"):
         read_track_csv("a,b\n1,2\n", "t.csv")
 

@@ -217,19 +217,26 @@ def test_a_wall_met_head_on_is_a_fork_whatever_the_sign_of_a_negligible_turn(whe
     for margin in (0.5, 2.0):
         for x0 in np.arange(0.0, 1.0, 0.1):  # where the steps end short of the wall
             for turn in (0.0, 1e-9, -1e-9):
-                pts = P.predict(P.Motion(np.array([x0, 0.0]), 1.0, 0.0, turn), 100, ROOM, edges, margin)
+                pts = P.predict(P.Motion(np.array([x0, 0.0]), 1.0, 0.0, turn), 100, ROOM, edges, margin,
+                                head_on_fork=True)
                 assert face - margin - 1.0 <= pts[-1, 0] <= face - margin, (margin, x0, turn)
                 assert abs(pts[-1, 1]) < 1.0, f"slid along the wall from x0={x0:.1f} (margin {margin}, turn {turn})"
                 assert np.all(pts[-20:] == pts[-1]), "a wall met head-on is a fork: the prediction stops"
-    # without the rule, the side of the slide is the sign of the negligible turn
+    # without the rule (the default), the side of the slide is the sign of the negligible turn
     m0 = P.Motion(np.array([0.7, 0.0]), 1.0, 0.0, 1e-9)
-    up = P.predict(m0, 100, ROOM, edges, 0.5, head_on_fork=False)[-1, 1]
-    down = P.predict(dataclasses.replace(m0, turn=-1e-9), 100, ROOM, edges, 0.5, head_on_fork=False)[-1, 1]
+    up = P.predict(m0, 100, ROOM, edges, 0.5)[-1, 1]
+    down = P.predict(dataclasses.replace(m0, turn=-1e-9), 100, ROOM, edges, 0.5)[-1, 1]
     assert up > 20.0 and down < -20.0
     # met obliquely (30 degrees off its normal) the side is plain: it slides along the wall
     m = P.Motion(np.array([0.0, 0.0]), 1.0, math.radians(30.0), 0.0)
-    pts = P.predict(m, 100, ROOM, edges, 0.5)
+    pts = P.predict(m, 100, ROOM, edges, 0.5, head_on_fork=True)
     assert pts[-1, 1] > 20.0 and face - 1.5 < pts[-1, 0] < face
+    # a target seen turning (3 degrees per iteration, fading) says the side: by the time it
+    # meets the wall its predicted turn has faded under 1 degree, yet it slides the way it turns
+    for sign in (1.0, -1.0) if where == "obstacle" else ():
+        m = P.Motion(np.array([-10.0, 0.0]), 1.0, sign * math.radians(-26.0), sign * math.radians(3.0))
+        y_end = P.predict(m, 100, ROOM, edges, 0.5, head_on_fork=True)[-1, 1]
+        assert sign * y_end > 20.0, (sign, y_end)
 
 
 @pytest.mark.parametrize("knowledge", ["sensors", "map"])

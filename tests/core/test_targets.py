@@ -95,7 +95,7 @@ def test_a_long_track_step_is_named_in_a_document_that_keeps_its_goal() -> None:
     assert "3 from the point before, over target.step 1" in errors[0][1]
 
 
-@pytest.mark.parametrize("last", [[float("nan"), 10], [11, float("inf")], "here", [11], [True, 10]])
+@pytest.mark.parametrize("last", [[float("nan"), 10], [11, float("inf")], "here", [11], [True, 10], [10**400, 10]])
 def test_a_bad_last_track_point_is_the_tracks_error_alone(last: object) -> None:
     # the goal is the track's last point: a bad one is reported once, at its index, not as a
     # bad goal the user never wrote as well
@@ -103,6 +103,15 @@ def test_a_bad_last_track_point_is_the_tracks_error_alone(last: object) -> None:
     del doc["target"]["goal"]
     fields = {f for f, _ in _errors(doc)}
     assert fields and all(f.startswith("target.track[1]") for f in fields), fields
+
+
+def test_a_last_track_point_given_as_numbers_of_another_kind_is_still_the_goal() -> None:
+    import numpy as np
+
+    for last in (np.array([11.0, 10.5]), (np.float32(11.0), 10.5)):
+        doc = _doc(track=[[10.5, 10.0], last])
+        del doc["target"]["goal"]
+        assert parse_scenario(doc).target.goal == (11.0, 10.5)
 
 
 def test_without_a_track_the_goal_is_required_and_with_one_it_is_the_last_point() -> None:
