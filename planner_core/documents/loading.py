@@ -4,6 +4,7 @@ are dotted paths with list indices (``static_obstacles[2].radius``)."""
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping
 from typing import Any, TypeVar
 
@@ -74,6 +75,19 @@ def _one_line(message: str) -> str:
     return " ".join(message.split())
 
 
+_BOUNDS = ("greater_than", "greater_than_equal", "less_than", "less_than_equal", "finite_number")
+
+
+def _non_finite_text(value: Any) -> bool:
+    """Whether ``value`` is a string that reads as a NaN or infinite float ("NaN", "-inf", ...)."""
+    if not isinstance(value, str):
+        return False
+    try:
+        return not math.isfinite(float(value))
+    except ValueError:
+        return False
+
+
 def scenario_error_from_validation(exc: ValidationError) -> ScenarioError:
     """A pydantic ``ValidationError`` as a ``ScenarioError`` with dotted field paths."""
     pairs: list[tuple[str, str]] = []
@@ -96,6 +110,10 @@ def scenario_error_from_validation(exc: ValidationError) -> ScenarioError:
             msg = "a point is [x, y]"
         elif err["type"] == "tuple_type":  # pydantic's word for what a document writes as a JSON array
             msg = f"expected an array, got {json_type(err.get('input'))}"
+        elif err["type"] in _BOUNDS and _non_finite_text(err.get("input")):
+            # "NaN" or "inf" as a string, which pydantic reads as a float and then finds out of
+            # bounds: the number is not finite, whatever its bounds
+            msg = "NaN or infinite numbers are not allowed"
         if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
             path = _join(path, "type")
             msg = f"unknown shape type (expected one of {', '.join(SHAPE_TYPES)})" if err["type"] == "union_tag_invalid" else "missing shape type"

@@ -120,12 +120,17 @@ def _raised(name: str, exc: BaseException) -> str:
     return f"{name}: raised {type(exc).__name__}: {' '.join(str(exc).split())}"
 
 
+def _a(kind: str) -> str:
+    """``kind`` with its indefinite article: "an int", "an ndarray" (said en-dee), "a tuple"."""
+    return f"{'an' if kind[:1] in 'aeiou' or kind == 'ndarray' else 'a'} {kind}"
+
+
 def _what(answer: Any) -> str:
     """A planner's answer, described in a few words for an error message."""
     if isinstance(answer, (tuple, list)):
-        return f"a {type(answer).__name__} of {len(answer)}"
+        return f"{_a(type(answer).__name__)} of {len(answer)}"
     shape = getattr(answer, "shape", None)
-    return f"a {type(answer).__name__}" + (f" of shape {tuple(shape)}" if shape is not None else "")
+    return _a(type(answer).__name__) + (f" of shape {tuple(shape)}" if shape is not None else "")
 
 
 def checked_move(who: str, algorithm: str, k: int, planner: Any, view: Any, p: np.ndarray, goal: np.ndarray,
@@ -164,7 +169,7 @@ def checked_move(who: str, algorithm: str, k: int, planner: Any, view: Any, p: n
     if not (room.xmin <= move[0] <= room.xmax and room.ymin <= move[1] <= room.ymax):
         raise PlannerFault(f"{name}: the move {move.tolist()} is outside the room")
     if not isinstance(mode, str):
-        raise PlannerFault(f"{name}: the mode is a {type(mode).__name__}, not a string")
+        raise PlannerFault(f"{name}: the mode is {_a(type(mode).__name__)}, not a string")
     return move, mode
 
 

@@ -70,6 +70,24 @@ def test_cross_field_checks_keep_their_fields_and_messages(planner: dict, field:
     assert words in str(info.value)
 
 
+class _Bounded(BaseModel):
+    slow_down: float = Field(0.5, gt=0.0, le=1.0, description="A share of the step (lax: strings read as numbers).")
+
+
+@pytest.mark.parametrize("text", ["NaN", "inf", "-Infinity"])
+def test_a_bounded_setting_given_nan_as_text_says_nan_not_the_bound(text: str) -> None:
+    # a lax plugin field reads the string as a float, then pydantic reports its bound: the
+    # message says what is wrong instead
+    cls = type("BoundedStill", (_Good,), {"Params": _Bounded})
+    with temporary_planner("bounded", cls):
+        with pytest.raises(ScenarioError) as info:
+            parse_scenario(_paper({"algorithm": "bounded", "slow_down": text}))
+        assert str(info.value) == "planner.slow_down: NaN or infinite numbers are not allowed"
+        with pytest.raises(ScenarioError) as info:
+            parse_scenario(_paper({"algorithm": "bounded", "slow_down": "1.5"}))  # a number out of bounds: said so
+        assert str(info.value) == "planner.slow_down: Input should be less than or equal to 1"
+
+
 def test_a_plugin_setting_is_finite_whatever_its_params_accept() -> None:
     class Loose(BaseModel):
         gain: float = 1.0  # a plain float: pydantic alone would take NaN
@@ -293,6 +311,8 @@ class _Misbehaving:
             return q  # the move without its mode
         if self.how == "triple":
             return q, "straight", 1.0
+        if self.how == "mode":
+            return q, 3
         return np.zeros(3), "straight"
 
 
@@ -303,8 +323,9 @@ class _Misbehaving:
     ("nan", 5, "is not finite"),
     ("outside", 1, "outside the room"),  # from a start half a step from the west wall
     ("shape", 5, "has shape (3,), not (2,)"),
-    ("bare", 5, "plan returned a ndarray of shape (2,), not a (move, mode) pair"),
+    ("bare", 5, "plan returned an ndarray of shape (2,), not a (move, mode) pair"),
     ("triple", 5, "plan returned a tuple of 3, not a (move, mode) pair"),
+    ("mode", 5, "the mode is an int, not a string"),
 ])
 def test_a_misbehaving_planner_ends_the_run_failed_naming_it(how: str, at: int, cause: str) -> None:
     cls = type(f"Mis_{how}", (_Misbehaving,), {"how": how})
