@@ -21,6 +21,16 @@ app = typer.Typer()  # merged into the pathchase app by clients.cli
 _fail = fail
 
 
+def _note_left_out(usable: tuple[str, ...]) -> None:
+    """On stderr: the planners found that "every planner" leaves out, and why (broken, or
+    unable to run here), so a table without one is not a surprise."""
+    from planner_core.planners.registry import planners as found
+
+    out = [f"{name} ({entry.error or entry.unavailable})" for name, entry in found().items() if name not in usable]
+    if out:
+        typer.echo(f"note: not run, as they cannot be used here: {'; '.join(out)}", err=True)
+
+
 @app.command()
 def bench(
     suite: Annotated[str, typer.Option("--suite", help="paper | random | movingai | barn | scaling | patrol | track.")] = "random",
@@ -42,6 +52,8 @@ def bench(
     from clients import bench as B
 
     known = B.planner_names()
+    if planners is None:
+        _note_left_out(known)
     names = [p.strip() for p in (planners or ",".join(known)).split(",") if p.strip()]
     unknown = [p for p in names if p not in known]
     if unknown or not names:

@@ -375,6 +375,21 @@ def test_the_bench_warms_only_the_planners_it_runs(caplog: pytest.LogCaptureFixt
         assert recs[0]["outcome"] == "failed" and "broken-kernels" in recs[0]["error"]
 
 
+def test_cli_every_planner_says_which_it_leaves_out(monkeypatch: pytest.MonkeyPatch) -> None:
+    from typer.testing import CliRunner
+
+    from clients.cli import app
+    from planner_core.planners import registry
+
+    broken = registry.PlannerEntry("broken", "x:Y", "someone", "1.0", None, "failed to import x:Y: ImportError: no")
+    monkeypatch.setitem(registry._TEMPORARY, "broken", broken)
+    p = CliRunner().invoke(app, ["bench", "--suite", "paper", "--count", "1", "--json"])
+    assert p.exit_code == 0, p.stderr
+    assert "note: not run, as they cannot be used here: broken (failed to import x:Y: ImportError: no)" in p.stderr
+    rows = json.loads(p.stdout)
+    assert rows and "broken" not in {r["planner"] for r in rows}
+
+
 def test_cli_unreachable_server_exits_3() -> None:
     p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pso-ba", "--server", "http://127.0.0.1:9")
     assert p.returncode == 3 and p.stderr.startswith("error:")
