@@ -547,7 +547,7 @@ def run_remote(cases: Sequence[Case], planners: Sequence[str], server: str, *, t
     try:
         client = httpx.Client(base_url=server.rstrip("/"), headers=headers, timeout=60.0, transport=transport)
     except (httpx.InvalidURL, ValueError) as exc:
-        raise BenchError(f"--server: {exc}") from None
+        raise BenchError(f"--server (or PATHCHASE_URL): {exc}") from None
     try:
         with client:
             while True:
@@ -601,11 +601,19 @@ def run_remote(cases: Sequence[Case], planners: Sequence[str], server: str, *, t
 
 
 def _message(r: Any) -> str:
+    """The server's reason, in words: its ``detail`` list (``[{"field", "message"}]``) as
+    ``field: message; ...``, else its message, else the start of the body."""
     try:
         body = r.json()
-        return str(body.get("detail") or body.get("message") or body.get("error") or body)
     except Exception:
         return r.text[:200]
+    detail = body.get("detail") if isinstance(body, dict) else None
+    if isinstance(detail, list) and detail and all(isinstance(d, dict) for d in detail):
+        return "; ".join(f"{d['field']}: {d.get('message', '')}" if d.get("field") else str(d.get("message", ""))
+                         for d in detail)
+    if isinstance(body, dict):
+        return str(detail or body.get("message") or body.get("error") or body)
+    return str(body)
 
 
 # ============================================================================ rows

@@ -67,6 +67,10 @@ def bench(
         values[option] = list(dict.fromkeys(vals))
     base_names = names
     names = B.variants(base_names, values["--knowledge"], values["--aim"])
+    from planner_core.documents.limits import LIMITS
+
+    if not 0 <= seed <= LIMITS.seed:
+        _fail(f"--seed: must be a whole number from 0 to {LIMITS.seed}, got {seed}")
     if jobs < 1:
         _fail("--jobs: must be at least 1")
     if repeat < 1:

@@ -64,7 +64,7 @@ def _connect(server: Optional[str], token: Optional[str], retries: int) -> Pathc
     try:
         return PathchaseClient(base_url=url, token=(token or None), max_retries=retries)
     except ValueError as exc:
-        _fail(f"--server: {exc}")
+        _fail(f"--server (or PATHCHASE_URL): {exc}")
 
 
 @contextmanager

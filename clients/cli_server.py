@@ -42,7 +42,9 @@ def serve(
     queue: Annotated[Optional[str], typer.Option("--queue", help="Redis URL of a distributed queue (redis://HOST:PORT/DB); default: an embedded Redis.", envvar="PATHCHASE_QUEUE_URL", show_default=False)] = None,
     data_dir: Annotated[Optional[Path], typer.Option("--data-dir", help="Where the embedded queue keeps its data (default: ~/.local/share/pathchase).", show_default=False)] = None,
 ) -> None:
-    """The REST service with its workers, on an embedded queue unless --queue names a distributed one."""
+    """The REST service with its workers, on an embedded queue unless --queue names a distributed one.
+
+    Set PATHCHASE_API_TOKEN to require that token of every /v1 request (docs/operations.md)."""
     if queue is not None and not queue.startswith(("redis://", "rediss://", "unix://")):
         _fail("--queue: expected a redis://HOST:PORT/DB, rediss:// or unix:// URL")
     if queue is not None and data_dir is not None:

@@ -217,6 +217,9 @@ class HeadAsGet:
             return {"type": "http.disconnect"}
 
         await self.app(dict(scope, method="GET"), head_receive, head_send)
+        if started.is_set() and not finished:
+            # a stream that ended (the client gone) before its first chunk: the answer is complete
+            await send({"type": "http.response.body", "body": b"", "more_body": False})
 
 
 class RelativeRedirects:

@@ -160,8 +160,9 @@ def run_job(job_id: str) -> str:
         result = run(scenario, callback=on_progress, should_stop=should_stop, interrupts=(JobTimeoutException,))
     except Cancelled:
         watch, prepare, push = store.event_writer(job_id, pending[:])
-        rec = store.update_sync(conn, job_id, _terminal("cancelled", "cancelled by request"), push, watch=watch,
-                                prepare=prepare)
+        # the record's progress is where the events pushed with it end (the end event says so)
+        rec = store.update_sync(conn, job_id, _terminal("cancelled", "cancelled by request", int(state["iteration"])), push,
+                                watch=watch, prepare=prepare)
         log.info("cancelled at iteration %d", state["iteration"], extra=extra)
         return rec.status if rec else "missing"
     except (redis.ConnectionError, redis.TimeoutError):
@@ -197,11 +198,13 @@ def run_job(job_id: str) -> str:
     return rec.status if rec else "missing"
 
 
-def _terminal(status: str, message: str | None) -> store.Mutation:
+def _terminal(status: str, message: str | None, iteration: int | None = None) -> store.Mutation:
     def mutate(r: JobRecord) -> JobRecord | None:
         if r.terminal:
             return None
         r.status, r.finished_at, r.error = status, utcnow(), message  # type: ignore[assignment]
+        if iteration is not None:
+            r.progress.iteration = max(r.progress.iteration, iteration)
         return r
 
     return mutate

@@ -26,7 +26,8 @@ async def readyz(svc: ServicesDep) -> Any:
     ok, why = await svc.probe.check()
     if not ok:
         return Response(Health(status="unavailable", redis=False, detail=why).model_dump_json(),
-                        status_code=503, media_type="application/json", headers={"Retry-After": "1"})
+                        status_code=503, media_type="application/json",
+                        headers={"Retry-After": str(svc.settings.retry_after_s)})
     return {"status": "ok", "redis": True}
 
 

@@ -390,6 +390,31 @@ def test_cli_every_planner_says_which_it_leaves_out(monkeypatch: pytest.MonkeyPa
     assert rows and "broken" not in {r["planner"] for r in rows}
 
 
+@pytest.mark.parametrize("seed", ["-1", "99999999999999999999999"])
+def test_cli_a_bad_seed_is_bad_usage_naming_it(seed: str) -> None:
+    # every suite (paper, barn and scaling raised from deep inside before)
+    for suite in ("paper", "scaling"):
+        p = pathchase("bench", "--suite", suite, "--planners", "pso-ba", "--count", "1", "--seed", seed)
+        assert p.returncode == 2 and p.stderr.startswith("error: --seed: must be a whole number from 0"), p.stderr
+        assert "Traceback" not in p.stderr
+
+
+def test_a_servers_field_errors_are_said_in_words() -> None:
+    class _Answer:
+        text = "not json"
+
+        def __init__(self, body: Any) -> None:
+            self.body = body
+
+        def json(self) -> Any:
+            return self.body
+
+    detail = {"detail": [{"field": "scenarios[0]", "message": "run 0: seed must be at least 0"},
+                         {"field": None, "message": "token required"}]}
+    assert B._message(_Answer(detail)) == "scenarios[0]: run 0: seed must be at least 0; token required"
+    assert B._message(_Answer({"detail": "queue full"})) == "queue full"
+
+
 def test_cli_unreachable_server_exits_3() -> None:
     p = pathchase("bench", "--suite", "paper", "--count", "1", "--planners", "pso-ba", "--server", "http://127.0.0.1:9")
     assert p.returncode == 3 and p.stderr.startswith("error:")

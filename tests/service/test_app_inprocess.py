@@ -79,10 +79,11 @@ def test_settings_from_environment(monkeypatch) -> None:
 
 
 def test_readiness_503_when_redis_is_gone() -> None:
-    with TestClient(create_app(Settings(queue_url="redis://127.0.0.1:1/0"))) as c:
+    with TestClient(create_app(Settings(queue_url="redis://127.0.0.1:1/0", retry_after_s=7))) as c:
         assert c.get("/healthz").status_code == 200
         r = c.get("/readyz")
         assert r.status_code == 503 and r.json()["redis"] is False
+        assert r.headers["retry-after"] == "7"  # PATHCHASE_RETRY_AFTER_S, as every 503 of the service
 
 
 def test_import_does_no_work() -> None:

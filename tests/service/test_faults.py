@@ -72,7 +72,11 @@ def test_cancel_stops_a_running_job_within_2s(serve, tmp_path) -> None:
         it = c.get(f"/v1/jobs/{job['id']}").json()["progress"]["iteration"]
         time.sleep(0.5)
         assert c.get(f"/v1/jobs/{job['id']}").json()["progress"]["iteration"] == it  # it really stopped
-        assert c.get(f"/v1/jobs/{job['id']}/events").text.rstrip().endswith('"error": "cancelled by request"}')
+        stream = c.get(f"/v1/jobs/{job['id']}/events").text
+        assert stream.rstrip().endswith('"error": "cancelled by request"}')
+        # the record's progress and the stream end at the same iteration
+        end = json.loads(stream.rstrip().rsplit("data: ", 1)[1])
+        assert end["iterations"] == stream.count("event: progress") == it, (end, it)
         assert c.post(f"/v1/jobs/{queued['id']}/cancel").json()["status"] == "cancelled"
         assert c.get(f"/v1/jobs/{job['id']}/result").status_code == 409
         assert c.delete(f"/v1/jobs/{job['id']}").status_code == 204
