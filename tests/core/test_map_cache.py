@@ -39,6 +39,17 @@ def test_an_invalid_polygon_is_refused_every_time_it_is_read() -> None:
         assert any(e["field"].startswith("static_obstacles[0]") and "not simple" in e["message"] for e in err.value.errors)
 
 
+@pytest.mark.parametrize("points", [[[10, 10], [20, 20], [30, 30]], [[10, 10], [30, 30], [20, 20], [15, 15]]])
+def test_a_flat_polygon_is_said_to_have_zero_area(points: list[list[float]]) -> None:
+    # every point on one line: GEOS calls it a self-intersection, the document's rule is the area
+    doc = _doc()
+    doc["static_obstacles"] = [{"type": "polygon", "points": points}]
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(doc)
+    assert [e["message"] for e in err.value.errors if e["field"].startswith("static_obstacles[0]")] == [
+        "polygon has zero area: its points lie on one line"]
+
+
 def test_a_robot_inside_an_obstacle_is_refused_on_a_map_already_read() -> None:
     parse_scenario(_doc())
     with pytest.raises(ScenarioError) as err:
