@@ -133,8 +133,8 @@ def run(
 def list_scenarios(
     show: Annotated[Optional[str], typer.Option("--show", help="Print this scenario's JSON document.")] = None,
     generate: Annotated[Optional[str], typer.Option("--generate", metavar="FAMILY", help="Generate cases of a family: open, trap, busy, maze, patrol or track (with --out).")] = None,
-    count: Annotated[int, typer.Option("--count", help="With --generate: how many cases.")] = 10,
-    seed: Annotated[int, typer.Option("--seed", help="With --generate: the seed (case i depends only on family, seed and i).")] = 0,
+    count: Annotated[Optional[int], typer.Option("--count", help="With --generate: how many cases (default 10).", show_default=False)] = None,
+    seed: Annotated[Optional[int], typer.Option("--seed", help="With --generate: the seed (default 0; case i depends only on family, seed and i).", show_default=False)] = None,
     out: Annotated[Optional[Path], typer.Option("--out", help="With --generate: directory for one JSON file per case (created).")] = None,
     import_file: Annotated[Optional[Path], typer.Option("--import", metavar="FILE", help="A scenario (JSON on stdout) from a map: ROS map_server YAML, PNG/PGM occupancy image, Moving AI .map or BARN .world.")] = None,
     track: Annotated[Optional[Path], typer.Option("--track", metavar="CSV", help="With --import: target.track from x,y rows (header optional).")] = None,
@@ -149,6 +149,11 @@ def list_scenarios(
     from planner_core import scenarios
     from planner_core.errors import ScenarioError
 
+    chosen = [name for name, v in (("--show", show), ("--generate", generate), ("--import", import_file)) if v is not None]
+    if len(chosen) > 1:
+        _fail(f"{' and '.join(chosen)}: one at a time (each prints its own scenarios)")
+    if generate is None and (count is not None or seed is not None or out is not None):
+        _fail("--count, --seed and --out go with --generate FAMILY")  # else they would be lost
     if import_file is not None:
         from clients.cli_import import import_command
 
@@ -165,8 +170,12 @@ def list_scenarios(
             _fail(f"--generate: unknown family {generate!r}; expected one of {', '.join(FAMILIES)}")
         if out is None:
             _fail("--generate needs --out DIR")
+        count = 10 if count is None else count
+        seed = 0 if seed is None else seed
         if count < 1:
             _fail("--count: must be at least 1")
+        if seed < 0:
+            _fail(f"--seed: must be a whole number from 0, got {seed}")
         try:
             out.mkdir(parents=True, exist_ok=True)
             for doc in make_cases(generate, count, seed):

@@ -88,6 +88,19 @@ def test_scenarios_show_unknown() -> None:
     assert_bad_input(pathchase("scenarios", "--show", "nope"), "scenario")
 
 
+@pytest.mark.parametrize("args, field", [
+    (["--show", "paper", "--generate", "trap", "--out", "OUT"], "--show and --generate"),
+    (["--count", "3"], "--count, --seed and --out go with --generate"),
+    (["--show", "paper", "--seed", "4"], "--count, --seed and --out go with --generate"),
+    (["--generate", "trap", "--seed", "-1", "--out", "OUT"], "--seed"),
+])
+def test_scenarios_options_that_would_be_lost_are_bad_usage(args: list[str], field: str, tmp_path: Path) -> None:
+    # not silently dropped: each option says what it goes with
+    proc = pathchase("scenarios", *[str(tmp_path / "g") if a == "OUT" else a for a in args])
+    assert_bad_input(proc, field)
+    assert not (tmp_path / "g").exists()
+
+
 # ------------------------------------------------------------------ bad input: exit 2
 
 
