@@ -17,6 +17,9 @@ _ERROR_EXPORTS = (
     "ProtocolError", "JobError", "JobFailedError", "JobCancelledError", "WaitTimeoutError",
 )
 _CLIENT_EXPORTS.update(dict.fromkeys(_ERROR_EXPORTS, "clients.errors"))
+#: ``from clients import *``: the client and its errors (loaded then, through ``__getattr__``);
+#: ``plot`` is left out, since it loads matplotlib
+__all__ = list(_CLIENT_EXPORTS)
 
 
 def __getattr__(name: str) -> _Any:

@@ -32,6 +32,7 @@ Failures raise the exceptions of :mod:`clients.errors`, all subclasses of
 from __future__ import annotations
 
 import asyncio
+import contextvars
 import inspect
 import json
 import math
@@ -77,6 +78,11 @@ ProgressCallback = Callable[[ProgressEvent], Any]
 
 
 # Indirections so that tests can patch the waiting (and nothing else).
+#: The deadline (``time.monotonic()``) of the ``wait`` a request is part of, if it has one: a
+#: request's own retries and timeout stay inside it (:meth:`_Base._delay`, ``_timeout_arg``).
+_DEADLINE: contextvars.ContextVar[Optional[float]] = contextvars.ContextVar("pathchase_wait_deadline", default=None)
+
+
 def _sleep(seconds: float) -> None:
     time.sleep(seconds)
 
@@ -232,7 +238,14 @@ class _Base:
         return headers
 
     def _timeout_arg(self) -> Any:
-        return httpx.USE_CLIENT_DEFAULT if self.timeout is None else self.timeout
+        base = httpx.USE_CLIENT_DEFAULT if self.timeout is None else self.timeout
+        deadline = _DEADLINE.get()
+        if deadline is None:
+            return base
+        # inside a wait with a timeout: no single request outlasts it
+        read = self.timeout.read if isinstance(self.timeout, httpx.Timeout) else self.timeout
+        left = max(0.05, deadline - time.monotonic())
+        return httpx.Timeout(left) if read is None or left < read else base
 
     def _stream_timeout(self, deadline: Optional[float]) -> httpx.Timeout:
         base = self.timeout
@@ -250,7 +263,16 @@ class _Base:
 
     def _delay(self, call: _Call, attempt: int, *, response: Optional[httpx.Response] = None,
                exc: Optional[BaseException] = None) -> Optional[float]:
-        """Seconds to wait before sending ``call`` again, or ``None``: give up."""
+        """Seconds to wait before sending ``call`` again, or ``None``: give up (also when the
+        wait would pass the deadline of the ``wait`` it is part of)."""
+        delay = self._retry_delay(call, attempt, response=response, exc=exc)
+        deadline = _DEADLINE.get()
+        if delay is not None and deadline is not None and time.monotonic() + delay >= deadline:
+            return None
+        return delay
+
+    def _retry_delay(self, call: _Call, attempt: int, *, response: Optional[httpx.Response] = None,
+                     exc: Optional[BaseException] = None) -> Optional[float]:
         if attempt >= self.max_retries:
             return None
         if response is not None:
@@ -283,6 +305,12 @@ class _Base:
         return pause if deadline is None else min(pause, max(0.0, deadline - time.monotonic()))
 
     # -- answers ----------------------------------------------------------------------------
+
+    def _check_open(self, call: _Call) -> None:
+        """A closed client says so in the client's own error (httpx would raise a RuntimeError)."""
+        if self._http.is_closed:
+            raise E.PathchaseClientError("this client is closed: make a new one, or use it inside `with`",
+                                         method=call.method, url=self._url(call.path))
 
     def _transport_error(self, call: _Call, exc: BaseException) -> E.PathchaseClientError:
         if isinstance(exc, httpx.TimeoutException) and not isinstance(exc, (httpx.ConnectTimeout, httpx.PoolTimeout)):
@@ -438,6 +466,7 @@ class PathchaseClient(_Base):
         """``fetch()``, asked again at the ``Retry-After`` pace while the server answers 503
         (its queue away), until ``deadline`` (:meth:`_Base._outage_pause`)."""
         while True:
+            token = _DEADLINE.set(deadline)
             try:
                 return fetch()
             except E.ServiceUnavailableError as exc:
@@ -445,6 +474,8 @@ class PathchaseClient(_Base):
                 if pause is None:
                     raise
                 _sleep(pause)
+            finally:
+                _DEADLINE.reset(token)
 
     def __init__(
         self,
@@ -465,6 +496,8 @@ class PathchaseClient(_Base):
         self.close()
 
     def close(self) -> None:
+        """Close the connections this client opened (an ``http_client`` given to it is left
+        open); ``with`` does it on leaving."""
         if self._owns_http:
             self._http.close()
 
@@ -474,6 +507,7 @@ class PathchaseClient(_Base):
     # -- transport --------------------------------------------------------------------------
 
     def _request(self, call: _Call) -> httpx.Response:
+        self._check_open(call)
         attempt = 0
         lost_answer = False  # a previous attempt may have reached the server
         while True:
@@ -729,6 +763,7 @@ class PathchaseClient(_Base):
         return self._model(Sweep, call, self._request(call))
 
     def sweeps_page(self, *, offset: int = 0, limit: int = 50) -> SweepPage:
+        """One page of ``GET /v1/sweeps`` (newest first); ``next_offset`` is ``None`` on the last."""
         call = _Call("GET", "/v1/sweeps", params={"offset": offset, "limit": limit})
         return self._model(SweepPage, call, self._request(call))
 
@@ -831,6 +866,7 @@ class AsyncPathchaseClient(_Base):
                               what: str) -> _M:
         """:meth:`PathchaseClient._through_outage`, awaiting ``fetch()``."""
         while True:
+            token = _DEADLINE.set(deadline)
             try:
                 return await fetch()
             except E.ServiceUnavailableError as exc:
@@ -838,6 +874,8 @@ class AsyncPathchaseClient(_Base):
                 if pause is None:
                     raise
                 await _async_sleep(pause)
+            finally:
+                _DEADLINE.reset(token)
 
     def __init__(
         self,
@@ -857,14 +895,21 @@ class AsyncPathchaseClient(_Base):
     async def __aexit__(self, *exc: Any) -> None:
         await self.aclose()
 
-    async def aclose(self) -> None:
+    async def close(self) -> None:
+        """Close the connections this client opened (an ``http_client`` given to it is left
+        open); ``async with`` does it on leaving. Awaited, as the sync client's ``close`` is called."""
         if self._owns_http:
             await self._http.aclose()
+
+    async def aclose(self) -> None:
+        """The same as :meth:`close` (httpx's name for it)."""
+        await self.close()
 
     def __repr__(self) -> str:
         return f"AsyncPathchaseClient(base_url={self.base_url!r})"
 
     async def _request(self, call: _Call) -> httpx.Response:
+        self._check_open(call)
         attempt = 0
         lost_answer = False
         while True:
@@ -895,10 +940,12 @@ class AsyncPathchaseClient(_Base):
         return self._model(Job, call, await self._request(call))
 
     async def get(self, job_id: Union[str, Job]) -> Job:
+        """As :meth:`PathchaseClient.get`, awaited."""
         call = _Call("GET", f"/v1/jobs/{_job_id(job_id)}")
         return self._model(Job, call, await self._request(call))
 
     async def result(self, job_id: Union[str, Job]) -> dict[str, Any]:
+        """As :meth:`PathchaseClient.result`, awaited."""
         call = _Call("GET", f"/v1/jobs/{_job_id(job_id)}/result")
         doc = self._json(call, await self._request(call))
         if not isinstance(doc, dict):
@@ -920,9 +967,11 @@ class AsyncPathchaseClient(_Base):
             return job
 
     async def delete(self, job_id: Union[str, Job]) -> None:
+        """As :meth:`PathchaseClient.delete`, awaited."""
         await self._request(_Call("DELETE", f"/v1/jobs/{_job_id(job_id)}"))
 
     async def jobs_page(self, *, offset: int = 0, limit: int = 50) -> JobPage:
+        """As :meth:`PathchaseClient.jobs_page`, awaited."""
         call = _Call("GET", "/v1/jobs", params={"offset": offset, "limit": limit})
         return self._model(JobPage, call, await self._request(call))
 
@@ -1061,10 +1110,12 @@ class AsyncPathchaseClient(_Base):
         return self._model(Sweep, call, await self._request(call))
 
     async def sweep(self, sweep_id: Union[str, Sweep]) -> Sweep:
+        """As :meth:`PathchaseClient.sweep`, awaited."""
         call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}")
         return self._model(Sweep, call, await self._request(call))
 
     async def sweeps_page(self, *, offset: int = 0, limit: int = 50) -> SweepPage:
+        """As :meth:`PathchaseClient.sweeps_page`, awaited."""
         call = _Call("GET", "/v1/sweeps", params={"offset": offset, "limit": limit})
         return self._model(SweepPage, call, await self._request(call))
 
@@ -1089,18 +1140,22 @@ class AsyncPathchaseClient(_Base):
             await _async_sleep(poll_interval if deadline is None else min(poll_interval, max(0.0, deadline - time.monotonic())))
 
     async def sweep_rows(self, sweep_id: Union[str, Sweep]) -> list[SweepRow]:
+        """As :meth:`PathchaseClient.sweep_rows`, awaited."""
         call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}/rows")
         return self._models(SweepRow, call, await self._request(call))
 
     async def sweep_runs(self, sweep_id: Union[str, Sweep]) -> list[SweepRun]:
+        """As :meth:`PathchaseClient.sweep_runs`, awaited."""
         call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}/runs")
         return self._models(SweepRun, call, await self._request(call))
 
     async def sweep_runs_csv(self, sweep_id: Union[str, Sweep]) -> str:
+        """As :meth:`PathchaseClient.sweep_runs_csv`, awaited."""
         call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}/runs", accept="text/csv")
         return (await self._request(call)).text
 
     async def sweep_result(self, sweep_id: Union[str, Sweep], index: int) -> dict[str, Any]:
+        """As :meth:`PathchaseClient.sweep_result`, awaited."""
         call = _Call("GET", f"/v1/sweeps/{_job_id(sweep_id)}/runs/{int(index)}/result")
         doc = self._json(call, await self._request(call))
         if not isinstance(doc, dict):
@@ -1108,17 +1163,21 @@ class AsyncPathchaseClient(_Base):
         return doc
 
     async def cancel_sweep(self, sweep_id: Union[str, Sweep]) -> Sweep:
+        """As :meth:`PathchaseClient.cancel_sweep`, awaited."""
         call = _Call("POST", f"/v1/sweeps/{_job_id(sweep_id)}/cancel")
         return self._model(Sweep, call, await self._request(call))
 
     async def delete_sweep(self, sweep_id: Union[str, Sweep]) -> None:
+        """As :meth:`PathchaseClient.delete_sweep`, awaited."""
         await self._request(_Call("DELETE", f"/v1/sweeps/{_job_id(sweep_id)}"))
 
     async def scenarios(self) -> list[ScenarioInfo]:
+        """As :meth:`PathchaseClient.scenarios`, awaited."""
         call = _Call("GET", "/v1/scenarios")
         return self._models(ScenarioInfo, call, await self._request(call))
 
     async def scenario(self, name: str) -> dict[str, Any]:
+        """As :meth:`PathchaseClient.scenario`, awaited."""
         call = _Call("GET", f"/v1/scenarios/{quote(name, safe='')}")
         doc = self._json(call, await self._request(call))
         if not isinstance(doc, dict):
@@ -1126,8 +1185,10 @@ class AsyncPathchaseClient(_Base):
         return doc
 
     async def health(self) -> Health:
+        """As :meth:`PathchaseClient.health`, awaited."""
         call = _Call("GET", "/healthz")
         return self._model(Health, call, await self._request(call))
 
     async def metrics(self) -> str:
+        """As :meth:`PathchaseClient.metrics`, awaited."""
         return (await self._request(_Call("GET", "/metrics", accept="text/plain"))).text

@@ -608,6 +608,51 @@ def test_wait_times_out(sleeps: list[float], monkeypatch: pytest.MonkeyPatch) ->
     assert sum(sleeps) == pytest.approx(1.0) and max(sleeps) <= 0.3
 
 
+def test_a_wait_through_a_slow_outage_ends_near_its_timeout(sleeps: list[float], monkeypatch: pytest.MonkeyPatch) -> None:
+    # a server whose every answer takes 10 s and is a 503 with Retry-After 5 (its Redis
+    # paused): each request's own retries and its timeout stay inside the wait's deadline
+    clock = [1000.0]
+    monkeypatch.setattr(client_mod.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(client_mod, "_sleep", lambda s: (sleeps.append(s), clock.__setitem__(0, clock[0] + s)))
+
+    def slow(r: httpx.Request) -> httpx.Response:
+        clock[0] += 10.0
+        return outage(1)[0]
+
+    pc, fake = make(slow, max_retries=2)
+    with pytest.raises(E.WaitTimeoutError):
+        pc.wait(ID, timeout=14, stream=False, poll_interval=0.5)
+    assert clock[0] - 1000.0 <= 14 + 10  # past the timeout by one slow answer at most (it was 40)
+    reads = [r.extensions["timeout"]["read"] for r in fake.requests]
+    assert reads[0] == pytest.approx(14) and reads[-1] <= 4 + 1e-9  # no request outlasts what is left
+
+
+def test_star_import_gives_the_client_and_its_errors() -> None:
+    import subprocess
+    import sys
+
+    code = ("from clients import *; import sys; "
+            "assert PathchaseClient and AsyncPathchaseClient and WaitTimeoutError and PathchaseClientError; "
+            "assert 'numpy' not in sys.modules and 'matplotlib' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_a_closed_client_says_so_in_its_own_error() -> None:
+    pc = PathchaseClient(base_url=BASE)
+    pc.close()
+    with pytest.raises(E.PathchaseClientError, match="this client is closed"):
+        pc.health()
+
+    async def go() -> None:
+        apc = AsyncPathchaseClient(base_url=BASE)
+        await apc.close()  # close, as the sync client's; aclose is the same
+        await apc.aclose()
+        with pytest.raises(E.PathchaseClientError, match="this client is closed"):
+            await apc.health()
+
+    asyncio.run(go())
+
+
 def test_wait_on_a_job_deleted_meanwhile() -> None:
     def handler(r: httpx.Request) -> httpx.Response:
         return stream(sse(("progress", progress(1)), ("end", {"status": "deleted", "iterations": 1})))
@@ -761,7 +806,7 @@ def test_wait_through_an_outage_still_ends_at_its_timeout_or_when_nothing_answer
     pc, _ = make(lambda r: outage(1)[0], max_retries=1)
     with pytest.raises(E.WaitTimeoutError):
         pc.wait(ID, timeout=30, poll_interval=0.5)
-    assert 30 <= clock[0] - 1000.0 <= 30 + 5  # at most one request's own retry (its Retry-After) past it
+    assert clock[0] - 1000.0 == pytest.approx(30)  # a request's own retry does not go past it either
     with pytest.raises(E.WaitTimeoutError):
         pc.wait_sweep(SWEEP_ID, timeout=30, poll_interval=0.5)
     # a server that cannot be reached is not waited for beyond the retries
