@@ -35,15 +35,17 @@ def last_failure(job: Job) -> str:
         pass
     if not text:
         text = getattr(job, "exc_info", None) or ""
-    lines = [ln.strip() for ln in str(text).strip().splitlines() if ln.strip()]
-    return _how_it_ended(lines[-1].rstrip(";")) if lines else "unknown reason"
+    return _in_words(str(text)) or "unknown reason"
 
 
 def failure_reason(job: Job, reason: str | None = None) -> str:
     """Why the job failed, as one line: ``reason`` (the text a worker handed over as the job
     failed) or else :func:`last_failure`, a work-horse's death said in words either way."""
-    if reason:
-        lines = [ln.strip() for ln in reason.strip().splitlines() if ln.strip()]
-        if lines:
-            return _how_it_ended(lines[-1].rstrip(";"))
-    return last_failure(job)
+    return (_in_words(reason) if reason else None) or last_failure(job)
+
+
+def _in_words(text: str) -> str | None:
+    """The last non-blank line of ``text`` (a traceback's: the exception), said in words by
+    :func:`_how_it_ended`; ``None`` when there is none."""
+    lines = [ln.strip() for ln in text.strip().splitlines() if ln.strip()]
+    return _how_it_ended(lines[-1].rstrip(";")) if lines else None

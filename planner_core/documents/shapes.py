@@ -144,21 +144,12 @@ def _ring_problem(ring: tuple[tuple[float, float], ...]) -> str | None:
 
     poly = shapely.Polygon(ring)
     if not shapely.is_valid(poly):
-        if _collinear(ring):  # GEOS calls a flat ring a self-intersection
+        if shapely.convex_hull(shapely.multipoints(ring)).area == 0.0:  # flat: GEOS says self-intersection
             return "polygon has zero area: its points lie on one line"
         return f"polygon is not simple: {shapely.is_valid_reason(poly)}"
     if poly.area <= 0.0:
         return "polygon has zero area"
     return None
-
-
-def _collinear(ring: tuple[tuple[float, float], ...]) -> bool:
-    """Whether every point of ``ring`` lies on the line through its first two distinct points."""
-    (x0, y0), rest = ring[0], ring[1:]
-    far = max(rest, key=lambda p: abs(p[0] - x0) + abs(p[1] - y0))
-    dx, dy = far[0] - x0, far[1] - y0
-    scale = abs(dx) + abs(dy)
-    return all(abs(dx * (y - y0) - dy * (x - x0)) <= 1e-12 * scale * (abs(x - x0) + abs(y - y0) + scale) for x, y in rest)
 
 
 @functools.lru_cache(maxsize=SHAPE_CACHE)

@@ -79,7 +79,8 @@ class Grid:
     resolution: float = 1.0
     origin: tuple[float, float] = (0.0, 0.0)
     image: bool = True  # an image (its first row is the top one) or a Moving AI map (row = y)
-    #: where the resolution and the origin were given, for messages (a ROS YAML's lines)
+    #: where the resolution and the origin were given, for messages (a ROS YAML's lines, the
+    #: command line's options for a bare image)
     names: tuple[str, str] = ("resolution", "origin")
 
     def pixel(self, r: int, c: int) -> str:
@@ -216,7 +217,7 @@ def _image_grid(path: Path, resolution: float, origin: tuple[float, float]) -> G
         raise ImportProblem(str(e)) from None
     if alpha is not None:  # laid over white: what is not drawn is free
         grey = alpha * grey + (1.0 - alpha)
-    return Grid(grey[::-1] < 0.5, float(resolution), origin)
+    return Grid(grey[::-1] < 0.5, float(resolution), origin, names=("--resolution", "--origin"))
 
 
 def _movingai_grid(path: Path) -> Grid:
@@ -441,10 +442,7 @@ def import_map(
         h, w = grid.blocked.shape
         x0, y0 = grid.origin
         room = {"xmin": x0, "ymin": y0, "xmax": x0 + w * grid.resolution, "ymax": y0 + h * grid.resolution}
-        if kind == "ros":
-            _check_scale(room, grid.resolution, *grid.names)
-        elif kind == "image":
-            _check_scale(room, grid.resolution, "--resolution", "--origin")
+        _check_scale(room, grid.resolution, *grid.names)
         try:
             largest, polys = _free_region(grid)
         except ImportProblem as e:
